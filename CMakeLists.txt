@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(taut VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(TAUT_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(TAUT_BUILD_RENDER "Build the EGL/OpenGL renderer" ON)
+
+add_compile_options(-Wall -Wextra)
+
+# engine dependencies: no GL, no Lua
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(taut::cholmod INTERFACE IMPORTED)
+target_include_directories(taut::cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(taut::cholmod INTERFACE ${CHOLMOD_LIBRARY})
+
+# scripting
+find_package(Lua 5.4 EXACT REQUIRED)
+
+# app
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_subdirectory(engine)
+add_subdirectory(scripting)
+if(TAUT_BUILD_RENDER)
+  add_subdirectory(render)
+endif()
+add_subdirectory(app)
+
+if(TAUT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,93 @@
+#include "app/frame.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+namespace taut {
+
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const Stepper& stepper) {
+  std::vector<DrawMesh> out;
+  for (const MeshInfo& mesh : model.meshes) {
+    DrawMesh d;
+    d.xyz.resize(3 * mesh.num_vertices);
+    for (int i = 0; i < mesh.num_vertices; ++i)
+      for (int c = 0; c < 3; ++c) d.xyz[3 * i + c] = float(state.x(mesh.first_vertex + i, c));
+    const auto& strain = mesh.kind == MaterialKind::Cloth ? stepper.tri_strain() : stepper.tet_strain();
+    const Eigen::Index nf = mesh.surface.rows();
+    d.tris.resize(3 * nf);
+    d.strain.resize(nf, 1.0f);
+    d.flipped.resize(nf, 0);
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      for (int c = 0; c < 3; ++c) d.tris[3 * f + c] = mesh.surface(f, c) - mesh.first_vertex;
+      const int e = mesh.face_element[f];
+      if (e < int(strain.size())) {
+        d.strain[f] = float(dominant_strain(strain[e]));
+        d.flipped[f] = strain[e].flipped;
+      }
+    }
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+FrameSpec frame_spec(const Scene& scene, const Model& model) {
+  const RenderDef& r = scene.render;
+  FrameSpec spec;
+  spec.width = r.width;
+  spec.height = r.height;
+  spec.wireframe = r.wireframe;
+  spec.ground = r.ground;
+  if (r.strain_range) {
+    spec.strain_lo = float((*r.strain_range)[0]);
+    spec.strain_hi = float((*r.strain_range)[1]);
+  } else {
+    for (const auto& m : model.materials)
+      if (m.strain_limits) {
+        spec.strain_lo = float((*m.strain_limits)[0]);
+        spec.strain_hi = float((*m.strain_limits)[1]);
+        break;
+      }
+  }
+  const Vec3 lo = model.X.colwise().minCoeff(), hi = model.X.colwise().maxCoeff();
+  const Vec3 center = 0.5 * (lo + hi);
+  const double extent = std::max((hi - lo).maxCoeff(), 1e-3);
+  // below everything the initial state could swing down to (a hanging sheet drops by its size)
+  spec.ground_height = float(r.ground_height ? *r.ground_height : lo.y() - 1.05 * extent);
+  spec.ground_extent = float(6 * extent);
+  const Vec3 target = r.camera.target ? *r.camera.target : center;
+  Vec3 eye;
+  if (r.camera.eye) {
+    eye = *r.camera.eye;
+  } else {
+    const double radius = 0.5 * (hi - lo).norm();
+    const double dist = 1.3 * radius / std::sin(r.camera.fov * M_PI / 360.0);
+    eye = target + dist * Vec3(0.35, 0.3, 1.0).normalized();
+  }
+  spec.camera.eye = {float(eye.x()), float(eye.y()), float(eye.z())};
+  spec.camera.target = {float(target.x()), float(target.y()), float(target.z())};
+  spec.camera.up = {float(r.camera.up.x()), float(r.camera.up.y()), float(r.camera.up.z())};
+  spec.camera.fov = float(r.camera.fov);
+  return spec;
+}
+
+Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
+  Overlay o;
+  o.title = scene.name;
+  char buf[96];
+  auto row = [&](const char* k, const char* fmt, auto... v) {
+    std::snprintf(buf, sizeof buf, fmt, v...);
+    o.rows.emplace_back(k, buf);
+  };
+  row("frame", "%d", s.frame);
+  row("step", "%d / %d", s.step, scene.sim.steps);
+  row("time", "%.3f s", s.t);
+  row("max strain", "%.4f", s.strain.max_sigma);
+  row("min strain", "%.4f", s.strain.min_sigma);
+  if (s.strain.max_violation) row("violation", "%.2e", *s.strain.max_violation);
+  row("flipped", "%d", s.strain.flipped);
+  if (s.step > 0) row("newton", "%d iterations", s.newton_iterations);
+  for (const auto& w : s.wall) row(w.name.c_str(), "%.2f ms", 1e3 * w.seconds);
+  return o;
+}
+
+}  // namespace taut

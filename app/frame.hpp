@@ -1,0 +1,26 @@
+#pragma once
+// From simulation state to what the renderer draws: meshes with strain per face, the camera,
+// the heatmap range and the overlay.
+#include <vector>
+
+#include "engine/step/step.hpp"
+#include "render/renderer.hpp"
+#include "scripting/scene.hpp"
+
+namespace taut {
+
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const Stepper& stepper);
+// Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial state).
+FrameSpec frame_spec(const Scene& scene, const Model& model);
+
+struct OverlayStats {
+  int frame = 0;
+  int step = 0;
+  double t = 0;
+  StrainStats strain;
+  int newton_iterations = 0;
+  std::vector<StageTime> wall;
+};
+Overlay make_overlay(const Scene& scene, const OverlayStats& s);
+
+}  // namespace taut

@@ -1,0 +1,51 @@
+// taut: strain-limited cloth and soft-solid simulation (see README.md and docs/).
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "app/run.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
+               "results are a JSON report and headless-rendered frames with strain heatmaps."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "taut 0.1.0");
+
+  taut::RunOptions run;
+  int threads = 0;
+  double memory_mb = double(run.limits.memory_bytes >> 20);
+  CLI::App* cmd = app.add_subcommand("run", "Simulate a scene: writes OUT/report.json and OUT/frames/NNNN.png");
+  cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
+  cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
+  cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")->check(CLI::PositiveNumber);
+  cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
+  cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
+  cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--lua-instructions", run.limits.instructions,
+                  "Instruction budget per call into the scene script")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--lua-memory-mb", memory_mb, "Memory limit of the scene script, MiB")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--lua-seconds", run.limits.seconds, "Wall-time limit per call into the scene script, s")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->footer("Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
+              "Scene format: docs/scenes.md. Report format: docs/report.md.");
+  app.footer("Run 'taut run --help' for the options of a command.");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  if (threads > 0) omp_set_num_threads(threads);
+  run.limits.memory_bytes = std::size_t(memory_mb * (1 << 20));
+  if (cmd->parsed()) return taut::run_command(run);
+  return 2;
+}

@@ -1,0 +1,53 @@
+#include "app/report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace taut {
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json strain_json(const StrainStats& s) {
+  return {{"max_sigma", number_or_null(s.max_sigma)},
+          {"min_sigma", number_or_null(s.min_sigma)},
+          {"max_violation", s.max_violation ? number_or_null(*s.max_violation) : nlohmann::json(nullptr)},
+          {"flipped", s.flipped}};
+}
+
+nlohmann::json step_json(const StepReport& r) {
+  nlohmann::json wall = nlohmann::json::object();
+  for (const auto& st : r.wall) wall[st.name] = st.seconds;
+  wall["total"] = r.total;
+  return {{"step", r.step},
+          {"t", r.t},
+          {"wall_s", wall},
+          {"newton",
+           {{"iterations", r.newton.iterations},
+            {"converged", r.newton.converged},
+            {"capped", r.newton.capped},
+            {"update", number_or_null(r.newton.update)},
+            {"line_search_cuts", r.newton.line_search_cuts}}},
+          {"strain", strain_json(r.strain)}};
+}
+
+void write_json(const std::string& path, const nlohmann::json& j) {
+  const std::string tmp = path + ".part";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(tmp + ": cannot open for writing");
+    out << j.dump(1) << '\n';
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error(tmp + ": write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot rename into place: " + ec.message());
+}
+
+}  // namespace taut

@@ -1,0 +1,39 @@
+-- A square sheet of cotton, held horizontally by two corners, falls and swings under gravity.
+-- The default scene: 2,048 triangles, 2 s of simulated time, a frame every 4 steps.
+return {
+  name = "hanging_cloth",
+  dt = 1 / 100,          -- s
+  steps = 200,
+  gravity = {0, -9.81, 0},
+
+  materials = {
+    cotton = {
+      kind = "cloth",
+      density = 0.1,      -- kg/m^2
+      stretch = 500,      -- N/m
+      shear = 50,         -- N/m
+      bend = 1e-5,        -- N m
+      damping = { mass = 0.05 },     -- 1/s
+      strain_limits = {0.95, 1.05},  -- measured in the report (and the heatmap's range)
+    },
+  },
+
+  meshes = {
+    {
+      name = "sheet",
+      material = "cotton",
+      grid = { size = {1, 1}, resolution = {32, 32}, center = {0, 1, 0}, plane = "xz" },
+    },
+  },
+
+  pins = {
+    -- the two corners on the far edge (z = +0.5)
+    { name = "corners", mesh = "sheet", where = function(x, y, z) return z > 0.49 and math.abs(x) > 0.49 end },
+  },
+
+  render = {
+    every = 4,
+    width = 1280, height = 720,
+    camera = { eye = {1.6, 1.1, -1.9}, target = {0, 0.45, 0.2}, fov = 40 },
+  },
+}

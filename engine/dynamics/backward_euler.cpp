@@ -1,0 +1,271 @@
+#include "engine/dynamics/backward_euler.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <cstdio>
+#include <cstdlib>
+
+namespace taut {
+
+namespace {
+
+// Below this many elements a parallel loop costs more than it saves: waking the OpenMP workers,
+// and their spinning afterwards while CHOLMOD runs, measured slower than one thread on 2k triangles.
+constexpr int kParallelElements = 20000;
+
+template <size_t N>
+void gather(const Points& x, const std::array<int, N>& v, Vec3 (&out)[N]) {
+  for (size_t i = 0; i < N; ++i) out[i] = x.row(v[i]).transpose();
+}
+
+template <size_t N>
+Eigen::Matrix<double, 3 * N, 1> local_delta(const Points& x, const Points& x0, const std::array<int, N>& v) {
+  Eigen::Matrix<double, 3 * N, 1> d;
+  for (size_t i = 0; i < N; ++i) d.template segment<3>(3 * i) = (x.row(v[i]) - x0.row(v[i])).transpose();
+  return d;
+}
+
+}  // namespace
+
+BackwardEuler::BackwardEuler(const Model& model) {
+  const int n = model.num_vertices();
+  dof_.assign(n, -1);
+  for (int i = 0; i < n; ++i)
+    if (!model.pinned[i]) {
+      dof_[i] = ndof_;
+      ndof_ += 3;
+    }
+  alpha_ = Eigen::VectorXd::Zero(n);
+  for (const auto& mesh : model.meshes)
+    alpha_.segment(mesh.first_vertex, mesh.num_vertices).setConstant(model.materials[mesh.material].damping.mass);
+  tri_g_.resize(model.tris.size());
+  tri_H_.resize(model.tris.size());
+  tet_g_.resize(model.tets.size());
+  tet_H_.resize(model.tets.size());
+  if (model.stiffness_damping) {
+    tri_K0_.resize(model.tris.size());
+    tet_K0_.resize(model.tets.size());
+  }
+  hinge_H_.resize(model.hinges.size());
+  Vec3 dummy[4];
+  for (size_t e = 0; e < model.hinges.size(); ++e) hinge_energy(model.hinges[e], dummy, nullptr, &hinge_H_[e]);
+}
+
+double BackwardEuler::objective(const Model& model, const Points& x, bool derivatives) {
+  const double h = h_;
+  double inertia = 0, damping = 0;
+  for (int i = 0; i < model.num_vertices(); ++i) {
+    inertia += model.mass[i] / (2 * h * h) * (x.row(i) - xhat_.row(i)).squaredNorm();
+    damping += alpha_[i] * model.mass[i] / (2 * h) * (x.row(i) - x0_.row(i)).squaredNorm();
+  }
+  double elastic = 0;
+  const int nt = int(model.tris.size()), nk = int(model.tets.size()), nh = int(model.hinges.size());
+#pragma omp parallel for reduction(+ : elastic) schedule(static) if (nt + nk > kParallelElements)
+  for (int e = 0; e < nt; ++e) {
+    const TriElement& el = model.tris[e];
+    Vec3 q[3];
+    gather(x, el.v, q);
+    elastic += membrane_energy(q, el.rest, model.membrane[el.material], derivatives ? &tri_g_[e] : nullptr,
+                               derivatives ? &tri_H_[e] : nullptr, true);
+    const double beta = model.materials[el.material].damping.stiffness;
+    if (beta > 0) {
+      const Vec9 d = local_delta(x, x0_, el.v);
+      const Vec9 Kd = tri_K0_[e] * d;
+      elastic += beta / (2 * h) * d.dot(Kd);
+      if (derivatives) {
+        tri_g_[e] += beta / h * Kd;
+        tri_H_[e] += beta / h * tri_K0_[e];
+      }
+    }
+  }
+#pragma omp parallel for reduction(+ : elastic) schedule(static) if (nt + nk > kParallelElements)
+  for (int e = 0; e < nk; ++e) {
+    const TetElement& el = model.tets[e];
+    Vec3 q[4];
+    gather(x, el.v, q);
+    elastic += tet_energy(q, el.rest, model.elastic[el.material], derivatives ? &tet_g_[e] : nullptr,
+                          derivatives ? &tet_H_[e] : nullptr);
+    if (derivatives) project_psd(tet_H_[e]);
+    const double beta = model.materials[el.material].damping.stiffness;
+    if (beta > 0) {
+      const Vec12 d = local_delta(x, x0_, el.v);
+      const Vec12 Kd = tet_K0_[e] * d;
+      elastic += beta / (2 * h) * d.dot(Kd);
+      if (derivatives) {
+        tet_g_[e] += beta / h * Kd;
+        tet_H_[e] += beta / h * tet_K0_[e];
+      }
+    }
+  }
+  for (int e = 0; e < nh; ++e) {
+    Vec3 q[4];
+    gather(x, model.hinges[e].v, q);
+    elastic += hinge_energy(model.hinges[e], q, nullptr, nullptr);
+  }
+
+  if (derivatives) {
+    grad_.setZero(ndof_);
+    for (int i = 0; i < model.num_vertices(); ++i)
+      if (dof_[i] >= 0)
+        grad_.segment<3>(dof_[i]) += model.mass[i] * ((x.row(i) - xhat_.row(i)) / (h * h) +
+                                                      alpha_[i] / h * (x.row(i) - x0_.row(i))).transpose();
+    auto scatter = [&](const auto& v, const auto& g) {
+      for (size_t a = 0; a < v.size(); ++a)
+        if (dof_[v[a]] >= 0) grad_.segment<3>(dof_[v[a]]) += g.template segment<3>(3 * a);
+    };
+    for (int e = 0; e < nt; ++e) scatter(model.tris[e].v, tri_g_[e]);
+    for (int e = 0; e < nk; ++e) scatter(model.tets[e].v, tet_g_[e]);
+    for (int e = 0; e < nh; ++e) {
+      Vec3 q[4];
+      gather(x, model.hinges[e].v, q);
+      Vec12 g;
+      hinge_energy(model.hinges[e], q, &g, nullptr);
+      scatter(model.hinges[e].v, g);
+    }
+  }
+  return inertia + damping + elastic;
+}
+
+void BackwardEuler::assemble(const Model& model) {
+  // The first call builds the pattern from triplets and records where each lands in the value
+  // array; later calls add straight into those slots, in the same order. Every block is added even
+  // when zero, so the pattern (and CHOLMOD's analysis) never changes.
+  const bool first = slot_.empty();
+  if (first) triplets_.clear();
+  else std::fill(H_.valuePtr(), H_.valuePtr() + H_.nonZeros(), 0.0);
+  size_t k = 0;
+  double* values = H_.valuePtr();
+  auto emit = [&](int r, int c, double v) {
+    if (first) triplets_.emplace_back(r, c, v);
+    else values[slot_[k++]] += v;
+  };
+  const double h = h_;
+  for (int i = 0; i < model.num_vertices(); ++i)
+    if (dof_[i] >= 0) {
+      const double d = model.mass[i] * (1.0 / (h * h) + alpha_[i] / h);
+      for (int c = 0; c < 3; ++c) emit(dof_[i] + c, dof_[i] + c, d);
+    }
+  auto add = [&](const auto& v, const auto& H) {
+    for (size_t a = 0; a < v.size(); ++a) {
+      const int ra = dof_[v[a]];
+      if (ra < 0) continue;
+      for (size_t b = 0; b < v.size(); ++b) {
+        const int cb = dof_[v[b]];
+        if (cb < 0) continue;
+        for (int c = 0; c < 3; ++c)
+          for (int r = 0; r < 3; ++r) emit(ra + r, cb + c, H(3 * a + r, 3 * b + c));
+      }
+    }
+  };
+  for (size_t e = 0; e < model.tris.size(); ++e) add(model.tris[e].v, tri_H_[e]);
+  for (size_t e = 0; e < model.tets.size(); ++e) add(model.tets[e].v, tet_H_[e]);
+  for (size_t e = 0; e < model.hinges.size(); ++e) add(model.hinges[e].v, hinge_H_[e]);
+  if (!first) return;
+  H_.resize(ndof_, ndof_);
+  H_.setFromTriplets(triplets_.begin(), triplets_.end());
+  H_.makeCompressed();
+  slot_.resize(triplets_.size());
+  for (size_t t = 0; t < triplets_.size(); ++t) {
+    const int c = triplets_[t].col(), r = triplets_[t].row();
+    const int* begin = H_.innerIndexPtr() + H_.outerIndexPtr()[c];
+    const int* end = H_.innerIndexPtr() + H_.outerIndexPtr()[c + 1];
+    slot_[t] = int(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
+  }
+  triplets_ = {};
+}
+
+NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Points& v0, const Points& target,
+                                  Points& x) {
+  NewtonReport rep;
+  h_ = model.dt;
+  x0_ = x0;
+  xhat_ = x0 + h_ * v0;
+  xhat_.rowwise() += (h_ * h_ * model.gravity).transpose();
+
+  if (model.stiffness_damping) {
+    // K_e(x0): projected elastic Hessians at the start of the step
+    for (size_t e = 0; e < model.tris.size(); ++e) {
+      Vec3 q[3];
+      gather(x0, model.tris[e].v, q);
+      membrane_energy(q, model.tris[e].rest, model.membrane[model.tris[e].material], nullptr, &tri_K0_[e], true);
+    }
+    for (size_t e = 0; e < model.tets.size(); ++e) {
+      Vec3 q[4];
+      gather(x0, model.tets[e].v, q);
+      tet_energy(q, model.tets[e].rest, model.elastic[model.tets[e].material], nullptr, &tet_K0_[e]);
+      project_psd(tet_K0_[e]);
+    }
+  }
+
+  // start from the inertial prediction, pinned vertices at their targets
+  x = xhat_;
+  for (int i = 0; i < model.num_vertices(); ++i)
+    if (dof_[i] < 0) x.row(i) = target.row(i);
+  if (ndof_ == 0) {
+    rep.converged = true;
+    return rep;
+  }
+
+  Eigen::VectorXd d;
+  Points trial(x.rows(), 3);
+  double G = objective(model, x, true);
+  for (int it = 0; it < model.newton.max_iterations; ++it) {
+    rep.iterations = it + 1;
+    assemble(model);
+    if (!analysed_) {
+      llt_.setMode(Eigen::CholmodAuto);  // CHOLMOD picks simplicial or supernodal by the pattern
+      llt_.analyzePattern(H_);
+      analysed_ = true;
+    }
+    llt_.factorize(H_);
+    if (llt_.info() != Eigen::Success) {
+      rep.failure = "sparse Cholesky factorisation failed (matrix not positive definite)";
+      break;
+    }
+    d = llt_.solve(-grad_);
+    if (!d.allFinite()) {
+      rep.failure = "Newton direction is not finite";
+      break;
+    }
+    rep.update = d.cwiseAbs().maxCoeff() / h_;
+    const double slope = grad_.dot(d);  // < 0 for a descent direction
+    // backtracking line search (Armijo)
+    double t = 1.0, Gt = 0;
+    bool accepted = false;
+    for (int cut = 0; cut < 40; ++cut, t *= 0.5) {
+      trial = x;
+      for (int i = 0; i < model.num_vertices(); ++i)
+        if (dof_[i] >= 0) trial.row(i) += t * d.segment<3>(dof_[i]).transpose();
+      Gt = objective(model, trial, true);
+      if (std::isfinite(Gt) && Gt <= G + 1e-4 * t * slope) {
+        accepted = true;
+        break;
+      }
+      rep.line_search_cuts++;
+    }
+    if (!accepted) {
+      // no representable decrease left: converged to roundoff if the predicted decrease is negligible
+      if (-slope <= 1e-12 * std::max(1.0, std::abs(G))) {
+        rep.converged = true;
+      } else {
+        rep.failure = "line search found no decrease";
+      }
+      break;
+    }
+    x.swap(trial);
+    G = Gt;
+    if (std::getenv("TAUT_DEBUG_NEWTON")) std::fprintf(stderr, "it %d update %.3e t %.3g G %.12e slope %.3e\n", it, rep.update, t, G, slope);
+    if (rep.update * t < model.newton.tolerance) {
+      rep.converged = true;
+      break;
+    }
+  }
+  rep.objective = G;
+  // Out of iterations is not a failure: every iterate lowered G, so x is a consistent (if less
+  // accurate) implicit step. The report says so (converged = false, the last update).
+  rep.capped = !rep.converged && rep.failure.empty();
+  return rep;
+}
+
+}  // namespace taut

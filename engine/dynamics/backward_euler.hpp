@@ -1,0 +1,60 @@
+#pragma once
+// Backward Euler as minimisation of the incremental potential
+//   G(x) = sum_i m_i / (2 h^2) |x_i - xhat_i|^2 + U(x) + D(x),   xhat = x0 + h v0 + h^2 g,
+// with U the elastic energies and D the damping potential
+//   D(x) = sum_i alpha_i m_i / (2 h) |x_i - x0_i|^2 + sum_e beta_e / (2 h) (x - x0)_e^T K_e(x0) (x - x0)_e,
+// solved by Newton's method with per-element PSD-projected Hessians, a backtracking line search
+// and a sparse Cholesky factorisation (CHOLMOD) whose symbolic analysis is done once.
+// Pinned vertices are eliminated: they sit at their targets.
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <vector>
+
+#include "engine/sim.hpp"
+
+namespace taut {
+
+struct NewtonReport {
+  int iterations = 0;
+  bool converged = false;
+  bool capped = false;     // stopped at max_iterations with G decreasing: the step is usable
+  double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
+  double objective = 0.0;  // J: G at the result
+  int line_search_cuts = 0;
+  std::string failure;     // set when Newton failed: no descent, factorisation or non-finite values
+};
+
+class BackwardEuler {
+ public:
+  explicit BackwardEuler(const Model& model);
+  // x0, v0: state at the start of the step; target: positions of pinned vertices at its end.
+  // x: candidate end-of-step positions.
+  NewtonReport solve(const Model& model, const Points& x0, const Points& v0, const Points& target, Points& x);
+
+  int free_dofs() const { return ndof_; }
+
+ private:
+  double objective(const Model& model, const Points& x, bool derivatives);
+  void assemble(const Model& model);
+
+  std::vector<int> dof_;        // per vertex: first reduced unknown, or -1 when pinned
+  int ndof_ = 0;
+  Eigen::VectorXd alpha_;       // per vertex mass damping, 1/s
+  Points x0_, xhat_;
+  double h_ = 0;
+  // per-element local derivatives of U + D at the current iterate
+  std::vector<Vec9> tri_g_;
+  std::vector<Mat9> tri_H_, tri_K0_;
+  std::vector<Vec12> tet_g_;
+  std::vector<Mat12> tet_H_, tet_K0_;
+  std::vector<Mat12> hinge_H_;  // constant
+  Eigen::VectorXd grad_;        // reduced gradient
+  std::vector<Eigen::Triplet<double>> triplets_;
+  std::vector<int> slot_;  // per emitted entry: its index in H_'s value array
+  Eigen::SparseMatrix<double> H_;
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>> llt_;
+  bool analysed_ = false;
+};
+
+}  // namespace taut

@@ -1,0 +1,40 @@
+#pragma once
+// Strain of every element: singular values of its deformation gradient, violation of its
+// material's limits and whether it is flipped (DESIGN.md section 2).
+#include <optional>
+#include <vector>
+
+#include "engine/sim.hpp"
+
+namespace taut {
+
+struct ElementStrain {
+  double sigma_min, sigma_max;
+  bool flipped;
+};
+
+struct StrainStats {
+  double max_sigma = 0, min_sigma = 0;
+  std::optional<double> max_violation;  // absent when no material declares strain limits
+  int flipped = 0;
+};
+
+// Singular values of F (3x2 or 3x3), sorted ascending.
+Vec2 singular_values(const Mat32& F);
+Vec3 singular_values(const Mat3& F);
+
+// A triangle is flipped when its normal points against `reference` (its normal at the step start);
+// a tetrahedron when det F <= 0.
+// tri_reference: one row per triangle (see triangle_normals); may be empty, then no triangle is flipped.
+void measure_strain(const Model& model, const Points& x, const Points& tri_reference,
+                    std::vector<ElementStrain>& tris, std::vector<ElementStrain>& tets, StrainStats& stats);
+
+// Unit normals (x1 - x0) x (x2 - x0) of every triangle element.
+Points triangle_normals(const Model& model, const Points& x);
+
+// The scalar a heatmap shows: the singular value farthest from 1.
+inline double dominant_strain(const ElementStrain& s) {
+  return (s.sigma_max - 1.0 >= 1.0 - s.sigma_min) ? s.sigma_max : s.sigma_min;
+}
+
+}  // namespace taut

@@ -1,0 +1,157 @@
+#include "engine/sim.hpp"
+
+#include <cmath>
+#include <map>
+
+namespace taut {
+
+int mesh_vertex_count(const MeshDef& m) {
+  return m.source == MeshSource::Grid ? grid_vertex_count(m.grid) : box_vertex_count(m.box);
+}
+
+namespace {
+
+void check(bool ok, const std::string& what) {
+  if (!ok) throw DefinitionError(what);
+}
+
+void check_material(const MaterialDef& m) {
+  const std::string at = "material '" + m.name + "': ";
+  if (m.kind == MaterialKind::Cloth) {
+    check(m.cloth.density > 0, at + "density must be > 0");
+    check(m.cloth.stretch >= 0 && m.cloth.shear >= 0 && m.cloth.bend >= 0, at + "stiffnesses must be >= 0");
+  } else {
+    check(m.solid.density > 0, at + "density must be > 0");
+    check(m.solid.young > 0, at + "young must be > 0");
+    check(m.solid.poisson >= 0 && m.solid.poisson < 0.5, at + "poisson must be in [0, 0.5)");
+  }
+  check(m.damping.mass >= 0 && m.damping.stiffness >= 0, at + "damping must be >= 0");
+  if (m.strain_limits) {
+    const auto [lo, hi] = *m.strain_limits;
+    check(lo > 0 && lo <= 1 && hi >= 1, at + "strain_limits must satisfy 0 < s_min <= 1 <= s_max");
+  }
+}
+
+void add_hinges(Model& model, const Tris& f, double bend) {
+  // interior edges: the two triangles on each side and their opposite vertices
+  std::map<std::pair<int, int>, std::pair<int, int>> edges;  // (min, max) -> (first opposite, second)
+  for (int t = 0; t < f.rows(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = f(t, k), b = f(t, (k + 1) % 3), c = f(t, (k + 2) % 3);
+      auto [it, fresh] = edges.try_emplace({std::min(a, b), std::max(a, b)}, c, -1);
+      if (!fresh) it->second.second = c;
+    }
+  for (const auto& [e, opp] : edges) {
+    if (opp.second < 0) continue;
+    Hinge h;
+    const auto& X = model.X;
+    if (!make_hinge(X.row(e.first), X.row(e.second), X.row(opp.first), X.row(opp.second), bend, h)) continue;
+    h.v = {e.first, e.second, opp.first, opp.second};
+    model.hinges.push_back(h);
+  }
+}
+
+}  // namespace
+
+Model build_model(const SimDef& def) {
+  check(def.dt > 0 && std::isfinite(def.dt), "dt must be > 0");
+  check(def.steps >= 0, "steps must be >= 0");
+  check(def.gravity.allFinite(), "gravity must be finite");
+  check(def.newton.max_iterations >= 1 && def.newton.tolerance > 0, "newton settings must be positive");
+  check(!def.meshes.empty(), "a scene needs at least one mesh");
+
+  Model model;
+  model.dt = def.dt;
+  model.steps = def.steps;
+  model.gravity = def.gravity;
+  model.newton = def.newton;
+  model.materials = def.materials;
+  for (const auto& m : def.materials) {
+    check_material(m);
+    model.membrane.push_back({m.cloth.stretch, m.cloth.shear});
+    model.elastic.push_back(neo_hookean_from_young(m.solid.young, m.solid.poisson));
+    if (m.damping.stiffness > 0) model.stiffness_damping = true;
+  }
+
+  int total = 0;
+  for (const auto& m : def.meshes) total += mesh_vertex_count(m);
+  model.X.resize(total, 3);
+  model.mass = Eigen::VectorXd::Zero(total);
+
+  int offset = 0;
+  for (size_t mi = 0; mi < def.meshes.size(); ++mi) {
+    const MeshDef& md = def.meshes[mi];
+    const std::string at = "mesh '" + md.name + "': ";
+    check(md.material >= 0 && md.material < int(def.materials.size()), at + "unknown material");
+    const MaterialDef& mat = def.materials[md.material];
+    MeshInfo info;
+    info.name = md.name;
+    info.kind = mat.kind;
+    info.material = md.material;
+    info.first_vertex = offset;
+    if (md.source == MeshSource::Grid) {
+      check(mat.kind == MaterialKind::Cloth, at + "a grid needs a cloth material");
+      TriMesh tm = make_grid(md.grid);
+      info.num_vertices = int(tm.x.rows());
+      model.X.middleRows(offset, tm.x.rows()) = tm.x;
+      tm.f.array() += offset;
+      for (int t = 0; t < tm.f.rows(); ++t) {
+        TriElement e;
+        e.v = {tm.f(t, 0), tm.f(t, 1), tm.f(t, 2)};
+        e.rest = triangle_rest(model.X.row(e.v[0]), model.X.row(e.v[1]), model.X.row(e.v[2]));
+        check(e.rest.area > 0 && e.rest.Dm_inv.allFinite(), at + "degenerate triangle");
+        e.material = md.material;
+        e.mesh = int(mi);
+        for (int v : e.v) model.mass[v] += mat.cloth.density * e.rest.area / 3.0;
+        info.face_element.push_back(int(model.tris.size()));
+        model.tris.push_back(e);
+      }
+      if (mat.cloth.bend > 0) add_hinges(model, tm.f, mat.cloth.bend);
+      info.surface = tm.f;
+    } else {
+      check(mat.kind == MaterialKind::Solid, at + "a box needs a solid material");
+      TetMesh tm = make_box(md.box);
+      info.num_vertices = int(tm.x.rows());
+      model.X.middleRows(offset, tm.x.rows()) = tm.x;
+      tm.t.array() += offset;
+      const int first_tet = int(model.tets.size());
+      for (int t = 0; t < tm.t.rows(); ++t) {
+        TetElement e;
+        e.v = {tm.t(t, 0), tm.t(t, 1), tm.t(t, 2), tm.t(t, 3)};
+        e.rest = tet_rest(model.X.row(e.v[0]), model.X.row(e.v[1]), model.X.row(e.v[2]), model.X.row(e.v[3]));
+        check(e.rest.volume > 0 && e.rest.Dm_inv.allFinite(), at + "degenerate or inverted tetrahedron");
+        e.material = md.material;
+        e.mesh = int(mi);
+        for (int v : e.v) model.mass[v] += mat.solid.density * e.rest.volume / 4.0;
+        model.tets.push_back(e);
+      }
+      info.surface = boundary_faces(tm.t, &info.face_element);
+      for (int& e : info.face_element) e += first_tet;
+    }
+    offset += info.num_vertices;
+    model.meshes.push_back(std::move(info));
+  }
+
+  model.pinned.assign(total, 0);
+  for (const auto& p : def.pins) {
+    const std::string at = "pin '" + p.name + "': ";
+    check(p.mesh >= 0 && p.mesh < int(model.meshes.size()), at + "unknown mesh");
+    const MeshInfo& mesh = model.meshes[p.mesh];
+    PinGroup g;
+    g.name = p.name;
+    for (int v : p.vertices) {
+      check(v >= 0 && v < mesh.num_vertices, at + "vertex " + std::to_string(v) + " is outside mesh '" + mesh.name +
+                                                 "' (0.." + std::to_string(mesh.num_vertices - 1) + ")");
+      const int gv = mesh.first_vertex + v;
+      check(!model.pinned[gv], at + "vertex " + std::to_string(v) + " is pinned twice");
+      model.pinned[gv] = 1;
+      g.vertices.push_back(gv);
+    }
+    g.rest.resize(g.vertices.size(), 3);
+    for (size_t i = 0; i < g.vertices.size(); ++i) g.rest.row(i) = model.X.row(g.vertices[i]);
+    model.pins.push_back(std::move(g));
+  }
+  return model;
+}
+
+}  // namespace taut

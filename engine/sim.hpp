@@ -1,0 +1,139 @@
+#pragma once
+// Plain definitions of a simulation (what a scene describes), with defaults and units, and the
+// constant Model built from them once. The engine validates a definition when it builds the model;
+// the scene loader validates it earlier, with file and line.
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "engine/dynamics/energies.hpp"
+#include "engine/mesh/generators.hpp"
+#include "engine/types.hpp"
+
+namespace taut {
+
+enum class MaterialKind { Cloth, Solid };
+
+struct ClothParams {
+  double density = 0.1;   // kg/m^2 (cotton is about 0.1 to 0.3)
+  double stretch = 500.0; // N/m, Green-strain modulus along the two material axes
+  double shear = 50.0;    // N/m
+  double bend = 1e-5;     // N m
+};
+
+struct SolidParams {
+  double density = 1000.0;  // kg/m^3
+  double young = 2e5;       // Pa
+  double poisson = 0.4;     // dimensionless, in [0, 0.5)
+};
+
+struct DampingParams {
+  double mass = 0.0;       // 1/s: force -mass * m * v
+  double stiffness = 0.0;  // s: force -stiffness * K(x0) * v (K the elastic Hessian at step start)
+};
+
+struct MaterialDef {
+  std::string name;
+  MaterialKind kind = MaterialKind::Cloth;
+  ClothParams cloth;
+  SolidParams solid;
+  DampingParams damping;
+  // Strain limits [s_min, s_max] on the singular values of F: measured in every step's report;
+  // enforced once strain limiting is in the step.
+  std::optional<std::array<double, 2>> strain_limits;
+};
+
+enum class MeshSource { Grid, Box };
+
+struct MeshDef {
+  std::string name;
+  MeshSource source = MeshSource::Grid;
+  GridDef grid;
+  BoxDef box;
+  int material = 0;  // index into SimDef::materials
+};
+
+struct PinDef {
+  std::string name;
+  int mesh = 0;
+  std::vector<int> vertices;  // indices local to the mesh
+};
+
+struct NewtonSettings {
+  int max_iterations = 50;
+  // m/s: converged when the largest Newton update / dt is below this (IPC, Li et al. 2020, uses
+  // 1e-2 scene lengths per second; this default is ten times stricter for a scene of about 1 m)
+  double tolerance = 1e-3;
+};
+
+struct SimDef {
+  double dt = 1.0 / 100.0;  // s
+  int steps = 200;
+  Vec3 gravity{0.0, -9.81, 0.0};  // m/s^2
+  NewtonSettings newton;
+  std::vector<MaterialDef> materials;
+  std::vector<MeshDef> meshes;
+  std::vector<PinDef> pins;
+};
+
+int mesh_vertex_count(const MeshDef& m);
+
+struct MeshInfo {
+  std::string name;
+  MaterialKind kind;
+  int material;
+  int first_vertex, num_vertices;
+  Tris surface;                  // global vertex indices: the cloth, or a solid's boundary
+  std::vector<int> face_element; // per surface face: index into Model::tris or Model::tets
+};
+
+struct TriElement {
+  std::array<int, 3> v;
+  TriRest rest;
+  int material;
+  int mesh;
+};
+
+struct TetElement {
+  std::array<int, 4> v;
+  TetRest rest;
+  int material;
+  int mesh;
+};
+
+struct PinGroup {
+  std::string name;
+  std::vector<int> vertices;  // global
+  Points rest;                // positions at t = 0, one row per pinned vertex
+};
+
+struct Model {
+  double dt;
+  int steps;
+  Vec3 gravity;
+  NewtonSettings newton;
+  std::vector<MaterialDef> materials;
+  std::vector<MembraneParams> membrane;  // per material (cloth)
+  std::vector<NeoHookeanParams> elastic; // per material (solid)
+  Points X;                              // initial positions
+  Eigen::VectorXd mass;                  // kg per vertex, lumped
+  std::vector<MeshInfo> meshes;
+  std::vector<TriElement> tris;
+  std::vector<TetElement> tets;
+  std::vector<Hinge> hinges;
+  std::vector<PinGroup> pins;
+  std::vector<char> pinned;  // per vertex
+  bool stiffness_damping = false;
+
+  int num_vertices() const { return int(X.rows()); }
+};
+
+struct DefinitionError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+// Builds the model; throws DefinitionError naming the offending definition.
+Model build_model(const SimDef& def);
+
+}  // namespace taut

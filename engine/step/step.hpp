@@ -1,0 +1,83 @@
+#pragma once
+// One time step as a fixed list of named stages, each timed (DESIGN.md section 1).
+// The list is built once from the model: a stage the scene does not use is not in it.
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "engine/dynamics/backward_euler.hpp"
+#include "engine/measure/strain.hpp"
+#include "engine/sim.hpp"
+
+namespace taut {
+
+struct State {
+  Points x, v;     // positions (m) and velocities (m/s)
+  Points target;   // end-of-step positions of pinned vertices (other rows unused)
+  double t = 0;    // s
+  int step = 0;    // steps taken
+};
+
+State initial_state(const Model& model);
+
+// Scripted motion of a pin group: its rest positions rotated by `angle` (rad) about `axis`
+// through `center`, then translated.
+struct PinTransform {
+  Vec3 translate = Vec3::Zero();
+  Vec3 axis = Vec3::UnitZ();
+  double angle = 0.0;
+  Vec3 center = Vec3::Zero();
+};
+void set_pin_transform(const Model& model, State& state, int group, const PinTransform& tf);
+
+struct StageTime {
+  std::string name;
+  double seconds;
+};
+
+struct StepReport {
+  int step = 0;   // index of this step, from 0
+  double t = 0;   // s, at the end of the step
+  std::vector<StageTime> wall;
+  double total = 0;  // s
+  NewtonReport newton;
+  StrainStats strain;
+};
+
+// A failure during a run (not bad input): names the step and the stage.
+struct StepError : std::runtime_error {
+  StepError(int step, std::string stage, const std::string& what)
+      : std::runtime_error("step " + std::to_string(step) + ", stage " + stage + ": " + what),
+        step(step), stage(std::move(stage)) {}
+  int step;
+  std::string stage;
+};
+
+class Stepper {
+ public:
+  explicit Stepper(const Model& model);
+  Stepper(const Stepper&) = delete;
+  Stepper& operator=(const Stepper&) = delete;
+
+  std::vector<std::string> stage_names() const;
+  // Advances `state` by one step; throws StepError.
+  StepReport step(const Model& model, State& state);
+  // Strain of the current state (measured at the last step, or at construction for step 0).
+  void measure(const Model& model, const State& state, StrainStats& stats);
+  const std::vector<ElementStrain>& tri_strain() const { return tri_strain_; }
+  const std::vector<ElementStrain>& tet_strain() const { return tet_strain_; }
+
+ private:
+  struct Stage {
+    std::string name;
+    std::function<void(const Model&, State&, StepReport&)> run;
+  };
+  std::vector<Stage> stages_;
+  BackwardEuler integrator_;
+  Points x0_, candidate_, ref_normals_;
+  std::vector<ElementStrain> tri_strain_, tet_strain_;
+};
+
+}  // namespace taut

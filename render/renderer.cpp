@@ -1,0 +1,451 @@
+#include "render/renderer.hpp"
+
+#define GL_GLEXT_PROTOTYPES
+#include <GL/glcorearb.h>
+#include <imgui.h>
+#include <imgui_impl_opengl3.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+namespace taut {
+
+namespace {
+
+using Vec3f = Eigen::Vector3f;
+using Mat4f = Eigen::Matrix4f;
+
+const char* kMeshVS = R"(#version 330 core
+layout(location = 0) in vec3 pos;
+layout(location = 1) in vec3 normal;
+layout(location = 2) in vec3 colour;
+uniform mat4 view_proj;
+out vec3 v_normal;
+out vec3 v_colour;
+out vec3 v_pos;
+void main() {
+  v_normal = normal;
+  v_colour = colour;
+  v_pos = pos;
+  gl_Position = view_proj * vec4(pos, 1.0);
+})";
+
+const char* kMeshFS = R"(#version 330 core
+in vec3 v_normal;
+in vec3 v_colour;
+in vec3 v_pos;
+uniform vec3 eye;
+uniform vec3 light_dir;
+uniform int flat_colour;
+out vec4 frag;
+void main() {
+  if (flat_colour == 1) { frag = vec4(v_colour, 1.0); return; }
+  vec3 n = normalize(v_normal);
+  vec3 to_eye = normalize(eye - v_pos);
+  if (dot(n, to_eye) < 0.0) n = -n;  // two-sided: light the side we see
+  float key = max(dot(n, light_dir), 0.0);
+  float fill = max(dot(n, normalize(vec3(-light_dir.x, 0.3, -light_dir.z))), 0.0);
+  vec3 h = normalize(light_dir + to_eye);
+  float spec = pow(max(dot(n, h), 0.0), 40.0) * 0.12;
+  vec3 c = v_colour * (0.28 + 0.62 * key + 0.18 * fill) + vec3(spec);
+  frag = vec4(pow(c, vec3(1.0 / 1.0)), 1.0);
+})";
+
+const char* kGroundVS = R"(#version 330 core
+layout(location = 0) in vec3 pos;
+uniform mat4 view_proj;
+out vec3 v_pos;
+void main() { v_pos = pos; gl_Position = view_proj * vec4(pos, 1.0); })";
+
+const char* kGroundFS = R"(#version 330 core
+in vec3 v_pos;
+uniform vec3 eye;
+uniform float spacing;
+uniform float extent;
+out vec4 frag;
+void main() {
+  vec2 g = v_pos.xz / spacing;
+  vec2 w = fwidth(g);
+  vec2 d = abs(fract(g - 0.5) - 0.5) / max(w, vec2(1e-4));
+  float line = 1.0 - min(min(d.x, d.y), 1.0);
+  float fade = clamp(1.0 - length(v_pos.xz - eye.xz) / (extent * 1.2), 0.0, 1.0);
+  vec3 base = vec3(0.80, 0.81, 0.83);
+  vec3 c = mix(base, vec3(0.55, 0.56, 0.60), line * fade);
+  frag = vec4(c, 1.0);
+})";
+
+GLuint compile(GLenum type, const char* src) {
+  GLuint s = glCreateShader(type);
+  glShaderSource(s, 1, &src, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    throw RenderError(std::string("shader compilation failed: ") + log);
+  }
+  return s;
+}
+
+GLuint program(const char* vs, const char* fs) {
+  GLuint p = glCreateProgram();
+  GLuint a = compile(GL_VERTEX_SHADER, vs), b = compile(GL_FRAGMENT_SHADER, fs);
+  glAttachShader(p, a);
+  glAttachShader(p, b);
+  glLinkProgram(p);
+  glDeleteShader(a);
+  glDeleteShader(b);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetProgramInfoLog(p, sizeof log, nullptr, log);
+    throw RenderError(std::string("shader link failed: ") + log);
+  }
+  return p;
+}
+
+Mat4f look_at(const Vec3f& eye, const Vec3f& target, const Vec3f& up) {
+  const Vec3f f = (target - eye).normalized();
+  Vec3f s = f.cross(up);
+  if (s.norm() < 1e-6f) s = f.cross(Vec3f(0, 0, 1));
+  s.normalize();
+  const Vec3f u = s.cross(f);
+  Mat4f m = Mat4f::Identity();
+  m.row(0) << s.transpose(), -s.dot(eye);
+  m.row(1) << u.transpose(), -u.dot(eye);
+  m.row(2) << -f.transpose(), f.dot(eye);
+  return m;
+}
+
+Mat4f perspective(float fov_deg, float aspect, float znear, float zfar) {
+  const float t = 1.0f / std::tan(fov_deg * float(M_PI) / 360.0f);
+  Mat4f m = Mat4f::Zero();
+  m(0, 0) = t / aspect;
+  m(1, 1) = t;
+  m(2, 2) = (zfar + znear) / (znear - zfar);
+  m(2, 3) = 2 * zfar * znear / (znear - zfar);
+  m(3, 2) = -1;
+  return m;
+}
+
+Vec3f to_vec(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
+
+}  // namespace
+
+std::array<float, 3> heatmap_colour(float s, float lo, float hi) {
+  // diverging: blue (compressed) - white (rest) - red (stretched), saturated at the range ends
+  const std::array<float, 3> white{0.97f, 0.97f, 0.97f}, blue{0.13f, 0.32f, 0.85f}, red{0.86f, 0.12f, 0.10f};
+  float t;
+  const std::array<float, 3>* end;
+  if (!std::isfinite(s)) return {0.f, 0.f, 0.f};
+  if (s >= 1.0f) {
+    t = hi > 1.0f ? (s - 1.0f) / (hi - 1.0f) : 1.0f;
+    end = &red;
+  } else {
+    t = lo < 1.0f ? (1.0f - s) / (1.0f - lo) : 1.0f;
+    end = &blue;
+  }
+  t = std::clamp(t, 0.0f, 1.0f);
+  std::array<float, 3> c;
+  for (int i = 0; i < 3; ++i) c[i] = white[i] + t * ((*end)[i] - white[i]);
+  return c;
+}
+
+struct Renderer::Impl {
+  GLuint mesh_prog = 0, ground_prog = 0;
+  GLuint vao = 0, vbo = 0, ground_vao = 0, ground_vbo = 0;
+  GLuint msaa_fbo = 0, msaa_colour = 0, msaa_depth = 0, fbo = 0, colour = 0;
+  int w = 0, h = 0;
+  ImGuiContext* imgui = nullptr;
+  std::vector<float> buffer;
+
+  void resize(int width, int height) {
+    if (width == w && height == h) return;
+    if (fbo) {
+      glDeleteFramebuffers(1, &fbo);
+      glDeleteFramebuffers(1, &msaa_fbo);
+      glDeleteRenderbuffers(1, &colour);
+      glDeleteRenderbuffers(1, &msaa_colour);
+      glDeleteRenderbuffers(1, &msaa_depth);
+    }
+    w = width;
+    h = height;
+    const int samples = 4;
+    glGenRenderbuffers(1, &msaa_colour);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_colour);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, w, h);
+    glGenRenderbuffers(1, &msaa_depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_depth);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, w, h);
+    glGenFramebuffers(1, &msaa_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, msaa_colour);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, msaa_depth);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw RenderError("multisampled framebuffer incomplete");
+    glGenRenderbuffers(1, &colour);
+    glBindRenderbuffer(GL_RENDERBUFFER, colour);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) throw RenderError("framebuffer incomplete");
+  }
+};
+
+Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.mesh_prog = program(kMeshVS, kMeshFS);
+  r.ground_prog = program(kGroundVS, kGroundFS);
+  glGenVertexArrays(1, &r.vao);
+  glGenBuffers(1, &r.vbo);
+  glBindVertexArray(r.vao);
+  glBindBuffer(GL_ARRAY_BUFFER, r.vbo);
+  for (int a = 0; a < 3; ++a) {
+    glEnableVertexAttribArray(a);
+    glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, 9 * sizeof(float), reinterpret_cast<void*>(a * 3 * sizeof(float)));
+  }
+  glGenVertexArrays(1, &r.ground_vao);
+  glGenBuffers(1, &r.ground_vbo);
+  glBindVertexArray(r.ground_vao);
+  glBindBuffer(GL_ARRAY_BUFFER, r.ground_vbo);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+  glBindVertexArray(0);
+
+  IMGUI_CHECKVERSION();
+  r.imgui = ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.IniFilename = nullptr;
+  io.LogFilename = nullptr;
+  // a scalable font when the system has one (fonts-dejavu-core), else ImGui's built-in bitmap font
+  const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  if (std::filesystem::exists(font)) {
+    io.Fonts->AddFontFromFileTTF(font, 15.0f);
+  } else {
+    io.Fonts->AddFontDefault();
+  }
+  ImGui::StyleColorsDark();
+  ImGui::GetStyle().WindowRounding = 4.0f;
+  if (!ImGui_ImplOpenGL3_Init("#version 330 core")) throw RenderError("ImGui OpenGL 3 backend failed to start");
+}
+
+Renderer::~Renderer() {
+  Impl& r = *impl_;
+  ImGui::SetCurrentContext(r.imgui);
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui::DestroyContext(r.imgui);
+  glDeleteProgram(r.mesh_prog);
+  glDeleteProgram(r.ground_prog);
+  glDeleteBuffers(1, &r.vbo);
+  glDeleteBuffers(1, &r.ground_vbo);
+  glDeleteVertexArrays(1, &r.vao);
+  glDeleteVertexArrays(1, &r.ground_vao);
+  if (r.fbo) {
+    glDeleteFramebuffers(1, &r.fbo);
+    glDeleteFramebuffers(1, &r.msaa_fbo);
+    glDeleteRenderbuffers(1, &r.colour);
+    glDeleteRenderbuffers(1, &r.msaa_colour);
+    glDeleteRenderbuffers(1, &r.msaa_depth);
+  }
+}
+
+namespace {
+
+void draw_overlay(const Overlay& o, const FrameSpec& spec) {
+  ImGui::SetNextWindowPos(ImVec2(12, 12));
+  ImGui::SetNextWindowBgAlpha(0.72f);
+  ImGui::Begin("##stats", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoInputs |
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing | ImGuiWindowFlags_NoNav);
+  ImGui::TextUnformatted(o.title.c_str());
+  ImGui::Separator();
+  float label_w = 0;
+  for (const auto& [k, v] : o.rows) label_w = std::max(label_w, ImGui::CalcTextSize(k.c_str()).x);
+  for (const auto& [k, v] : o.rows) {
+    ImGui::TextUnformatted(k.c_str());
+    ImGui::SameLine(label_w + 24);
+    ImGui::TextUnformatted(v.c_str());
+  }
+  ImGui::End();
+
+  if (!o.colour_bar) return;
+  ImDrawList* dl = ImGui::GetForegroundDrawList();
+  const float x0 = float(spec.width) - 64, x1 = x0 + 18;
+  const float y0 = 48, y1 = float(spec.height) - 48;
+  const float lo = spec.strain_lo, hi = spec.strain_hi;
+  dl->AddRectFilled(ImVec2(x0 - 56, y0 - 34), ImVec2(x1 + 12, y1 + 16), IM_COL32(20, 22, 26, 170), 4.0f);
+  auto col = [&](float s) {
+    const auto c = heatmap_colour(s, lo, hi);
+    return IM_COL32(int(c[0] * 255), int(c[1] * 255), int(c[2] * 255), 255);
+  };
+  // top is hi, bottom is lo; 1.0 sits where the two halves meet
+  const int segments = 32;
+  for (int i = 0; i < segments; ++i) {
+    const float a = float(i) / segments, b = float(i + 1) / segments;
+    const float sa = hi + (lo - hi) * a, sb = hi + (lo - hi) * b;
+    dl->AddRectFilledMultiColor(ImVec2(x0, y0 + (y1 - y0) * a), ImVec2(x1, y0 + (y1 - y0) * b), col(sa), col(sa),
+                                col(sb), col(sb));
+  }
+  dl->AddRect(ImVec2(x0, y0), ImVec2(x1, y1), IM_COL32(230, 230, 230, 255));
+  dl->AddText(ImVec2(x0 - 46, y0 - 28), IM_COL32(240, 240, 240, 255), "strain");
+  const float ticks[] = {hi, 0.5f * (hi + 1), 1.0f, 0.5f * (lo + 1), lo};
+  for (float s : ticks) {
+    // position is linear in s over [lo, hi]
+    const float y = y0 + (y1 - y0) * (hi - s) / (hi - lo);
+    char label[32];
+    std::snprintf(label, sizeof label, "%.3g", s);
+    const ImVec2 size = ImGui::CalcTextSize(label);
+    dl->AddLine(ImVec2(x0 - 5, y), ImVec2(x0, y), IM_COL32(230, 230, 230, 255));
+    dl->AddText(ImVec2(x0 - 8 - size.x, y - size.y / 2), IM_COL32(240, 240, 240, 255), label);
+  }
+}
+
+}  // namespace
+
+Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spec, const Overlay* overlay) {
+  Impl& r = *impl_;
+  r.resize(spec.width, spec.height);
+  glBindFramebuffer(GL_FRAMEBUFFER, r.msaa_fbo);
+  glViewport(0, 0, spec.width, spec.height);
+  glClearColor(0.93f, 0.94f, 0.96f, 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LEQUAL);
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_BLEND);
+  glEnable(GL_MULTISAMPLE);
+
+  const Vec3f eye = to_vec(spec.camera.eye), target = to_vec(spec.camera.target);
+  const float dist = (eye - target).norm();
+  const Mat4f view = look_at(eye, target, to_vec(spec.camera.up));
+  const Mat4f proj = perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(1e-3f, dist * 0.01f),
+                                 dist * 10.0f + spec.ground_extent * 4);
+  const Mat4f vp = proj * view;
+  // key light from above, over the camera's right shoulder
+  const Vec3f fwd = (target - eye).normalized();
+  Vec3f right = fwd.cross(to_vec(spec.camera.up)).normalized();
+  const Vec3f light = (-fwd + 0.6f * right + 1.2f * Vec3f::UnitY()).normalized();
+
+  // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle
+  auto& buf = r.buffer;
+  buf.clear();
+  std::vector<float> flipped_lines;
+  for (const DrawMesh& m : meshes) {
+    const size_t nv = m.xyz.size() / 3, nt = m.tris.size() / 3;
+    std::vector<Vec3f> vn(nv, Vec3f::Zero());
+    auto P = [&](int i) { return Vec3f(m.xyz[3 * i], m.xyz[3 * i + 1], m.xyz[3 * i + 2]); };
+    for (size_t t = 0; t < nt; ++t) {
+      const int a = m.tris[3 * t], b = m.tris[3 * t + 1], c = m.tris[3 * t + 2];
+      const Vec3f n = (P(b) - P(a)).cross(P(c) - P(a));  // area-weighted
+      vn[a] += n;
+      vn[b] += n;
+      vn[c] += n;
+    }
+    for (auto& n : vn) n = n.norm() > 0 ? n.normalized() : Vec3f::UnitY();
+    for (size_t t = 0; t < nt; ++t) {
+      const bool flipped = !m.flipped.empty() && m.flipped[t];
+      const auto col = flipped ? kFlippedColour : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
+      const Vec3f fn = (P(m.tris[3 * t + 1]) - P(m.tris[3 * t])).cross(P(m.tris[3 * t + 2]) - P(m.tris[3 * t])).normalized();
+      for (int k = 0; k < 3; ++k) {
+        const int v = m.tris[3 * t + k];
+        const Vec3f p = P(v);
+        // a flipped triangle's vertex normals disagree with its face; shade it by its face
+        const Vec3f n = flipped ? fn : vn[v];
+        buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
+        if (flipped) {
+          const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
+          flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f,
+                                                     q.x(), q.y(), q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
+        }
+      }
+    }
+  }
+  const GLsizei mesh_vertices = GLsizei(buf.size() / 9);
+  const size_t wire_start = buf.size() / 9;
+  buf.insert(buf.end(), flipped_lines.begin(), flipped_lines.end());
+
+  if (spec.ground) {
+    const float e = spec.ground_extent, y = spec.ground_height, cx = target.x(), cz = target.z();
+    const float quad[] = {cx - e, y, cz - e, cx + e, y, cz - e, cx + e, y, cz + e,
+                          cx - e, y, cz - e, cx + e, y, cz + e, cx - e, y, cz + e};
+    glUseProgram(r.ground_prog);
+    glUniformMatrix4fv(glGetUniformLocation(r.ground_prog, "view_proj"), 1, GL_FALSE, vp.data());
+    glUniform3fv(glGetUniformLocation(r.ground_prog, "eye"), 1, eye.data());
+    glUniform1f(glGetUniformLocation(r.ground_prog, "spacing"), std::pow(10.0f, std::floor(std::log10(e))) / 4);
+    glUniform1f(glGetUniformLocation(r.ground_prog, "extent"), e);
+    glBindVertexArray(r.ground_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, r.ground_vbo);
+    glBufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STREAM_DRAW);
+    glDrawArrays(GL_TRIANGLES, 0, 6);
+  }
+
+  if (!buf.empty()) {
+    glUseProgram(r.mesh_prog);
+    glUniformMatrix4fv(glGetUniformLocation(r.mesh_prog, "view_proj"), 1, GL_FALSE, vp.data());
+    glUniform3fv(glGetUniformLocation(r.mesh_prog, "eye"), 1, eye.data());
+    glUniform3fv(glGetUniformLocation(r.mesh_prog, "light_dir"), 1, light.data());
+    glUniform1i(glGetUniformLocation(r.mesh_prog, "flat_colour"), 0);
+    glBindVertexArray(r.vao);
+    glBindBuffer(GL_ARRAY_BUFFER, r.vbo);
+    glBufferData(GL_ARRAY_BUFFER, buf.size() * sizeof(float), buf.data(), GL_STREAM_DRAW);
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(1.0f, 1.0f);
+    glDrawArrays(GL_TRIANGLES, 0, mesh_vertices);
+    glDisable(GL_POLYGON_OFFSET_FILL);
+    glUniform1i(glGetUniformLocation(r.mesh_prog, "flat_colour"), 1);
+    if (spec.wireframe) {
+      glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
+      glVertexAttrib3f(2, 0.2f, 0.2f, 0.2f);
+      glDisableVertexAttribArray(2);
+      glDrawArrays(GL_TRIANGLES, 0, mesh_vertices);
+      glEnableVertexAttribArray(2);
+      glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+    }
+    if (buf.size() / 9 > wire_start) glDrawArrays(GL_LINES, GLint(wire_start), GLsizei(buf.size() / 9 - wire_start));
+    glBindVertexArray(0);
+  }
+
+  if (overlay) {
+    ImGui::SetCurrentContext(r.imgui);
+    ImGuiIO& io = ImGui::GetIO();
+    io.DisplaySize = ImVec2(float(spec.width), float(spec.height));
+    io.DeltaTime = 1.0f / 60.0f;
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui::NewFrame();
+    draw_overlay(*overlay, spec);
+    ImGui::Render();
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  }
+
+  // resolve the multisampled image and read it back, top row first
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, r.msaa_fbo);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r.fbo);
+  glBlitFramebuffer(0, 0, spec.width, spec.height, 0, 0, spec.width, spec.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  glBindFramebuffer(GL_FRAMEBUFFER, r.fbo);
+  Image img{spec.width, spec.height, std::vector<std::uint8_t>(size_t(spec.width) * spec.height * 4)};
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, spec.width, spec.height, GL_RGBA, GL_UNSIGNED_BYTE, img.rgba.data());
+  const size_t row = size_t(spec.width) * 4;
+  std::vector<std::uint8_t> tmp(row);
+  for (int y = 0; y < spec.height / 2; ++y) {
+    auto* a = img.rgba.data() + y * row;
+    auto* b = img.rgba.data() + (spec.height - 1 - y) * row;
+    std::copy(a, a + row, tmp.data());
+    std::copy(b, b + row, a);
+    std::copy(tmp.data(), tmp.data() + row, b);
+  }
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+    char msg[64];
+    std::snprintf(msg, sizeof msg, "OpenGL error 0x%04x while rendering", e);
+    throw RenderError(msg);
+  }
+  return img;
+}
+
+}  // namespace taut

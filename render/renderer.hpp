@@ -1,0 +1,63 @@
+#pragma once
+// Offscreen rendering of meshes with a per-triangle strain heatmap, and a Dear ImGui overlay.
+// Input is plain data (no engine types), so anything that has triangles can be drawn.
+#include <array>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "render/headless.hpp"
+#include "render/image.hpp"
+
+namespace taut {
+
+struct DrawMesh {
+  std::vector<float> xyz;          // 3 per vertex
+  std::vector<int> tris;           // 3 per triangle
+  std::vector<float> strain;       // per triangle: the value the heatmap shows (1 = rest)
+  std::vector<std::uint8_t> flipped;  // per triangle; may be empty
+};
+
+struct Camera {
+  std::array<float, 3> eye{0, 0, 3}, target{0, 0, 0}, up{0, 1, 0};
+  float fov = 40.0f;  // degrees, vertical
+};
+
+struct FrameSpec {
+  int width = 1280, height = 720;
+  Camera camera;
+  float strain_lo = 0.9f, strain_hi = 1.1f;  // heatmap: lo blue, 1 white, hi red
+  bool ground = true;
+  float ground_height = 0.0f;  // m
+  float ground_extent = 10.0f; // m, half the side of the ground square
+  bool wireframe = false;
+};
+
+struct Overlay {
+  std::string title;
+  std::vector<std::pair<std::string, std::string>> rows;  // label, value
+  bool colour_bar = true;
+};
+
+// The heatmap's colour for a strain value (sRGB, 0..1).
+std::array<float, 3> heatmap_colour(float strain, float lo, float hi);
+// Colour of flipped triangles.
+inline constexpr std::array<float, 3> kFlippedColour{0.1f, 0.9f, 0.25f};
+
+class Renderer {
+ public:
+  // Needs a current context (HeadlessContext); throws RenderError.
+  Renderer();
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  Image render(const std::vector<DrawMesh>& meshes, const FrameSpec& spec, const Overlay* overlay);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace taut

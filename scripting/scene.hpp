@@ -1,0 +1,75 @@
+#pragma once
+// A loaded scene: the simulation definition, how to render it, and its optional per-step script.
+// docs/scenes.md documents the format.
+#include <array>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "engine/sim.hpp"
+#include "engine/step/step.hpp"
+#include "scripting/sandbox.hpp"
+
+namespace taut {
+
+struct CameraDef {
+  std::optional<Vec3> eye, target;  // m; absent: framed automatically
+  Vec3 up{0.0, 1.0, 0.0};
+  double fov = 40.0;                // degrees, vertical
+};
+
+struct RenderDef {
+  bool enabled = true;
+  int every = 1;                // steps between frames (frame 0 is the initial state)
+  int width = 1280, height = 720;
+  bool overlay = true;
+  bool ground = true;
+  std::optional<double> ground_height;  // m; default: below the initial state by its extent
+  bool wireframe = false;
+  std::optional<std::array<double, 2>> strain_range;  // heatmap range; default: the strain limits
+  CameraDef camera;
+};
+
+struct Scene {
+  std::string name;
+  std::string path;
+  SimDef sim;
+  RenderDef render;
+};
+
+// Bad input in a scene; the message starts with file:line.
+struct SceneError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The script behind a scene, kept alive for its per-step callback.
+class SceneScript {
+ public:
+  SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref, std::vector<std::string> pin_names);
+  bool has_on_step() const { return on_step_ref_ >= 0; }
+  // Calls on_step(t, step) for the step that ends at time t; returns pin motions by group index.
+  // Throws SceneError.
+  std::vector<std::pair<int, PinTransform>> on_step(double t, int step);
+
+ private:
+  std::unique_ptr<LuaSandbox> lua_;
+  std::string file_;
+  int on_step_ref_;
+  std::vector<std::string> pin_names_;
+};
+
+struct LoadedScene {
+  Scene scene;
+  std::unique_ptr<SceneScript> script;
+};
+
+// Reads, runs and validates a scene script. Throws SceneError (bad scene) or std::runtime_error
+// (file cannot be read).
+LoadedScene load_scene(const std::string& path, const SandboxLimits& limits = {});
+// The same from a string, `path` naming it in messages.
+LoadedScene load_scene_source(const std::string& source, const std::string& path, const SandboxLimits& limits = {});
+
+}  // namespace taut

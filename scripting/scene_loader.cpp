@@ -1,0 +1,552 @@
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <lua.hpp>
+#include <set>
+#include <sstream>
+
+#include "scripting/scene.hpp"
+#include "scripting/source_map.hpp"
+
+namespace taut {
+
+namespace {
+
+// Reads values off the Lua stack, naming file:line and the key path in every error.
+class Reader {
+ public:
+  // `map` null: values come from a call into the script (no source lines); `context` names it
+  Reader(lua_State* L, std::string file, const SourceMap* map, std::string context = {})
+      : L(L), file_(std::move(file)), map_(map), context_(std::move(context)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& message) const {
+    const std::string where = map_ ? file_ + ":" + std::to_string(map_->line(path)) : file_ + ": " + context_;
+    lua_settop(L, 0);
+    throw SceneError(where + ": " + path + ": " + message);
+  }
+
+  std::string describe(int idx) const {
+    switch (lua_type(L, idx)) {
+      case LUA_TNIL: return "nothing";
+      case LUA_TNUMBER: {
+        std::ostringstream s;
+        s << lua_tonumber(L, idx);
+        return s.str();
+      }
+      case LUA_TSTRING: return "'" + std::string(lua_tostring(L, idx)) + "'";
+      case LUA_TBOOLEAN: return lua_toboolean(L, idx) ? "true" : "false";
+      default: return std::string("a ") + luaL_typename(L, idx);
+    }
+  }
+
+  [[noreturn]] void expected(const std::string& path, const std::string& what, int idx) const {
+    fail(path, "expected " + what + ", got " + describe(idx));
+  }
+
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  static std::string at(const std::string& path, int i) { return path + "[" + std::to_string(i) + "]"; }
+
+  // Every key of the record at `idx` must be one of `allowed`.
+  void keys(int idx, const std::string& path, std::initializer_list<const char*> allowed) const {
+    idx = lua_absindex(L, idx);
+    lua_pushnil(L);
+    while (lua_next(L, idx)) {
+      lua_pop(L, 1);
+      if (lua_type(L, -1) != LUA_TSTRING) {
+        lua_pop(L, 1);
+        fail(path, "unexpected list entry in a record (expected named keys)");
+      }
+      const std::string k = lua_tostring(L, -1);
+      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return k == a; })) {
+        std::string list;
+        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+        lua_pop(L, 1);
+        fail(join(path, k), "unknown key (expected one of: " + list + ")");
+      }
+    }
+  }
+
+  // Pushes t[key] (t at idx); returns false (and pushes nothing) when absent.
+  bool field(int idx, const char* key) const {
+    if (lua_getfield(L, idx, key) == LUA_TNIL) {
+      lua_pop(L, 1);
+      return false;
+    }
+    return true;
+  }
+
+  double number_value(int idx, const std::string& path, const std::string& what = "a number") const {
+    if (lua_type(L, idx) != LUA_TNUMBER) expected(path, what, idx);
+    const double v = lua_tonumber(L, idx);
+    if (!std::isfinite(v)) expected(path, "a finite number", idx);
+    return v;
+  }
+
+  // Optional number with a check; `what` describes the accepted range and unit.
+  template <typename Ok>
+  void number(int t, const char* key, const std::string& path, double& out, Ok ok, const std::string& what) const {
+    if (!field(t, key)) return;
+    const std::string p = join(path, key);
+    const double v = number_value(-1, p, what);
+    if (!ok(v)) expected(p, what, -1);
+    out = v;
+    lua_pop(L, 1);
+  }
+
+  template <typename Ok>
+  void integer(int t, const char* key, const std::string& path, int& out, Ok ok, const std::string& what) const {
+    if (!field(t, key)) return;
+    const std::string p = join(path, key);
+    if (!lua_isinteger(L, -1) && !(lua_type(L, -1) == LUA_TNUMBER && std::floor(lua_tonumber(L, -1)) == lua_tonumber(L, -1)))
+      expected(p, what, -1);
+    const double v = lua_tonumber(L, -1);
+    if (v < -1e9 || v > 1e9 || !ok(int(v))) expected(p, what, -1);
+    out = int(v);
+    lua_pop(L, 1);
+  }
+
+  void boolean(int t, const char* key, const std::string& path, bool& out) const {
+    if (!field(t, key)) return;
+    if (!lua_isboolean(L, -1)) expected(join(path, key), "true or false", -1);
+    out = lua_toboolean(L, -1);
+    lua_pop(L, 1);
+  }
+
+  bool string(int t, const char* key, const std::string& path, std::string& out) const {
+    if (!field(t, key)) return false;
+    if (lua_type(L, -1) != LUA_TSTRING) expected(join(path, key), "a string", -1);
+    out = lua_tostring(L, -1);
+    lua_pop(L, 1);
+    return true;
+  }
+
+  // A list of exactly N numbers at the stack top.
+  template <int N>
+  std::array<double, N> numbers(const std::string& path, const std::string& what) const {
+    if (!lua_istable(L, -1) || luaL_len(L, -1) != N) expected(path, what, -1);
+    std::array<double, N> a{};
+    for (int i = 0; i < N; ++i) {
+      lua_rawgeti(L, -1, i + 1);
+      a[i] = number_value(-1, at(path, i + 1), what);
+      lua_pop(L, 1);
+    }
+    return a;
+  }
+
+  bool vec3(int t, const char* key, const std::string& path, Vec3& out, const std::string& what = "a list of three numbers {x, y, z}") const {
+    if (!field(t, key)) return false;
+    const auto a = numbers<3>(join(path, key), what);
+    out = Vec3(a[0], a[1], a[2]);
+    lua_pop(L, 1);
+    return true;
+  }
+
+  lua_State* L;
+
+ private:
+  std::string file_;
+  const SourceMap* map_;
+  std::string context_;
+};
+
+std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw std::runtime_error(path + ": is a directory, expected a scene file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open scene file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
+  lua_State* L = r.L;
+  if (!lua_istable(L, -1)) r.expected(path, "a material table", -1);
+  r.keys(-1, path, {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits"});
+  std::string kind;
+  if (!r.string(-1, "kind", path, kind)) r.fail(path, "missing key 'kind' (expected \"cloth\" or \"solid\")");
+  if (kind == "cloth") m.kind = MaterialKind::Cloth;
+  else if (kind == "solid") m.kind = MaterialKind::Solid;
+  else {
+    lua_getfield(L, -1, "kind");
+    r.expected(Reader::join(path, "kind"), "\"cloth\" or \"solid\"", -1);
+  }
+  auto positive = [](double v) { return v > 0; };
+  auto nonneg = [](double v) { return v >= 0; };
+  if (m.kind == MaterialKind::Cloth) {
+    for (const char* k : {"young", "poisson"})
+      if (r.field(-1, k)) r.fail(Reader::join(path, k), "not a cloth parameter (cloth takes stretch, shear, bend)");
+    r.number(-1, "density", path, m.cloth.density, positive, "a number > 0 (kg/m^2)");
+    r.number(-1, "stretch", path, m.cloth.stretch, nonneg, "a number >= 0 (N/m)");
+    r.number(-1, "shear", path, m.cloth.shear, nonneg, "a number >= 0 (N/m)");
+    r.number(-1, "bend", path, m.cloth.bend, nonneg, "a number >= 0 (N m)");
+  } else {
+    for (const char* k : {"stretch", "shear", "bend"})
+      if (r.field(-1, k)) r.fail(Reader::join(path, k), "not a solid parameter (solids take young, poisson)");
+    r.number(-1, "density", path, m.solid.density, positive, "a number > 0 (kg/m^3)");
+    r.number(-1, "young", path, m.solid.young, positive, "a number > 0 (Pa)");
+    r.number(-1, "poisson", path, m.solid.poisson, [](double v) { return v >= 0 && v < 0.5; },
+             "a number in [0, 0.5)");
+  }
+  if (r.field(-1, "damping")) {
+    const std::string p = Reader::join(path, "damping");
+    if (!lua_istable(L, -1)) r.expected(p, "a table {mass = 1/s, stiffness = s}", -1);
+    r.keys(-1, p, {"mass", "stiffness"});
+    r.number(-1, "mass", p, m.damping.mass, nonneg, "a number >= 0 (1/s)");
+    r.number(-1, "stiffness", p, m.damping.stiffness, nonneg, "a number >= 0 (s)");
+    lua_pop(L, 1);
+  }
+  if (r.field(-1, "strain_limits")) {
+    const std::string p = Reader::join(path, "strain_limits");
+    const std::string what = "{s_min, s_max} with 0 < s_min <= 1 <= s_max";
+    const auto a = r.numbers<2>(p, what);
+    if (!(a[0] > 0 && a[0] <= 1 && a[1] >= 1)) r.expected(p, what, -1);
+    m.strain_limits = {a[0], a[1]};
+    lua_pop(L, 1);
+  }
+}
+
+void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, MeshDef& m) {
+  lua_State* L = r.L;
+  if (!lua_istable(L, -1)) r.expected(path, "a mesh table", -1);
+  r.keys(-1, path, {"name", "grid", "box", "material"});
+  if (!r.string(-1, "name", path, m.name)) r.fail(path, "missing key 'name'");
+  std::string mat;
+  if (!r.string(-1, "material", path, mat)) r.fail(path, "missing key 'material'");
+  auto it = std::find_if(sim.materials.begin(), sim.materials.end(), [&](const MaterialDef& d) { return d.name == mat; });
+  if (it == sim.materials.end()) {
+    lua_getfield(L, -1, "material");
+    r.expected(Reader::join(path, "material"), "the name of a material in 'materials'", -1);
+  }
+  m.material = int(it - sim.materials.begin());
+  const bool grid = r.field(-1, "grid");
+  if (grid) lua_pop(L, 1);
+  const bool box = r.field(-1, "box");
+  if (box) lua_pop(L, 1);
+  if (grid == box) r.fail(path, "expected exactly one of 'grid' (cloth) or 'box' (solid)");
+  const MaterialKind kind = it->kind;
+  if (grid) {
+    const std::string p = Reader::join(path, "grid");
+    if (kind != MaterialKind::Cloth) r.fail(p, "a grid is cloth: its material must have kind = \"cloth\"");
+    m.source = MeshSource::Grid;
+    lua_getfield(L, -1, "grid");
+    if (!lua_istable(L, -1)) r.expected(p, "a table", -1);
+    r.keys(-1, p, {"size", "resolution", "center", "plane"});
+    if (r.field(-1, "size")) {
+      const std::string what = "two numbers > 0 {width, height} (m)";
+      const auto a = r.numbers<2>(Reader::join(p, "size"), what);
+      if (!(a[0] > 0 && a[1] > 0)) r.expected(Reader::join(p, "size"), what, -1);
+      m.grid.size = Vec2(a[0], a[1]);
+      lua_pop(L, 1);
+    }
+    if (r.field(-1, "resolution")) {
+      const std::string what = "two integers in [1, 1000] {cells along width, cells along height}";
+      const auto a = r.numbers<2>(Reader::join(p, "resolution"), what);
+      for (double v : a)
+        if (!(v >= 1 && v <= 1000 && std::floor(v) == v)) r.expected(Reader::join(p, "resolution"), what, -1);
+      m.grid.resolution = {int(a[0]), int(a[1])};
+      lua_pop(L, 1);
+    }
+    r.vec3(-1, "center", p, m.grid.center);
+    std::string plane;
+    if (r.string(-1, "plane", p, plane)) {
+      if (plane == "xy") m.grid.plane = Plane::XY;
+      else if (plane == "xz") m.grid.plane = Plane::XZ;
+      else if (plane == "yz") m.grid.plane = Plane::YZ;
+      else {
+        lua_getfield(L, -1, "plane");
+        r.expected(Reader::join(p, "plane"), "\"xy\", \"xz\" or \"yz\"", -1);
+      }
+    }
+    lua_pop(L, 1);
+  } else {
+    const std::string p = Reader::join(path, "box");
+    if (kind != MaterialKind::Solid) r.fail(p, "a box is a solid: its material must have kind = \"solid\"");
+    m.source = MeshSource::Box;
+    lua_getfield(L, -1, "box");
+    if (!lua_istable(L, -1)) r.expected(p, "a table", -1);
+    r.keys(-1, p, {"size", "resolution", "center"});
+    if (r.field(-1, "size")) {
+      const std::string what = "three numbers > 0 {x, y, z} (m)";
+      const auto a = r.numbers<3>(Reader::join(p, "size"), what);
+      if (!(a[0] > 0 && a[1] > 0 && a[2] > 0)) r.expected(Reader::join(p, "size"), what, -1);
+      m.box.size = Vec3(a[0], a[1], a[2]);
+      lua_pop(L, 1);
+    }
+    if (r.field(-1, "resolution")) {
+      const std::string what = "three integers in [1, 200] {cells along x, y, z}";
+      const auto a = r.numbers<3>(Reader::join(p, "resolution"), what);
+      for (double v : a)
+        if (!(v >= 1 && v <= 200 && std::floor(v) == v)) r.expected(Reader::join(p, "resolution"), what, -1);
+      m.box.resolution = {int(a[0]), int(a[1]), int(a[2])};
+      lua_pop(L, 1);
+    }
+    r.vec3(-1, "center", p, m.box.center);
+    lua_pop(L, 1);
+  }
+}
+
+void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef& sim, PinDef& pin) {
+  lua_State* L = r.L;
+  if (!lua_istable(L, -1)) r.expected(path, "a pin table", -1);
+  r.keys(-1, path, {"name", "mesh", "vertices", "where"});
+  if (!r.string(-1, "name", path, pin.name)) r.fail(path, "missing key 'name'");
+  std::string mesh;
+  if (!r.string(-1, "mesh", path, mesh)) r.fail(path, "missing key 'mesh'");
+  auto it = std::find_if(sim.meshes.begin(), sim.meshes.end(), [&](const MeshDef& d) { return d.name == mesh; });
+  if (it == sim.meshes.end()) {
+    lua_getfield(L, -1, "mesh");
+    r.expected(Reader::join(path, "mesh"), "the name of a mesh in 'meshes'", -1);
+  }
+  pin.mesh = int(it - sim.meshes.begin());
+  const int count = mesh_vertex_count(*it);
+  std::set<int> chosen;
+  if (r.field(-1, "vertices")) {
+    const std::string p = Reader::join(path, "vertices");
+    if (!lua_istable(L, -1)) r.expected(p, "a list of vertex indices (from 0)", -1);
+    const lua_Integer n = luaL_len(L, -1);
+    for (lua_Integer i = 1; i <= n; ++i) {
+      lua_rawgeti(L, -1, i);
+      const std::string what = "a vertex index in [0, " + std::to_string(count - 1) + "] of mesh '" + mesh + "'";
+      if (!lua_isinteger(L, -1)) r.expected(Reader::at(p, int(i)), what, -1);
+      const lua_Integer v = lua_tointeger(L, -1);
+      if (v < 0 || v >= count) r.expected(Reader::at(p, int(i)), what, -1);
+      chosen.insert(int(v));
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+  if (r.field(-1, "where")) {
+    const std::string p = Reader::join(path, "where");
+    if (!lua_isfunction(L, -1)) r.expected(p, "a function(x, y, z) returning true for pinned vertices", -1);
+    const Points X = it->source == MeshSource::Grid ? make_grid(it->grid).x : make_box(it->box).x;
+    for (int v = 0; v < count; ++v) {
+      lua_pushvalue(L, -1);
+      for (int c = 0; c < 3; ++c) lua_pushnumber(L, X(v, c));
+      std::string err;
+      if (!lua.call(3, 1, err)) r.fail(p, "error at vertex " + std::to_string(v) + ": " + err);
+      if (lua_toboolean(L, -1)) chosen.insert(v);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+  if (chosen.empty()) r.fail(path, "selects no vertex (give 'vertices' or a 'where' that matches)");
+  pin.vertices.assign(chosen.begin(), chosen.end());
+}
+
+void read_render(const Reader& r, const std::string& path, RenderDef& d) {
+  lua_State* L = r.L;
+  if (lua_isboolean(L, -1)) {
+    d.enabled = lua_toboolean(L, -1);
+    return;
+  }
+  if (!lua_istable(L, -1)) r.expected(path, "a table, or false for no images", -1);
+  r.keys(-1, path, {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "strain_range", "camera"});
+  r.boolean(-1, "enabled", path, d.enabled);
+  r.integer(-1, "every", path, d.every, [](int v) { return v >= 1; }, "an integer >= 1 (steps per frame)");
+  r.integer(-1, "width", path, d.width, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
+  r.integer(-1, "height", path, d.height, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
+  r.boolean(-1, "overlay", path, d.overlay);
+  r.boolean(-1, "ground", path, d.ground);
+  r.boolean(-1, "wireframe", path, d.wireframe);
+  double gh = 0;
+  if (r.field(-1, "ground_height")) {
+    lua_pop(L, 1);
+    r.number(-1, "ground_height", path, gh, [](double) { return true; }, "a number (m)");
+    d.ground_height = gh;
+  }
+  if (r.field(-1, "strain_range")) {
+    const std::string p = Reader::join(path, "strain_range");
+    const std::string what = "{lo, hi} with 0 < lo < 1 < hi";
+    const auto a = r.numbers<2>(p, what);
+    if (!(a[0] > 0 && a[0] < 1 && a[1] > 1)) r.expected(p, what, -1);
+    d.strain_range = {a[0], a[1]};
+    lua_pop(L, 1);
+  }
+  if (r.field(-1, "camera")) {
+    const std::string p = Reader::join(path, "camera");
+    if (!lua_istable(L, -1)) r.expected(p, "a table {eye, target, up, fov}", -1);
+    r.keys(-1, p, {"eye", "target", "up", "fov"});
+    Vec3 v;
+    if (r.vec3(-1, "eye", p, v)) d.camera.eye = v;
+    if (r.vec3(-1, "target", p, v)) d.camera.target = v;
+    r.vec3(-1, "up", p, d.camera.up);
+    if (d.camera.up.norm() == 0) r.fail(Reader::join(p, "up"), "expected a non-zero vector");
+    r.number(-1, "fov", p, d.camera.fov, [](double f) { return f > 1 && f < 179; }, "a number in (1, 179) (degrees)");
+    if (d.camera.eye && d.camera.target && (*d.camera.eye - *d.camera.target).norm() == 0)
+      r.fail(p, "eye and target coincide");
+    lua_pop(L, 1);
+  }
+}
+
+}  // namespace
+
+LoadedScene load_scene(const std::string& path, const SandboxLimits& limits) {
+  return load_scene_source(read_file(path), path, limits);
+}
+
+LoadedScene load_scene_source(const std::string& source, const std::string& path, const SandboxLimits& limits) {
+  auto lua = std::make_unique<LuaSandbox>(limits);
+  lua_State* L = lua->L();
+  std::string err;
+  if (!lua->load(source, path, err)) throw SceneError(err);
+  if (!lua->call(0, 1, err)) throw SceneError(err.rfind(path, 0) == 0 ? err : path + ": " + err);
+  const SourceMap map(source);
+  Reader r(L, path, &map);
+  if (!lua_istable(L, -1)) r.expected("scene", "the script to return a scene table", -1);
+  const int top = lua_gettop(L);
+  r.keys(top, "", {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "render", "on_step"});
+
+  LoadedScene out;
+  Scene& scene = out.scene;
+  SimDef& sim = scene.sim;
+  scene.path = path;
+  scene.name = std::filesystem::path(path).stem().string();
+  r.string(top, "name", "", scene.name);
+  r.number(top, "dt", "", sim.dt, [](double v) { return v > 0 && v <= 1; }, "a number in (0, 1] (s)");
+  r.integer(top, "steps", "", sim.steps, [](int v) { return v >= 0; }, "an integer >= 0");
+  r.vec3(top, "gravity", "", sim.gravity, "a list of three numbers {x, y, z} (m/s^2)");
+  if (r.field(top, "newton")) {
+    if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
+    r.keys(-1, "newton", {"max_iterations", "tolerance"});
+    r.integer(-1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
+              "an integer in [1, 10000]");
+    r.number(-1, "tolerance", "newton", sim.newton.tolerance, [](double v) { return v > 0; }, "a number > 0 (m/s)");
+    lua_pop(L, 1);
+  }
+
+  // materials: a map from name to definition, in name order
+  if (!r.field(top, "materials")) r.fail("materials", "missing (expected a table of named materials)");
+  if (!lua_istable(L, -1)) r.expected("materials", "a table of named materials", -1);
+  {
+    std::vector<std::string> names;
+    lua_pushnil(L);
+    while (lua_next(L, -2)) {
+      lua_pop(L, 1);
+      if (lua_type(L, -1) != LUA_TSTRING) {
+        lua_pop(L, 1);
+        r.fail("materials", "expected named entries (materials = { cotton = {...} })");
+      }
+      names.push_back(lua_tostring(L, -1));
+    }
+    std::sort(names.begin(), names.end());
+    for (const auto& n : names) {
+      MaterialDef m;
+      m.name = n;
+      lua_getfield(L, -1, n.c_str());
+      read_material(r, "materials." + n, m);
+      lua_pop(L, 1);
+      sim.materials.push_back(m);
+    }
+  }
+  lua_pop(L, 1);
+
+  if (!r.field(top, "meshes")) r.fail("meshes", "missing (expected a list of meshes)");
+  if (!lua_istable(L, -1) || luaL_len(L, -1) < 1) r.expected("meshes", "a non-empty list of meshes", -1);
+  for (lua_Integer i = 1, n = luaL_len(L, -1); i <= n; ++i) {
+    lua_rawgeti(L, -1, i);
+    MeshDef m;
+    read_mesh(r, Reader::at("meshes", int(i)), sim, m);
+    for (const auto& o : sim.meshes)
+      if (o.name == m.name) r.fail(Reader::at("meshes", int(i)) + ".name", "duplicate mesh name '" + m.name + "'");
+    sim.meshes.push_back(m);
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+
+  std::vector<std::string> pin_names;
+  if (r.field(top, "pins")) {
+    if (!lua_istable(L, -1)) r.expected("pins", "a list of pins", -1);
+    std::set<int> used;
+    for (lua_Integer i = 1, n = luaL_len(L, -1); i <= n; ++i) {
+      lua_rawgeti(L, -1, i);
+      PinDef p;
+      const std::string path_i = Reader::at("pins", int(i));
+      read_pin(r, *lua, path_i, sim, p);
+      if (std::find(pin_names.begin(), pin_names.end(), p.name) != pin_names.end())
+        r.fail(path_i + ".name", "duplicate pin name '" + p.name + "'");
+      int offset = 0;
+      for (int k = 0; k < p.mesh; ++k) offset += mesh_vertex_count(sim.meshes[k]);
+      for (int v : p.vertices)
+        if (!used.insert(offset + v).second)
+          r.fail(path_i, "vertex " + std::to_string(v) + " of mesh '" + sim.meshes[p.mesh].name + "' is already pinned");
+      pin_names.push_back(p.name);
+      sim.pins.push_back(std::move(p));
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+
+  if (r.field(top, "render")) {
+    read_render(r, "render", scene.render);
+    lua_pop(L, 1);
+  }
+
+  int on_step = -1;
+  if (r.field(top, "on_step")) {
+    if (!lua_isfunction(L, -1)) r.expected("on_step", "a function(t, step)", -1);
+    on_step = luaL_ref(L, LUA_REGISTRYINDEX);
+  }
+  lua_settop(L, 0);
+
+  // what only the engine can check (degenerate elements, ...) still names the file
+  try {
+    (void)build_model(sim);
+  } catch (const DefinitionError& e) {
+    throw SceneError(path + ": " + e.what());
+  }
+  out.script = std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names));
+  return out;
+}
+
+SceneScript::SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref,
+                         std::vector<std::string> pin_names)
+    : lua_(std::move(lua)), file_(std::move(file)), on_step_ref_(on_step_ref), pin_names_(std::move(pin_names)) {}
+
+std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int step) {
+  std::vector<std::pair<int, PinTransform>> out;
+  if (on_step_ref_ < 0) return out;
+  lua_State* L = lua_->L();
+  lua_rawgeti(L, LUA_REGISTRYINDEX, on_step_ref_);
+  lua_pushnumber(L, t);
+  lua_pushinteger(L, step);
+  std::string err;
+  const std::string where = "on_step at step " + std::to_string(step);
+  if (!lua_->call(2, 1, err)) throw SceneError(err.rfind(file_, 0) == 0 ? err + " (" + where + ")" : file_ + ": " + where + ": " + err);
+  Reader r(L, file_, nullptr, where);
+  if (lua_isnil(L, -1)) {
+    lua_pop(L, 1);
+    return out;
+  }
+  if (!lua_istable(L, -1)) r.expected("result", "nil or a table {pin_name = {translate = ..., rotate = ...}}", -1);
+  lua_pushnil(L);
+  while (lua_next(L, -2)) {
+    if (lua_type(L, -2) != LUA_TSTRING) r.fail("result", "expected a table keyed by pin names");
+    const std::string name = lua_tostring(L, -2);
+    auto it = std::find(pin_names_.begin(), pin_names_.end(), name);
+    if (it == pin_names_.end()) r.fail(name, "not a pin of this scene");
+    if (!lua_istable(L, -1)) r.expected(name, "a table {translate, rotate}", -1);
+    PinTransform tf;
+    r.keys(-1, name, {"translate", "rotate"});
+    r.vec3(-1, "translate", name, tf.translate, "a list of three numbers (m)");
+    if (r.field(-1, "rotate")) {
+      const std::string p = name + ".rotate";
+      if (!lua_istable(L, -1)) r.expected(p, "a table {axis, angle, center}", -1);
+      r.keys(-1, p, {"axis", "angle", "center"});
+      r.vec3(-1, "axis", p, tf.axis);
+      if (tf.axis.norm() == 0) r.fail(p + ".axis", "expected a non-zero vector");
+      r.number(-1, "angle", p, tf.angle, [](double) { return true; }, "a number (rad)");
+      r.vec3(-1, "center", p, tf.center, "a list of three numbers (m)");
+      lua_pop(L, 1);
+    }
+    out.emplace_back(int(it - pin_names_.begin()), tf);
+    lua_pop(L, 1);
+  }
+  lua_settop(L, 0);
+  return out;
+}
+
+}  // namespace taut

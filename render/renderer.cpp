@@ -47,11 +47,11 @@ void main() {
   vec3 to_eye = normalize(eye - v_pos);
   if (dot(n, to_eye) < 0.0) n = -n;  // two-sided: light the side we see
   float key = max(dot(n, light_dir), 0.0);
-  float fill = max(dot(n, normalize(vec3(-light_dir.x, 0.3, -light_dir.z))), 0.0);
+  float sky = 0.5 + 0.5 * n.y;  // hemisphere fill: folds facing down are darker
   vec3 h = normalize(light_dir + to_eye);
-  float spec = pow(max(dot(n, h), 0.0), 40.0) * 0.12;
-  vec3 c = v_colour * (0.28 + 0.62 * key + 0.18 * fill) + vec3(spec);
-  frag = vec4(pow(c, vec3(1.0 / 1.0)), 1.0);
+  float spec = pow(max(dot(n, h), 0.0), 40.0) * 0.10;
+  vec3 c = v_colour * (0.22 + 0.63 * key + 0.15 * sky) + vec3(spec);
+  frag = vec4(min(c, vec3(1.0)), 1.0);
 })";
 
 const char* kGroundVS = R"(#version 330 core
@@ -327,10 +327,10 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
   const Mat4f proj = perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(1e-3f, dist * 0.01f),
                                  dist * 10.0f + spec.ground_extent * 4);
   const Mat4f vp = proj * view;
-  // key light from above, over the camera's right shoulder
+  // key light over the camera's right shoulder, so what the camera sees is lit
   const Vec3f fwd = (target - eye).normalized();
   Vec3f right = fwd.cross(to_vec(spec.camera.up)).normalized();
-  const Vec3f light = (-fwd + 0.6f * right + 1.2f * Vec3f::UnitY()).normalized();
+  const Vec3f light = (-fwd + 0.45f * right + 0.6f * to_vec(spec.camera.up).normalized()).normalized();
 
   // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle
   auto& buf = r.buffer;
@@ -417,9 +417,12 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
     io.DisplaySize = ImVec2(float(spec.width), float(spec.height));
     io.DeltaTime = 1.0f / 60.0f;
     ImGui_ImplOpenGL3_NewFrame();
-    ImGui::NewFrame();
-    draw_overlay(*overlay, spec);
-    ImGui::Render();
+    // auto-sized windows take their size from the previous frame: lay out once, then draw
+    for (int pass = 0; pass < 2; ++pass) {
+      ImGui::NewFrame();
+      draw_overlay(*overlay, spec);
+      ImGui::Render();
+    }
     ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
   }
 

@@ -34,6 +34,6 @@ return {
   render = {
     every = 4,
     width = 1280, height = 720,
-    camera = { eye = {1.6, 1.1, -1.9}, target = {0, 0.45, 0.2}, fov = 40 },
+    camera = { eye = {1.25, 1.15, -1.35}, target = {0, 0.45, 0.15}, fov = 45 },
   },
 }

@@ -48,13 +48,32 @@ void* LuaSandbox::alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsiz
   return p;
 }
 
+// Raises `msg` located at the Lua function running when the hook fired (level 0 inside a hook;
+// luaL_error's level 1 would name the caller).
+[[noreturn]] static void raise_here(lua_State* L, const char* msg) {
+  lua_Debug ar;
+  if (lua_getstack(L, 0, &ar) && lua_getinfo(L, "Sl", &ar) && ar.currentline > 0)
+    lua_pushfstring(L, "%s:%d: %s", ar.short_src, ar.currentline, msg);
+  else
+    lua_pushstring(L, msg);
+  lua_error(L);
+  std::abort();  // lua_error does not return
+}
+
 void LuaSandbox::hook(lua_State* L, lua_Debug*) {
   LuaSandbox* s = self(L);
   s->executed_ += kHookEvery;
-  if (s->executed_ > s->limits_.instructions)
-    luaL_error(L, "instruction limit exceeded (%lld instructions; a runaway loop?)", s->limits_.instructions);
+  char msg[96];  // lua_pushfstring knows neither %lld nor %.1f
+  if (s->executed_ > s->limits_.instructions) {
+    std::snprintf(msg, sizeof msg, "instruction limit exceeded (%lld instructions; a runaway loop?)",
+                  s->limits_.instructions);
+    raise_here(L, msg);
+  }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - s->started_).count();
-  if (elapsed > s->limits_.seconds) luaL_error(L, "time limit exceeded (%.1f s)", s->limits_.seconds);
+  if (elapsed > s->limits_.seconds) {
+    std::snprintf(msg, sizeof msg, "time limit exceeded (%.1f s per call into the script)", s->limits_.seconds);
+    raise_here(L, msg);
+  }
 }
 
 LuaSandbox::LuaSandbox(const SandboxLimits& limits) : limits_(limits) {

@@ -1,1 +1,30 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
 
+add_library(taut_test_main OBJECT main.cpp)
+target_link_libraries(taut_test_main PUBLIC Catch2::Catch2)
+
+function(taut_test name)
+  add_executable(${name} ${ARGN} $<TARGET_OBJECTS:taut_test_main>)
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${TAUT_TEST_LIBS})
+  target_compile_definitions(${name} PRIVATE TAUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES LABELS "${TAUT_TEST_LABEL}")
+endfunction()
+
+set(TAUT_TEST_LIBS taut_engine)
+set(TAUT_TEST_LABEL engine)
+taut_test(test_engine engine/energies_test.cpp engine/mesh_test.cpp engine/integrator_test.cpp engine/strain_test.cpp)
+
+set(TAUT_TEST_LIBS taut_scripting)
+set(TAUT_TEST_LABEL scripting)
+taut_test(test_scripting scripting/scene_test.cpp scripting/sandbox_test.cpp)
+
+if(TAUT_BUILD_RENDER)
+  set(TAUT_TEST_LIBS taut_render)
+  set(TAUT_TEST_LABEL render)
+  taut_test(test_render render/render_test.cpp)
+endif()
+
+# the taut command end to end: exit codes, messages, what a run leaves
+add_test(NAME "taut cli" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/cli_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
+set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)

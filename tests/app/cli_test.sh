@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# The taut command end to end: help, exit statuses, messages, what a run leaves.
+# usage: cli_test.sh TAUT_BINARY SOURCE_DIR
+set -u
+taut=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; failures=$((failures + 1)); fi
+}
+status_is() { [ "$1" -eq "$2" ]; }
+contains() { grep -q -- "$2" "$1"; }
+
+"$taut" --help >"$tmp/help" 2>&1; rc=$?
+check "taut --help exits 0" status_is $rc 0
+check "taut --help lists run" contains "$tmp/help" "run"
+"$taut" run --help >"$tmp/runhelp" 2>&1; rc=$?
+check "taut run --help exits 0" status_is $rc 0
+for flag in --out --steps --every --no-frames --quiet; do
+  check "taut run --help documents $flag" contains "$tmp/runhelp" "$flag"
+done
+
+"$taut" >"$tmp/none" 2>&1; rc=$?
+check "no subcommand exits 2" status_is $rc 2
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/x" --steps -3 >"$tmp/err" 2>&1; rc=$?
+check "a bad flag value exits 2" status_is $rc 2
+"$taut" run "$tmp/missing.lua" --out "$tmp/x" >"$tmp/err" 2>&1; rc=$?
+check "a missing scene exits 2" status_is $rc 2
+check "a missing scene is named" contains "$tmp/err" "missing.lua"
+
+bad="$src/tests/scripting/scenes/syntax_error.lua"
+"$taut" run "$bad" --out "$tmp/bad" >"$tmp/err" 2>&1; rc=$?
+check "a syntax error exits 2" status_is $rc 2
+check "a syntax error names file:line" contains "$tmp/err" "syntax_error.lua:5:"
+check "a bad scene writes no report" test ! -e "$tmp/bad/report.json"
+
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  render = false }\n' >"$tmp/tiny.lua"
+"$taut" run "$tmp/tiny.lua" --out "$tmp/tiny" --steps 2 -q >"$tmp/out" 2>&1; rc=$?
+check "a scene without images runs" status_is $rc 0
+check "... and writes a report" test -s "$tmp/tiny/report.json"
+check "... and no frames directory" test ! -e "$tmp/tiny/frames"
+
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  on_step = function(t, step) while true do end end }\n' >"$tmp/loop.lua"
+start=$(date +%s)
+"$taut" run "$tmp/loop.lua" --out "$tmp/loop" --steps 2 --no-frames >"$tmp/err" 2>&1; rc=$?
+check "a runaway on_step exits 2" status_is $rc 2
+check "... within seconds" test $(( $(date +%s) - start )) -lt 20
+check "... saying why" contains "$tmp/err" "instruction limit exceeded"
+
+out="$tmp/run"
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 8 --every 4 >"$tmp/out" 2>&1; rc=$?
+check "hanging_cloth runs" status_is $rc 0
+check "... says where the report is" contains "$tmp/out" "report: $out/report.json"
+check "... writes frames 0000..0002" test -s "$out/frames/0000.png" -a -s "$out/frames/0002.png" -a ! -e "$out/frames/0003.png"
+python3 - "$out/report.json" <<'PY' && r=0 || r=1
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["scene"] == "hanging_cloth", r["scene"]
+assert len(r["steps"]) == 8
+s = r["steps"][3]
+assert s["step"] == 3 and abs(s["t"] - 0.04) < 1e-12
+for k in ("integrate", "finish", "measure", "total", "render", "write"):
+    assert k in s["wall_s"], k
+for k in ("max_sigma", "min_sigma", "max_violation", "flipped"):
+    assert k in s["strain"], k
+assert "render" not in r["steps"][2]["wall_s"]   # frames only every 4th step
+assert "collisions" not in s                     # the scene has none
+assert r["summary"]["status"] == "ok" and r["summary"]["frames"] == 3
+PY
+check "... and a report of the documented form" status_is $r 0
+
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 2 --no-frames -q >/dev/null 2>&1
+check "a rerun without frames removes nothing it did not write" test -e "$out/frames/0000.png"
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 4 --every 4 -q >/dev/null 2>&1
+check "a rerun with frames clears stale frames" test -e "$out/frames/0001.png" -a ! -e "$out/frames/0002.png"
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]

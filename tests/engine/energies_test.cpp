@@ -1,0 +1,174 @@
+// Finite-difference checks of every energy's analytic gradient and Hessian.
+#include <catch2/catch.hpp>
+#include <random>
+
+#include "engine/dynamics/energies.hpp"
+
+using namespace taut;
+
+namespace {
+
+// Central differences have error O(eps^2 * f''') ~ 1e-10 relative here; with roundoff
+// O(1e-16 / eps) ~ 1e-11. A relative tolerance of 1e-6 sits far above both and far below
+// the size of any real mistake (a wrong term changes entries by O(1) relative).
+constexpr double kEps = 1e-5;
+constexpr double kRelTol = 1e-6;
+
+template <int N, typename F>
+void check_derivatives(const Eigen::Matrix<double, N, 1>& x0, F energy) {
+  Eigen::Matrix<double, N, 1> g;
+  Eigen::Matrix<double, N, N> H;
+  energy(x0, &g, &H);
+  Eigen::Matrix<double, N, 1> g_fd;
+  Eigen::Matrix<double, N, N> H_fd;
+  for (int i = 0; i < N; ++i) {
+    Eigen::Matrix<double, N, 1> xp = x0, xm = x0;
+    xp[i] += kEps;
+    xm[i] -= kEps;
+    Eigen::Matrix<double, N, 1> gp, gm;
+    const double ep = energy(xp, &gp, nullptr), em = energy(xm, &gm, nullptr);
+    g_fd[i] = (ep - em) / (2 * kEps);
+    H_fd.col(i) = (gp - gm) / (2 * kEps);
+  }
+  const double gscale = std::max(1.0, g.norm()), hscale = std::max(1.0, H.norm());
+  INFO("gradient error " << (g - g_fd).norm() / gscale << ", Hessian error " << (H - H_fd).norm() / hscale);
+  CHECK((g - g_fd).norm() <= kRelTol * gscale);
+  CHECK((H - H_fd).norm() <= kRelTol * hscale);
+  CHECK((H - H.transpose()).norm() <= 1e-12 * hscale);
+}
+
+template <int N>
+Eigen::Matrix<double, N, 1> stack(const Vec3 (&x)[N / 3]) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = 0; i < N / 3; ++i) v.template segment<3>(3 * i) = x[i];
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("membrane energy: gradient and Hessian match finite differences", "[energy]") {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  const Vec3 X[3] = {{0, 0, 0}, {0.1, 0, 0}, {0.02, 0.09, 0}};
+  const TriRest rest = triangle_rest(X[0], X[1], X[2]);
+  const MembraneParams p{500.0, 50.0};
+  for (int trial = 0; trial < 20; ++trial) {
+    // stretched, compressed and sheared configurations
+    Vec3 x[3];
+    for (int i = 0; i < 3; ++i) x[i] = X[i] * (0.5 + std::abs(u(rng)) * 3) + 0.1 * Vec3(u(rng), u(rng), u(rng));
+    check_derivatives<9>(stack<9>(x), [&](const Vec9& q, Vec9* g, Mat9* H) {
+      const Vec3 y[3] = {q.segment<3>(0), q.segment<3>(3), q.segment<3>(6)};
+      return membrane_energy(y, rest, p, g, H);
+    });
+  }
+}
+
+TEST_CASE("membrane energy: zero at rest and invariant under rotation", "[energy]") {
+  const Vec3 X[3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const TriRest rest = triangle_rest(X[0], X[1], X[2]);
+  CHECK(rest.area == Approx(0.5));
+  const MembraneParams p{500.0, 50.0};
+  const Mat3 R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  const Vec3 y[3] = {R * X[0] + Vec3(1, 2, 3), R * X[1] + Vec3(1, 2, 3), R * X[2] + Vec3(1, 2, 3)};
+  Vec9 g;
+  CHECK(membrane_energy(y, rest, p, &g, nullptr) == Approx(0).margin(1e-20));
+  CHECK(g.norm() == Approx(0).margin(1e-12));
+  // uniaxial stretch by s along the first axis: E_uu = (s^2 - 1) / 2, energy = area * stretch / 2 * E_uu^2
+  const double s = 1.1, Euu = 0.5 * (s * s - 1);
+  const Vec3 z[3] = {X[0], s * X[1], X[2]};
+  CHECK(membrane_energy(z, rest, p, nullptr, nullptr) == Approx(0.5 * 0.5 * 500.0 * Euu * Euu));
+}
+
+TEST_CASE("membrane projected tangent is positive semi-definite, and exact in tension", "[energy]") {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const MembraneParams p{500.0, 50.0};
+  for (int trial = 0; trial < 50; ++trial) {
+    Mat32 F;
+    for (int k = 0; k < 6; ++k) F.data()[k] = u(rng);
+    Mat6 exact, projected;
+    membrane_psi(F, p, nullptr, &exact, false);
+    membrane_psi(F, p, nullptr, &projected, true);
+    const double lmin = Eigen::SelfAdjointEigenSolver<Mat6>(projected).eigenvalues().minCoeff();
+    CHECK(lmin >= -1e-9 * projected.norm());
+    const Mat2 E = 0.5 * (F.transpose() * F - Mat2::Identity());
+    Mat2 S;
+    S << p.stretch * E(0, 0), p.shear * E(0, 1), p.shear * E(1, 0), p.stretch * E(1, 1);
+    if (Eigen::SelfAdjointEigenSolver<Mat2>(S).eigenvalues().minCoeff() >= 0)
+        CHECK((exact - projected).norm() <= 1e-12 * exact.norm());
+  }
+}
+
+TEST_CASE("neo-Hookean energy: gradient and Hessian match finite differences, inverted too", "[energy]") {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.05, 0.05);
+  const Vec3 X[4] = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}};
+  const TetRest rest = tet_rest(X[0], X[1], X[2], X[3]);
+  CHECK(rest.volume == Approx(0.1 * 0.1 * 0.1 / 6));
+  const NeoHookeanParams p = neo_hookean_from_young(1e5, 0.4);
+  for (int trial = 0; trial < 20; ++trial) {
+    Vec3 x[4];
+    for (int i = 0; i < 4; ++i) x[i] = X[i] + Vec3(u(rng), u(rng), u(rng));
+    if (trial % 4 == 0) std::swap(x[1], x[2]);  // inverted element
+    check_derivatives<12>(stack<12>(x), [&](const Vec12& q, Vec12* g, Mat12* H) {
+      const Vec3 y[4] = {q.segment<3>(0), q.segment<3>(3), q.segment<3>(6), q.segment<3>(9)};
+      return tet_energy(y, rest, p, g, H);
+    });
+  }
+}
+
+TEST_CASE("neo-Hookean energy: zero with zero stress at rest; matches linear elasticity", "[energy]") {
+  const double E = 1e5, nu = 0.3;
+  const NeoHookeanParams p = neo_hookean_from_young(E, nu);
+  Mat3 P;
+  Mat9 dPdF;
+  CHECK(neo_hookean_psi(Mat3::Identity(), p, &P, &dPdF) == Approx(0).margin(1e-12));
+  CHECK(P.norm() == Approx(0).margin(1e-9));
+  // small uniaxial strain eps with no lateral strain: psi = (lambda_L / 2 + mu) eps^2
+  const double mu = E / (2 * (1 + nu)), lame = E * nu / ((1 + nu) * (1 - 2 * nu)), eps = 1e-4;
+  Mat3 F = Mat3::Identity();
+  F(0, 0) += eps;
+  CHECK(neo_hookean_psi(F, p, nullptr, nullptr) == Approx((0.5 * lame + mu) * eps * eps).epsilon(1e-3));
+}
+
+TEST_CASE("bending: gradient and Hessian match finite differences; zero for rigid and in-plane motion", "[energy]") {
+  const Vec3 X[4] = {{0, 0, 0}, {1, 0, 0}, {0.4, 0.8, 0}, {0.6, -0.7, 0}};
+  Hinge h;
+  REQUIRE(make_hinge(X[0], X[1], X[2], X[3], 1e-3, h));
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  Vec3 x[4];
+  for (int i = 0; i < 4; ++i) x[i] = X[i] + Vec3(u(rng), u(rng), u(rng));
+  check_derivatives<12>(stack<12>(x), [&](const Vec12& q, Vec12* g, Mat12* H) {
+    const Vec3 y[4] = {q.segment<3>(0), q.segment<3>(3), q.segment<3>(6), q.segment<3>(9)};
+    return hinge_energy(h, y, g, H);
+  });
+  // any affine map of the flat hinge (rotation, in-plane stretch, translation) costs nothing
+  Mat3 A = Eigen::AngleAxisd(0.9, Vec3(0.2, 1, 0.4).normalized()).toRotationMatrix();
+  A.col(0) *= 1.3;
+  Vec3 y[4];
+  for (int i = 0; i < 4; ++i) y[i] = A * X[i] + Vec3(0.3, -2, 5);
+  CHECK(hinge_energy(h, y, nullptr, nullptr) == Approx(0).margin(1e-18));
+}
+
+TEST_CASE("bending: a small fold by theta costs bend * 3 |e|^2 / (A0 + A1) * theta^2 / 2", "[energy]") {
+  const Vec3 X[4] = {{0, 0, 0}, {1, 0, 0}, {0.5, 0.5, 0}, {0.5, -0.5, 0}};
+  Hinge h;
+  const double bend = 2e-3;
+  REQUIRE(make_hinge(X[0], X[1], X[2], X[3], bend, h));
+  const double theta = 1e-3;
+  Vec3 y[4] = {X[0], X[1], Eigen::AngleAxisd(theta, Vec3::UnitX()) * X[2], X[3]};
+  const double areas = 0.25 + 0.25;
+  // first-order in theta: the model linearises the angle
+  CHECK(hinge_energy(h, y, nullptr, nullptr) == Approx(0.5 * bend * 3 * 1.0 / areas * theta * theta).epsilon(1e-3));
+}
+
+TEST_CASE("project_psd clamps negative eigenvalues and keeps the rest", "[energy]") {
+  Mat9 H = Mat9::Random();
+  H = 0.5 * (H + H.transpose()).eval();
+  Mat9 P = H;
+  project_psd(P);
+  const auto before = Eigen::SelfAdjointEigenSolver<Mat9>(H).eigenvalues();
+  const auto after = Eigen::SelfAdjointEigenSolver<Mat9>(P).eigenvalues();
+  for (int i = 0; i < 9; ++i) CHECK(after[i] == Approx(std::max(0.0, before[i])).margin(1e-12));
+}

@@ -1,0 +1,176 @@
+// Backward Euler: settling, energy behaviour and stiff stability.
+#include <catch2/catch.hpp>
+
+#include "engine/step/step.hpp"
+
+using namespace taut;
+
+namespace {
+
+SimDef sheet_def(int n, double dt, double mass_damping) {
+  SimDef def;
+  def.dt = dt;
+  MaterialDef m;
+  m.name = "cloth";
+  m.damping.mass = mass_damping;
+  def.materials.push_back(m);
+  MeshDef mesh;
+  mesh.name = "sheet";
+  mesh.grid.resolution = {n, n};
+  mesh.grid.plane = Plane::XZ;
+  mesh.grid.center = {0, 1, 0};
+  def.meshes.push_back(mesh);
+  // two corners of the far edge (z = +0.5)
+  PinDef pin;
+  pin.name = "corners";
+  pin.vertices = {n * (n + 1), n * (n + 1) + n};
+  def.pins.push_back(pin);
+  return def;
+}
+
+double kinetic(const Model& m, const State& s) {
+  double k = 0;
+  for (int i = 0; i < m.num_vertices(); ++i) k += 0.5 * m.mass[i] * s.v.row(i).squaredNorm();
+  return k;
+}
+
+// kinetic + gravitational + elastic energy
+double total_energy(const Model& m, const State& s) {
+  double e = kinetic(m, s);
+  for (int i = 0; i < m.num_vertices(); ++i) e -= m.mass[i] * m.gravity.dot(s.x.row(i).transpose());
+  for (const auto& t : m.tris) {
+    const Vec3 q[3] = {s.x.row(t.v[0]), s.x.row(t.v[1]), s.x.row(t.v[2])};
+    e += membrane_energy(q, t.rest, m.membrane[t.material], nullptr, nullptr);
+  }
+  for (const auto& h : m.hinges) {
+    const Vec3 q[4] = {s.x.row(h.v[0]), s.x.row(h.v[1]), s.x.row(h.v[2]), s.x.row(h.v[3])};
+    e += hinge_energy(h, q, nullptr, nullptr);
+  }
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("stages: the step is integrate, finish, measure", "[step]") {
+  const Model model = build_model(sheet_def(4, 0.01, 0));
+  Stepper stepper(model);
+  CHECK(stepper.stage_names() == std::vector<std::string>{"integrate", "finish", "measure"});
+  State s = initial_state(model);
+  const StepReport r = stepper.step(model, s);
+  REQUIRE(r.wall.size() == 3);
+  CHECK(r.wall[0].name == "integrate");
+  CHECK(r.total >= r.wall[0].seconds);
+  CHECK(s.step == 1);
+  CHECK(s.t == Approx(0.01));
+}
+
+TEST_CASE("a free vertex set falls as gravity says; pinned vertices stay put", "[step]") {
+  SimDef def = sheet_def(4, 0.01, 0);
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  stepper.step(model, s);
+  // one backward Euler step from rest: the sheet barely deforms, so v ~ g h everywhere but near the pins
+  const int far = 0;  // the corner opposite the pinned edge
+  CHECK(s.v(far, 1) == Approx(-9.81 * 0.01).epsilon(0.05));
+  for (int v : model.pins[0].vertices) CHECK((s.x.row(v) - model.X.row(v)).norm() == 0.0);
+}
+
+TEST_CASE("a damped pinned cloth settles", "[step]") {
+  const Model model = build_model(sheet_def(8, 0.02, 2.0));
+  Stepper stepper(model);
+  State s = initial_state(model);
+  for (int i = 0; i < 400; ++i) stepper.step(model, s);
+  // at rest the kinetic energy is a vanishing fraction of the potential energy released (~ m g L = 1 J)
+  INFO("kinetic energy " << kinetic(model, s));
+  CHECK(kinetic(model, s) < 1e-6);
+  // hanging below the pins
+  CHECK(s.x.col(1).minCoeff() < 0.2);
+}
+
+TEST_CASE("undamped swing: backward Euler never gains energy", "[step]") {
+  SimDef def = sheet_def(8, 0.01, 0.0);
+  def.newton.tolerance = 1e-6;  // tight, so that the energy balance is the integrator's, not Newton's
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  const double e0 = total_energy(model, s);
+  double previous = e0;
+  for (int i = 0; i < 150; ++i) {
+    stepper.step(model, s);
+    const double e = total_energy(model, s);
+    // backward Euler dissipates: each step's energy is at most the previous one's. The margin
+    // 1e-9 J is roundoff plus the Newton tolerance (1e-6 m/s on ~0.1 kg), not a physical allowance.
+    CHECK(e <= previous + 1e-9);
+    previous = e;
+  }
+  CHECK(previous < e0);
+}
+
+TEST_CASE("stretch 1e6 times the default with a large step stays finite", "[step][stiff]") {
+  SimDef def = sheet_def(12, 1.0 / 30.0, 0.0);
+  def.materials[0].cloth.stretch *= 1e6;
+  def.materials[0].cloth.shear *= 1e6;
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  StepReport r;
+  for (int i = 0; i < 30; ++i) {
+    r = stepper.step(model, s);
+    REQUIRE(s.x.allFinite());
+    REQUIRE(s.v.allFinite());
+  }
+  // stiff cloth hardly stretches, however large the step
+  CHECK(r.strain.max_sigma < 1.01);
+  CHECK(r.strain.max_sigma > 0.0);
+}
+
+TEST_CASE("a tetrahedral bar pinned at one end sags and settles", "[step]") {
+  SimDef def;
+  MaterialDef m;
+  m.name = "rubber";
+  m.kind = MaterialKind::Solid;
+  m.damping.mass = 5.0;
+  def.materials.push_back(m);
+  MeshDef mesh;
+  mesh.name = "bar";
+  mesh.source = MeshSource::Box;
+  mesh.box.size = {1.0, 0.2, 0.2};
+  mesh.box.resolution = {10, 2, 2};
+  mesh.box.center = {0.5, 0, 0};
+  def.meshes.push_back(mesh);
+  const TetMesh box = make_box(mesh.box);
+  PinDef pin;
+  pin.name = "clamp";
+  for (int v = 0; v < box.x.rows(); ++v)
+    if (box.x(v, 0) < 1e-9) pin.vertices.push_back(v);
+  def.pins.push_back(pin);
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  StepReport r;
+  for (int i = 0; i < 200; ++i) r = stepper.step(model, s);
+  const double tip = s.x.col(1).minCoeff();
+  CHECK(tip < -0.05);  // sags
+  CHECK(tip > -1.0);   // but is held: not a free fall (which would be 20 m after 2 s)
+  // settled: what moves is a small fraction of the potential energy given up
+  double released = 0;
+  for (int i = 0; i < model.num_vertices(); ++i) released += model.mass[i] * 9.81 * (model.X(i, 1) - s.x(i, 1));
+  INFO("kinetic " << kinetic(model, s) << " J of " << released << " J released");
+  CHECK(kinetic(model, s) < 1e-3 * released);
+  CHECK(r.strain.flipped == 0);
+}
+
+TEST_CASE("scripted pins move the cloth", "[step]") {
+  const Model model = build_model(sheet_def(4, 0.01, 0));
+  Stepper stepper(model);
+  State s = initial_state(model);
+  PinTransform tf;
+  tf.translate = {0.05, 0, 0};
+  set_pin_transform(model, s, 0, tf);
+  stepper.step(model, s);
+  for (int v : model.pins[0].vertices) {
+    CHECK(s.x(v, 0) == Approx(model.X(v, 0) + 0.05));
+    CHECK(s.v(v, 0) == Approx(5.0));
+  }
+}

@@ -1,0 +1,92 @@
+// Headless rendering through EGL: a frame of the right size that is not blank.
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <filesystem>
+
+#include "render/renderer.hpp"
+
+using namespace taut;
+
+namespace {
+
+DrawMesh square(float strain) {
+  DrawMesh m;
+  m.xyz = {-0.5f, 0, -0.5f, 0.5f, 0, -0.5f, 0.5f, 0, 0.5f, -0.5f, 0, 0.5f};
+  m.tris = {0, 1, 2, 0, 2, 3};
+  m.strain = {strain, strain};
+  return m;
+}
+
+// fraction of pixels that differ from the top-left pixel (the background)
+double coverage(const Image& img) {
+  size_t differ = 0;
+  for (size_t p = 0; p < size_t(img.width) * img.height; ++p)
+    for (int c = 0; c < 3; ++c)
+      if (std::abs(int(img.rgba[4 * p + c]) - int(img.rgba[c])) > 8) {
+        ++differ;
+        break;
+      }
+  return double(differ) / (double(img.width) * img.height);
+}
+
+}  // namespace
+
+TEST_CASE("heatmap colours: white at rest, blue compressed, red stretched", "[render]") {
+  const auto rest = heatmap_colour(1.0f, 0.9f, 1.1f);
+  CHECK(rest[0] > 0.9f);
+  CHECK(rest[2] > 0.9f);
+  const auto lo = heatmap_colour(0.9f, 0.9f, 1.1f), below = heatmap_colour(0.5f, 0.9f, 1.1f);
+  CHECK(lo[2] > lo[0] + 0.5f);
+  CHECK(below == lo);  // saturates beyond the range
+  const auto hi = heatmap_colour(1.1f, 0.9f, 1.1f);
+  CHECK(hi[0] > hi[2] + 0.5f);
+}
+
+TEST_CASE("headless frame: right size, not blank, PNG round trip", "[render]") {
+  std::unique_ptr<HeadlessContext> ctx;
+  try {
+    ctx = HeadlessContext::create();
+  } catch (const RenderError& e) {
+    FAIL("no headless GL context: " << e.what());
+  }
+  INFO(ctx->description());
+  Renderer r;
+  FrameSpec spec;
+  spec.width = 320;
+  spec.height = 200;
+  spec.camera.eye = {0, 1.5f, 1.5f};
+  spec.camera.target = {0, 0, 0};
+  spec.ground = false;
+
+  const Image empty = r.render({}, spec, nullptr);
+  CHECK(empty.width == 320);
+  CHECK(empty.height == 200);
+  CHECK(coverage(empty) == 0.0);
+
+  const Image img = r.render({square(1.1f)}, spec, nullptr);
+  const double covered = coverage(img);
+  CHECK(covered > 0.1);
+  CHECK(covered < 0.9);
+  // the square is stretched: its centre pixel is red
+  const size_t centre = 4 * (size_t(spec.height / 2) * spec.width + spec.width / 2);
+  CHECK(int(img.rgba[centre]) > int(img.rgba[centre + 2]) + 60);
+
+  Overlay o;
+  o.title = "test";
+  o.rows = {{"frame", "0"}};
+  const Image with_overlay = r.render({square(1.0f)}, spec, &o);
+  CHECK(coverage(with_overlay) > coverage(r.render({square(1.0f)}, spec, nullptr)));
+
+  const std::string path = (std::filesystem::temp_directory_path() / "taut_render_test.png").string();
+  write_png(path, img);
+  const Image back = read_png(path);
+  CHECK(back.width == img.width);
+  CHECK(back.height == img.height);
+  CHECK(back.rgba == img.rgba);
+  std::filesystem::remove(path);
+}
+
+TEST_CASE("PNG writing to a missing directory fails with the path", "[render]") {
+  Image img{2, 2, std::vector<std::uint8_t>(16, 255)};
+  CHECK_THROWS_WITH(write_png("/nonexistent/dir/x.png", img), Catch::Matchers::Contains("/nonexistent/dir/x.png"));
+}

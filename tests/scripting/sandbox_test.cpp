@@ -1,0 +1,90 @@
+// The scene sandbox: no way out, and bounded in instructions, time and memory.
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <lua.hpp>
+
+#include "scripting/scene.hpp"
+
+using namespace taut;
+using Catch::Matchers::Contains;
+
+namespace {
+
+// Runs `code` in a fresh sandbox; returns "ok: <result as string>" or the error.
+std::string run(const std::string& code, const SandboxLimits& limits = {}) {
+  LuaSandbox lua(limits);
+  std::string err;
+  if (!lua.load(code, "t.lua", err)) return "load error: " + err;
+  if (!lua.call(0, 1, err)) return err;
+  const char* s = luaL_tolstring(lua.L(), -1, nullptr);
+  return std::string("ok: ") + (s ? s : "");
+}
+
+}  // namespace
+
+TEST_CASE("sandbox: no process, file, module or debug access", "[sandbox]") {
+  for (const char* name : {"io", "os", "package", "debug", "require", "dofile", "loadfile", "load", "loadstring",
+                           "collectgarbage", "coroutine"}) {
+    INFO(name);
+    CHECK(run(std::string("return type(") + name + ")") == "ok: nil");
+  }
+  CHECK(run("return type(string.dump)") == "ok: nil");
+  CHECK(run("return type(string.rep)") == "ok: function");
+  CHECK(run("return math.floor(2.5)") == "ok: 2");
+}
+
+TEST_CASE("sandbox: metatables give no way back to what was removed", "[sandbox]") {
+  // the string metatable is the usual route to the string library from any string
+  CHECK(run("return getmetatable('')") == "ok: false");
+  CHECK(run("return type(('').dump)") == "ok: nil");
+  CHECK(run("return type(('').find)") == "ok: nil");
+  CHECK_THAT(run("setmetatable('', {})"), Contains("table expected"));
+  // _G holds nothing to reach through
+  CHECK(run("for k, v in pairs(_G) do if k == 'io' or k == 'os' then return k end end return 'none'") == "ok: none");
+}
+
+TEST_CASE("sandbox: binary chunks are refused", "[sandbox]") {
+  LuaSandbox lua({});
+  std::string err;
+  CHECK_FALSE(lua.load(std::string("\x1bLua\x54\x00", 6), "t.lua", err));
+  CHECK_THAT(err, Contains("binary"));
+}
+
+TEST_CASE("sandbox: a runaway loop ends with a clear error within seconds", "[sandbox]") {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string err = run("while true do end");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CHECK_THAT(err, Contains("t.lua:1:") && Contains("instruction limit exceeded"));
+  CHECK(s < 10.0);
+  SandboxLimits tiny;
+  tiny.instructions = 1'000'000'000'000;
+  tiny.seconds = 0.5;
+  CHECK_THAT(run("local x = 0 while true do x = x + 1 end", tiny), Contains("time limit exceeded"));
+}
+
+TEST_CASE("sandbox: an allocation bomb ends with a memory error", "[sandbox]") {
+  SandboxLimits limits;
+  limits.memory_bytes = 32u << 20;
+  CHECK_THAT(run("local t = {} for i = 1, 1e9 do t[i] = string.rep('x', 1000) .. i end", limits),
+             Contains("memory limit exceeded (32 MiB"));
+  CHECK_THAT(run("return string.rep('x', 1 << 30)", limits), Contains("memory limit exceeded"));
+  CHECK_THAT(run("return string.rep('x', 1 << 62)", limits), Contains("resulting string too large"));
+  // the state stays usable after the error
+  LuaSandbox lua(limits);
+  std::string err;
+  REQUIRE(lua.load("local s = string.rep('x', 1 << 30)", "t.lua", err));
+  CHECK_FALSE(lua.call(0, 0, err));
+  REQUIRE(lua.load("return 1 + 1", "t.lua", err));
+  CHECK(lua.call(0, 1, err));
+}
+
+TEST_CASE("scene loading applies the sandbox limits", "[sandbox]") {
+  SandboxLimits limits;
+  limits.instructions = 1'000'000;
+  try {
+    load_scene_source("local n = 0\nwhile true do n = n + 1 end\nreturn {}", "loop.lua", limits);
+    FAIL("no error");
+  } catch (const SceneError& e) {
+    CHECK_THAT(e.what(), Contains("loop.lua:2:") && Contains("instruction limit exceeded"));
+  }
+}

@@ -1,0 +1,129 @@
+// Loading scenes: the shipped scenes load; bad ones fail with file:line, the key and what was expected.
+#include <catch2/catch.hpp>
+
+#include "scripting/scene.hpp"
+
+using namespace taut;
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+
+namespace {
+
+const std::string kGood = R"(return {
+  name = "t",
+  dt = 0.01,
+  steps = 5,
+  materials = {
+    cotton = { kind = "cloth", density = 0.2, stretch = 100 },
+    rubber = { kind = "solid", young = 1e5, poisson = 0.3 },
+  },
+  meshes = {
+    { name = "sheet", material = "cotton", grid = { size = {1, 2}, resolution = {2, 3} } },
+    { name = "bar", material = "rubber", box = { resolution = {2, 1, 1} } },
+  },
+  pins = {
+    { name = "a", mesh = "sheet", vertices = {0, 1} },
+    { name = "b", mesh = "bar", where = function(x, y, z) return x < -0.49 end },
+  },
+  render = { every = 2, camera = { eye = {0, 0, 3} } },
+})";
+
+// Replaces the first occurrence of `from` in the good scene.
+std::string edit(const std::string& from, const std::string& to) {
+  std::string s = kGood;
+  const size_t at = s.find(from);
+  REQUIRE(at != std::string::npos);
+  return s.replace(at, from.size(), to);
+}
+
+std::string error_of(const std::string& source, const SandboxLimits& limits = {}) {
+  try {
+    load_scene_source(source, "scene.lua", limits);
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST_CASE("a good scene loads into plain definitions", "[scene]") {
+  const LoadedScene s = load_scene_source(kGood, "scene.lua");
+  CHECK(s.scene.name == "t");
+  CHECK(s.scene.sim.dt == 0.01);
+  CHECK(s.scene.sim.steps == 5);
+  REQUIRE(s.scene.sim.materials.size() == 2);
+  CHECK(s.scene.sim.materials[0].name == "cotton");  // name order
+  CHECK(s.scene.sim.materials[0].cloth.density == 0.2);
+  CHECK(s.scene.sim.materials[0].cloth.shear == ClothParams{}.shear);  // default kept
+  REQUIRE(s.scene.sim.meshes.size() == 2);
+  CHECK(s.scene.sim.meshes[0].grid.resolution == std::array<int, 2>{2, 3});
+  CHECK(s.scene.sim.meshes[1].material == 1);
+  REQUIRE(s.scene.sim.pins.size() == 2);
+  CHECK(s.scene.sim.pins[0].vertices == std::vector<int>{0, 1});
+  CHECK(s.scene.sim.pins[1].vertices.size() == 4);  // the x = -0.5 face of a 2x1x1 box
+  CHECK(s.scene.render.every == 2);
+  REQUIRE(s.scene.render.camera.eye);
+  CHECK(s.scene.render.camera.eye->z() == 3);
+  CHECK_FALSE(s.scene.render.camera.target);
+  CHECK_FALSE(s.script->has_on_step());
+}
+
+TEST_CASE("the shipped scenes load", "[scene]") {
+  for (const char* name : {"hanging_cloth", "drape_bar"}) {
+    INFO(name);
+    const LoadedScene s = load_scene(std::string(TAUT_SOURCE_DIR) + "/assets/scenes/" + name + ".lua");
+    CHECK(s.scene.name == name);
+    CHECK(!s.scene.sim.pins.empty());
+  }
+}
+
+TEST_CASE("a syntax error names the file and line", "[scene]") {
+  const std::string path = std::string(TAUT_SOURCE_DIR) + "/tests/scripting/scenes/syntax_error.lua";
+  try {
+    load_scene(path);
+    FAIL("no error");
+  } catch (const SceneError& e) {
+    CHECK_THAT(e.what(), StartsWith(path + ":5:"));  // Lua reports the token after the missing comma
+  }
+}
+
+TEST_CASE("validation errors name file:line, the key and what was expected", "[scene]") {
+  CHECK_THAT(error_of(edit("resolution = {2, 3}", "resolution = {0, 3}")),
+             StartsWith("scene.lua:10: meshes[1].grid.resolution: expected two integers in [1, 1000]") &&
+                 Contains("got a table"));
+  CHECK_THAT(error_of(edit("density = 0.2", "density = -1")),
+             StartsWith("scene.lua:6: materials.cotton.density: expected a number > 0 (kg/m^2), got -1"));
+  CHECK_THAT(error_of(edit("dt = 0.01", "dt = \"fast\"")), StartsWith("scene.lua:3: dt: expected a number in (0, 1] (s), got 'fast'"));
+  CHECK_THAT(error_of(edit("steps = 5", "stepz = 5")), StartsWith("scene.lua:4: stepz: unknown key (expected one of:"));
+  CHECK_THAT(error_of(edit("material = \"cotton\"", "material = \"silk\"")),
+             StartsWith("scene.lua:10: meshes[1].material: expected the name of a material in 'materials', got 'silk'"));
+  CHECK_THAT(error_of(edit("vertices = {0, 1}", "vertices = {0, 12}")),
+             StartsWith("scene.lua:14: pins[1].vertices[2]: expected a vertex index in [0, 11] of mesh 'sheet', got 12"));
+  CHECK_THAT(error_of(edit("kind = \"cloth\"", "kind = \"wool\"")),
+             StartsWith("scene.lua:6: materials.cotton.kind: expected \"cloth\" or \"solid\", got 'wool'"));
+  CHECK_THAT(error_of(edit("grid = { size", "box = { size")), StartsWith("scene.lua:10: meshes[1].box: a box is a solid"));
+  CHECK_THAT(error_of(edit("stretch = 100", "young = 100")), StartsWith("scene.lua:6: materials.cotton.young: not a cloth parameter"));
+  CHECK_THAT(error_of(edit("x < -0.49", "x < -5")), StartsWith("scene.lua:15: pins[2]: selects no vertex"));
+  CHECK_THAT(error_of(edit("every = 2", "every = 0")), StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
+  CHECK_THAT(error_of("return 42"), StartsWith("scene.lua:1: scene: expected the script to return a scene table, got 42"));
+  CHECK_THAT(error_of("error('boom')"), StartsWith("scene.lua:1: boom"));
+}
+
+TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
+  const std::string moving = edit("render =", R"(on_step = function(t, step)
+    return { a = { translate = {t, 0, 0} } }
+  end,
+  render =)");
+  LoadedScene s = load_scene_source(moving, "scene.lua");
+  REQUIRE(s.script->has_on_step());
+  const auto motion = s.script->on_step(0.5, 3);
+  REQUIRE(motion.size() == 1);
+  CHECK(motion[0].first == 0);
+  CHECK(motion[0].second.translate.x() == 0.5);
+
+  LoadedScene bad = load_scene_source(edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render ="), "scene.lua");
+  CHECK_THROWS_WITH(bad.script->on_step(0.01, 0), StartsWith("scene.lua: on_step at step 0: c: not a pin of this scene"));
+  LoadedScene err = load_scene_source(edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
+  CHECK_THROWS_WITH(err.script->on_step(0.01, 7), Contains("at 7") && Contains("on_step at step 7"));
+}

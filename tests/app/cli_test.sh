@@ -79,5 +79,11 @@ check "a rerun without frames removes nothing it did not write" test -e "$out/fr
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 4 --every 4 -q >/dev/null 2>&1
 check "a rerun with frames clears stale frames" test -e "$out/frames/0001.png" -a ! -e "$out/frames/0002.png"
 
+# the complete example of docs/scenes.md is a working scene
+awk '/^```lua$/{on=1; next} /^```$/{on=0} on' "$src/docs/scenes.md" >"$tmp/doc_example.lua"
+"$taut" run "$tmp/doc_example.lua" --out "$tmp/doc" --steps 3 --every 3 -q >"$tmp/err" 2>&1; rc=$?
+check "the docs/scenes.md example runs" status_is $rc 0
+check "... and renders" test -s "$tmp/doc/frames/0001.png"
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

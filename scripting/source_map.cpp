@@ -27,7 +27,8 @@ std::vector<Token> tokenize(const std::string& s) {
   int line = 1;
   size_t i = 0;
   auto skip_long = [&](size_t from, int level) {
-    const std::string close = "]" + std::string(level, '=') + "]";
+    std::string close(size_t(level) + 2, '=');  // "]==]" (built in place: GCC 12 warns falsely on "]" + s)
+    close.front() = close.back() = ']';
     size_t end = s.find(close, from);
     end = end == std::string::npos ? s.size() : end + close.size();
     for (size_t k = from; k < end; ++k) line += s[k] == '\n';
@@ -116,16 +117,22 @@ class Parser {
       std::string key;
       int line = t_[p].line;
       if (t_[p].kind == Token::Name && p + 1 < t_.size() && is_sym(t_[p + 1], "=")) {
-        key = "." + t_[p].text;
+        key = '.';
+        key += t_[p].text;
         p += 2;
       } else if (is_sym(t_[p], "[")) {
         // [expr] = value: a string literal key is named, others are not mapped
         const size_t close = skip(p + 1, "]");
-        if (close == p + 3 && t_[p + 1].kind == Token::String) key = "." + t_[p + 1].text;
+        if (close == p + 3 && t_[p + 1].kind == Token::String) {
+          key = '.';
+          key += t_[p + 1].text;
+        }
         p = close + 1;
         if (p < t_.size() && is_sym(t_[p], "=")) ++p;
       } else {
-        key = "[" + std::to_string(++index) + "]";
+        key = '[';
+        key += std::to_string(++index);
+        key += ']';
       }
       const std::string sub = key.empty() ? std::string() : (path.empty() && key[0] == '.' ? key.substr(1) : path + key);
       if (!sub.empty()) lines_.emplace(sub, line);

@@ -27,6 +27,7 @@ nlohmann::json step_json(const StepReport& r) {
           {"newton",
            {{"iterations", r.newton.iterations},
             {"converged", r.newton.converged},
+            {"stationary", r.newton.stationary},
             {"capped", r.newton.capped},
             {"update", number_or_null(r.newton.update)},
             {"line_search_cuts", r.newton.line_search_cuts}}},

@@ -57,7 +57,8 @@ Model build_model(const SimDef& def) {
   check(def.dt > 0 && std::isfinite(def.dt), "dt must be > 0");
   check(def.steps >= 0, "steps must be >= 0");
   check(def.gravity.allFinite(), "gravity must be finite");
-  check(def.newton.max_iterations >= 1 && def.newton.tolerance > 0, "newton settings must be positive");
+  check(def.newton.max_iterations >= 1 && def.newton.tolerance > 0 && def.newton.decrease_tolerance >= 0,
+        "newton settings must be positive");
   check(!def.meshes.empty(), "a scene needs at least one mesh");
 
   Model model;

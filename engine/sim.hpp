@@ -65,6 +65,9 @@ struct NewtonSettings {
   // m/s: converged when the largest Newton update / dt is below this (IPC, Li et al. 2020, uses
   // 1e-2 scene lengths per second; this default is ten times stricter for a scene of about 1 m)
   double tolerance = 1e-3;
+  // also converged when Newton's predicted decrease of the incremental potential, -g.d/2, is
+  // below this fraction of it (nothing left to gain; see docs/scenes.md, "Newton")
+  double decrease_tolerance = 1e-7;
 };
 
 struct SimDef {

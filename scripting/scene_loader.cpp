@@ -411,10 +411,12 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   r.vec3(top, "gravity", "", sim.gravity, "a list of three numbers {x, y, z} (m/s^2)");
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
-    r.keys(-1, "newton", {"max_iterations", "tolerance"});
+    r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance"});
     r.integer(-1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
               "an integer in [1, 10000]");
     r.number(-1, "tolerance", "newton", sim.newton.tolerance, [](double v) { return v > 0; }, "a number > 0 (m/s)");
+    r.number(-1, "decrease_tolerance", "newton", sim.newton.decrease_tolerance, [](double v) { return v >= 0 && v < 1; },
+             "a number in [0, 1) (fraction of the incremental potential)");
     lua_pop(L, 1);
   }
 

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <cstdio>
-#include <cstdlib>
 
 namespace taut {
 
@@ -255,9 +253,15 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
     }
     x.swap(trial);
     G = Gt;
-    if (std::getenv("TAUT_DEBUG_NEWTON")) std::fprintf(stderr, "it %d update %.3e t %.3g G %.12e slope %.3e\n", it, rep.update, t, G, slope);
     if (rep.update * t < model.newton.tolerance) {
       rep.converged = true;
+      break;
+    }
+    // sliding along a nearly flat valley (cloth buckling, where the projected Hessian overestimates
+    // the curvature): Newton's own estimate of what is left to gain, -slope / 2, is negligible
+    if (-0.5 * slope < model.newton.decrease_tolerance * G) {
+      rep.converged = true;
+      rep.stationary = true;
       break;
     }
   }

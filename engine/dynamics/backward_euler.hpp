@@ -18,6 +18,7 @@ namespace taut {
 struct NewtonReport {
   int iterations = 0;
   bool converged = false;
+  bool stationary = false; // converged by the decrease test, not the update test
   bool capped = false;     // stopped at max_iterations with G decreasing: the step is usable
   double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
   double objective = 0.0;  // J: G at the result

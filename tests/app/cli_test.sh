@@ -52,6 +52,13 @@ check "a runaway on_step exits 2" status_is $rc 2
 check "... within seconds" test $(( $(date +%s) - start )) -lt 20
 check "... saying why" contains "$tmp/err" "instruction limit exceeded"
 
+# a pin thrown to 1e300 m: the run fails at that step, exit 1, and still leaves its report
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  pins = { { name = "p", mesh = "s", vertices = {0} } },\n  on_step = function(t, step) if step == 2 then return { p = { translate = {1e300, 0, 0} } } end end,\n  render = false }\n' >"$tmp/blow.lua"
+"$taut" run "$tmp/blow.lua" --out "$tmp/blow" --steps 5 >"$tmp/err" 2>&1; rc=$?
+check "a failure during the run exits 1" status_is $rc 1
+check "... naming the step and stage" contains "$tmp/err" "step 2, stage integrate"
+check "... with a report that says so" contains "$tmp/blow/report.json" '"status": "failed"'
+
 out="$tmp/run"
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 8 --every 4 >"$tmp/out" 2>&1; rc=$?
 check "hanging_cloth runs" status_is $rc 0

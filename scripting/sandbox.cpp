@@ -130,10 +130,12 @@ bool LuaSandbox::load(const std::string& source, const std::string& chunkname, s
   return false;
 }
 
-bool LuaSandbox::call(int nargs, int nresults, std::string& error) {
-  executed_ = 0;
+bool LuaSandbox::call(int nargs, int nresults, std::string& error, bool fresh_budget) {
+  if (fresh_budget) {
+    executed_ = 0;
+    started_ = std::chrono::steady_clock::now();
+  }
   memory_exceeded_ = false;
-  started_ = std::chrono::steady_clock::now();
   const int rc = lua_pcall(L_, nargs, nresults, 0);
   if (rc == LUA_OK) return true;
   if (rc == LUA_ERRMEM || memory_exceeded_) {

@@ -13,9 +13,9 @@ struct lua_Debug;
 namespace taut {
 
 struct SandboxLimits {
-  long long instructions = 200'000'000;   // per call into the script (load, or one callback)
+  long long instructions = 200'000'000;   // per call into the script (the load, or one on_step)
   std::size_t memory_bytes = 256u << 20;  // for the whole state
-  double seconds = 10.0;                  // wall time per call into the script
+  double seconds = 10.0;                  // wall time per call into the script (likewise)
 };
 
 class LuaSandbox {
@@ -32,8 +32,10 @@ class LuaSandbox {
   // Compiles `source` as a text chunk named `@chunkname` and pushes it; returns false and sets
   // `error` (file:line: message) on a syntax error.
   bool load(const std::string& source, const std::string& chunkname, std::string& error);
-  // lua_pcall with fresh instruction and time budgets; on failure sets `error` and pops it.
-  bool call(int nargs, int nresults, std::string& error);
+  // lua_pcall; on failure sets `error` and pops it. `fresh_budget`: restart the instruction and
+  // time budgets (false: the call continues the previous one's, as a scene's load and its `where`
+  // functions share one budget).
+  bool call(int nargs, int nresults, std::string& error, bool fresh_budget = true);
 
  private:
   static void* alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsize);

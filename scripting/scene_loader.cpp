@@ -327,7 +327,7 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
       lua_pushvalue(L, -1);
       for (int c = 0; c < 3; ++c) lua_pushnumber(L, X(v, c));
       std::string err;
-      if (!lua.call(3, 1, err)) r.fail(p, "error at vertex " + std::to_string(v) + ": " + err);
+      if (!lua.call(3, 1, err, false)) r.fail(p, "error at vertex " + std::to_string(v) + ": " + err);
       if (lua_toboolean(L, -1)) chosen.insert(v);
       lua_pop(L, 1);
     }

@@ -88,3 +88,14 @@ TEST_CASE("scene loading applies the sandbox limits", "[sandbox]") {
     CHECK_THAT(e.what(), Contains("loop.lua:2:") && Contains("instruction limit exceeded"));
   }
 }
+
+TEST_CASE("a scene's load and its pin selectors share one budget", "[sandbox]") {
+  SandboxLimits limits;
+  limits.instructions = 5'000'000;
+  // each call of `where` is cheap (~2e4 instructions) but 33 x 33 = 1089 of them are not
+  const std::string scene = R"(return { materials = { c = { kind = "cloth" } },
+  meshes = { { name = "s", material = "c", grid = { resolution = {32, 32} } } },
+  pins = { { name = "p", mesh = "s", where = function(x, y, z)
+    local n = 0 for i = 1, 5000 do n = n + i end return false end } } })";
+  CHECK_THROWS_WITH(load_scene_source(scene, "slow.lua", limits), Contains("instruction limit exceeded"));
+}

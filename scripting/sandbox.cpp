@@ -10,6 +10,9 @@ namespace taut {
 namespace {
 
 constexpr int kHookEvery = 1000;  // instructions between budget checks
+// Outside calls into the script, the host still pushes keys and reads results; an allocation
+// failure there would be an unprotected Lua error (a panic). The script cannot use this headroom.
+constexpr std::size_t kHostHeadroom = 16u << 20;
 
 LuaSandbox* self(lua_State* L) {
   void* ud = nullptr;
@@ -39,7 +42,8 @@ void* LuaSandbox::alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsiz
     s->used_ -= old;
     return nullptr;
   }
-  if (nsize > old && s->used_ - old + nsize > s->limits_.memory_bytes) {
+  const std::size_t limit = s->limits_.memory_bytes + (s->in_call_ ? 0 : kHostHeadroom);
+  if (nsize > old && s->used_ - old + nsize > limit) {
     s->memory_exceeded_ = true;
     return nullptr;  // Lua raises a memory error
   }
@@ -76,6 +80,34 @@ void LuaSandbox::hook(lua_State* L, lua_Debug*) {
   }
 }
 
+bool LuaSandbox::budget_exhausted() const {
+  return executed_ > limits_.instructions ||
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count() > limits_.seconds;
+}
+
+// Lua's own pcall would let `while true do pcall(spin) end` catch the limit error forever.
+int LuaSandbox::pcall(lua_State* L) {
+  luaL_checkany(L, 1);
+  const int status = lua_pcall(L, lua_gettop(L) - 1, LUA_MULTRET, 0);
+  if (status != LUA_OK && self(L)->budget_exhausted()) return lua_error(L);
+  lua_pushboolean(L, status == LUA_OK);
+  lua_insert(L, 1);
+  return lua_gettop(L);
+}
+
+int LuaSandbox::xpcall(lua_State* L) {
+  const int n = lua_gettop(L);
+  luaL_checktype(L, 2, LUA_TFUNCTION);
+  lua_pushvalue(L, 1);  // f, handler, args..., f
+  lua_rotate(L, 3, 1);  // f, handler, f, args...
+  const int status = lua_pcall(L, n - 2, LUA_MULTRET, 2);
+  if (status != LUA_OK && self(L)->budget_exhausted()) return lua_error(L);
+  lua_pushboolean(L, status == LUA_OK);
+  lua_replace(L, 1);  // status, handler, results...
+  lua_remove(L, 2);
+  return lua_gettop(L);
+}
+
 LuaSandbox::LuaSandbox(const SandboxLimits& limits) : limits_(limits) {
   L_ = lua_newstate(&LuaSandbox::alloc, this);
   if (!L_) throw std::runtime_error("cannot create a Lua state");
@@ -103,6 +135,10 @@ void LuaSandbox::open_libraries() {
   }
   lua_pushcfunction(L, scene_print);
   lua_setglobal(L, "print");
+  lua_pushcfunction(L, &LuaSandbox::pcall);
+  lua_setglobal(L, "pcall");
+  lua_pushcfunction(L, &LuaSandbox::xpcall);
+  lua_setglobal(L, "xpcall");
   // string.dump exposes bytecode; pattern matching can run unbounded inside C, out of the hook's reach
   lua_getglobal(L, "string");
   for (const char* name : {"dump", "find", "match", "gmatch", "gsub"}) {
@@ -122,7 +158,9 @@ void LuaSandbox::open_libraries() {
 
 bool LuaSandbox::load(const std::string& source, const std::string& chunkname, std::string& error) {
   memory_exceeded_ = false;
+  in_call_ = true;  // compiling is the script's allocation
   const int rc = luaL_loadbufferx(L_, source.data(), source.size(), ("@" + chunkname).c_str(), "t");
+  in_call_ = false;
   if (rc == LUA_OK) return true;
   error = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "cannot load chunk";
   if (rc == LUA_ERRMEM) error = chunkname + ": memory limit exceeded while loading";
@@ -136,7 +174,9 @@ bool LuaSandbox::call(int nargs, int nresults, std::string& error, bool fresh_bu
     started_ = std::chrono::steady_clock::now();
   }
   memory_exceeded_ = false;
+  in_call_ = true;
   const int rc = lua_pcall(L_, nargs, nresults, 0);
+  in_call_ = false;
   if (rc == LUA_OK) return true;
   if (rc == LUA_ERRMEM || memory_exceeded_) {
     error = "memory limit exceeded (" + std::to_string(limits_.memory_bytes >> 20) + " MiB; an allocation bomb?)";

@@ -40,12 +40,17 @@ class LuaSandbox {
  private:
   static void* alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsize);
   static void hook(lua_State* L, ::lua_Debug* ar);
+  // pcall and xpcall that cannot swallow the instruction and time limits
+  static int pcall(lua_State* L);
+  static int xpcall(lua_State* L);
+  bool budget_exhausted() const;
   void open_libraries();
 
   SandboxLimits limits_;
   lua_State* L_ = nullptr;
   std::size_t used_ = 0;
   bool memory_exceeded_ = false;
+  bool in_call_ = false;  // the script runs: its memory limit applies without the host's headroom
   long long executed_ = 0;
   std::chrono::steady_clock::time_point started_;
 };

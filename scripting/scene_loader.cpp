@@ -13,6 +13,16 @@ namespace taut {
 
 namespace {
 
+// Raw reads only: a scene table's metamethods (__index, __len) would otherwise run outside any
+// protected call, where a Lua error cannot be caught.
+int rawfield(lua_State* L, int idx, const char* key) {
+  idx = lua_absindex(L, idx);
+  lua_pushstring(L, key);
+  return lua_rawget(L, idx);
+}
+
+lua_Integer rawlen(lua_State* L, int idx) { return lua_Integer(lua_rawlen(L, idx)); }
+
 // Reads values off the Lua stack, naming file:line and the key path in every error.
 class Reader {
  public:
@@ -71,7 +81,7 @@ class Reader {
 
   // Pushes t[key] (t at idx); returns false (and pushes nothing) when absent.
   bool field(int idx, const char* key) const {
-    if (lua_getfield(L, idx, key) == LUA_TNIL) {
+    if (rawfield(L, idx, key) == LUA_TNIL) {
       lua_pop(L, 1);
       return false;
     }
@@ -126,7 +136,7 @@ class Reader {
   // A list of exactly N numbers at the stack top.
   template <int N>
   std::array<double, N> numbers(const std::string& path, const std::string& what) const {
-    if (!lua_istable(L, -1) || luaL_len(L, -1) != N) expected(path, what, -1);
+    if (!lua_istable(L, -1) || rawlen(L, -1) != N) expected(path, what, -1);
     std::array<double, N> a{};
     for (int i = 0; i < N; ++i) {
       lua_rawgeti(L, -1, i + 1);
@@ -171,7 +181,7 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   if (kind == "cloth") m.kind = MaterialKind::Cloth;
   else if (kind == "solid") m.kind = MaterialKind::Solid;
   else {
-    lua_getfield(L, -1, "kind");
+    rawfield(L, -1, "kind");
     r.expected(Reader::join(path, "kind"), "\"cloth\" or \"solid\"", -1);
   }
   auto positive = [](double v) { return v > 0; };
@@ -218,7 +228,7 @@ void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, Mesh
   if (!r.string(-1, "material", path, mat)) r.fail(path, "missing key 'material'");
   auto it = std::find_if(sim.materials.begin(), sim.materials.end(), [&](const MaterialDef& d) { return d.name == mat; });
   if (it == sim.materials.end()) {
-    lua_getfield(L, -1, "material");
+    rawfield(L, -1, "material");
     r.expected(Reader::join(path, "material"), "the name of a material in 'materials'", -1);
   }
   m.material = int(it - sim.materials.begin());
@@ -232,7 +242,7 @@ void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, Mesh
     const std::string p = Reader::join(path, "grid");
     if (kind != MaterialKind::Cloth) r.fail(p, "a grid is cloth: its material must have kind = \"cloth\"");
     m.source = MeshSource::Grid;
-    lua_getfield(L, -1, "grid");
+    rawfield(L, -1, "grid");
     if (!lua_istable(L, -1)) r.expected(p, "a table", -1);
     r.keys(-1, p, {"size", "resolution", "center", "plane"});
     if (r.field(-1, "size")) {
@@ -257,7 +267,7 @@ void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, Mesh
       else if (plane == "xz") m.grid.plane = Plane::XZ;
       else if (plane == "yz") m.grid.plane = Plane::YZ;
       else {
-        lua_getfield(L, -1, "plane");
+        rawfield(L, -1, "plane");
         r.expected(Reader::join(p, "plane"), "\"xy\", \"xz\" or \"yz\"", -1);
       }
     }
@@ -266,7 +276,7 @@ void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, Mesh
     const std::string p = Reader::join(path, "box");
     if (kind != MaterialKind::Solid) r.fail(p, "a box is a solid: its material must have kind = \"solid\"");
     m.source = MeshSource::Box;
-    lua_getfield(L, -1, "box");
+    rawfield(L, -1, "box");
     if (!lua_istable(L, -1)) r.expected(p, "a table", -1);
     r.keys(-1, p, {"size", "resolution", "center"});
     if (r.field(-1, "size")) {
@@ -298,7 +308,7 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
   if (!r.string(-1, "mesh", path, mesh)) r.fail(path, "missing key 'mesh'");
   auto it = std::find_if(sim.meshes.begin(), sim.meshes.end(), [&](const MeshDef& d) { return d.name == mesh; });
   if (it == sim.meshes.end()) {
-    lua_getfield(L, -1, "mesh");
+    rawfield(L, -1, "mesh");
     r.expected(Reader::join(path, "mesh"), "the name of a mesh in 'meshes'", -1);
   }
   pin.mesh = int(it - sim.meshes.begin());
@@ -307,7 +317,7 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
   if (r.field(-1, "vertices")) {
     const std::string p = Reader::join(path, "vertices");
     if (!lua_istable(L, -1)) r.expected(p, "a list of vertex indices (from 0)", -1);
-    const lua_Integer n = luaL_len(L, -1);
+    const lua_Integer n = rawlen(L, -1);
     for (lua_Integer i = 1; i <= n; ++i) {
       lua_rawgeti(L, -1, i);
       const std::string what = "a vertex index in [0, " + std::to_string(count - 1) + "] of mesh '" + mesh + "'";
@@ -438,7 +448,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     for (const auto& n : names) {
       MaterialDef m;
       m.name = n;
-      lua_getfield(L, -1, n.c_str());
+      rawfield(L, -1, n.c_str());
       read_material(r, "materials." + n, m);
       lua_pop(L, 1);
       sim.materials.push_back(m);
@@ -447,8 +457,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   lua_pop(L, 1);
 
   if (!r.field(top, "meshes")) r.fail("meshes", "missing (expected a list of meshes)");
-  if (!lua_istable(L, -1) || luaL_len(L, -1) < 1) r.expected("meshes", "a non-empty list of meshes", -1);
-  for (lua_Integer i = 1, n = luaL_len(L, -1); i <= n; ++i) {
+  if (!lua_istable(L, -1) || rawlen(L, -1) < 1) r.expected("meshes", "a non-empty list of meshes", -1);
+  for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
     lua_rawgeti(L, -1, i);
     MeshDef m;
     read_mesh(r, Reader::at("meshes", int(i)), sim, m);
@@ -463,7 +473,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   if (r.field(top, "pins")) {
     if (!lua_istable(L, -1)) r.expected("pins", "a list of pins", -1);
     std::set<int> used;
-    for (lua_Integer i = 1, n = luaL_len(L, -1); i <= n; ++i) {
+    for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
       lua_rawgeti(L, -1, i);
       PinDef p;
       const std::string path_i = Reader::at("pins", int(i));

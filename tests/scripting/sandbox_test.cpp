@@ -62,6 +62,20 @@ TEST_CASE("sandbox: a runaway loop ends with a clear error within seconds", "[sa
   CHECK_THAT(run("local x = 0 while true do x = x + 1 end", tiny), Contains("time limit exceeded"));
 }
 
+TEST_CASE("sandbox: pcall cannot swallow the limits, and still works otherwise", "[sandbox]") {
+  SandboxLimits limits;
+  limits.instructions = 2'000'000;
+  CHECK_THAT(run("while true do pcall(function() while true do end end) end", limits),
+             Contains("instruction limit exceeded"));
+  CHECK_THAT(run("while true do xpcall(function() while true do end end, function(m) return m end) end", limits),
+             Contains("instruction limit exceeded"));
+  CHECK(run("local ok, e = pcall(error, 'x') return tostring(ok) .. ' ' .. e") == "ok: false x");
+  CHECK(run("local ok, a, b = pcall(function(x) return x, 2 end, 1) return tostring(ok) .. a .. b") == "ok: true12");
+  CHECK(run("local ok, m = xpcall(function() error('boom', 0) end, function(m) return 'handled ' .. m end) "
+            "return tostring(ok) .. ' ' .. m") == "ok: false handled boom");
+  CHECK(run("local ok, v = xpcall(function(a, b) return a + b end, print, 2, 3) return tostring(ok) .. v") == "ok: true5");
+}
+
 TEST_CASE("sandbox: an allocation bomb ends with a memory error", "[sandbox]") {
   SandboxLimits limits;
   limits.memory_bytes = 32u << 20;
@@ -98,4 +112,24 @@ TEST_CASE("a scene's load and its pin selectors share one budget", "[sandbox]") 
   pins = { { name = "p", mesh = "s", where = function(x, y, z)
     local n = 0 for i = 1, 5000 do n = n + i end return false end } } })";
   CHECK_THROWS_WITH(load_scene_source(scene, "slow.lua", limits), Contains("instruction limit exceeded"));
+}
+
+TEST_CASE("scene tables are read raw: metamethods never run in the host", "[sandbox]") {
+  // an __index that errors (or loops) would run unprotected if the loader used lua_getfield
+  const std::string scene = "return setmetatable({}, { __index = function() error('trap') end, "
+                            "__len = function() while true do end end })";
+  CHECK_THROWS_WITH(load_scene_source(scene, "meta.lua"), Contains("meta.lua:1: materials: missing"));
+}
+
+TEST_CASE("a script that fills its memory still gets a clear error from the loader", "[sandbox]") {
+  SandboxLimits limits;
+  limits.memory_bytes = 32u << 20;
+  // keeps almost all of its memory referenced when it returns
+  const std::string scene = R"(local keep = {}
+for i = 1, 1e9 do
+  local ok = pcall(function() keep[#keep + 1] = string.rep('x', 4096) .. i end)
+  if not ok then break end
+end
+return { keep = keep })";
+  CHECK_THROWS_WITH(load_scene_source(scene, "full.lua", limits), Contains("keep: unknown key"));
 }

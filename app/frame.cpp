@@ -54,9 +54,14 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   // below everything the initial state could swing down to (a hanging sheet drops by its size)
   spec.ground_height = float(r.ground_height ? *r.ground_height : lo.y() - 1.05 * extent);
   spec.ground_extent = float(6 * extent);
+  // a degenerate range would put the colour bar's ticks at NaN
+  if (spec.strain_hi - spec.strain_lo < 1e-4f) {
+    spec.strain_lo -= 0.01f;
+    spec.strain_hi += 0.01f;
+  }
   const Vec3 target = r.camera.target ? *r.camera.target : center;
   Vec3 eye;
-  if (r.camera.eye) {
+  if (r.camera.eye && (*r.camera.eye - target).norm() > 1e-9) {
     eye = *r.camera.eye;
   } else {
     const double radius = 0.5 * (hi - lo).norm();

@@ -37,7 +37,7 @@ void remove_stale_frames(const fs::path& dir) {
   static const std::regex frame(R"(\d{4,}\.png(\.part)?)");
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_regular_file() && std::regex_match(e.path().filename().string(), frame)) fs::remove(e.path(), ec);
+    if (e.is_regular_file(ec) && std::regex_match(e.path().filename().string(), frame)) fs::remove(e.path(), ec);
 }
 
 class Progress {
@@ -185,8 +185,8 @@ int run_command(const RunOptions& opt) {
           for (const auto& [group, tf] : loaded.script->on_step(state.t + model.dt, i))
             set_pin_transform(model, state, group, tf);
         } catch (const SceneError& e) {
-          finish("failed", e.what());
           std::fprintf(stderr, "taut: %s\n", e.what());
+          try { finish("failed", e.what()); } catch (...) {}
           return 2;
         }
       }

@@ -112,7 +112,11 @@ GLuint program(const char* vs, const char* fs) {
 Mat4f look_at(const Vec3f& eye, const Vec3f& target, const Vec3f& up) {
   const Vec3f f = (target - eye).normalized();
   Vec3f s = f.cross(up);
-  if (s.norm() < 1e-6f) s = f.cross(Vec3f(0, 0, 1));
+  if (s.norm() < 1e-6f) {  // up along the view: use the axis least parallel to it
+    Eigen::Index axis;
+    f.cwiseAbs().minCoeff(&axis);
+    s = f.cross(Vec3f::Unit(axis));
+  }
   s.normalize();
   const Vec3f u = s.cross(f);
   Mat4f m = Mat4f::Identity();
@@ -329,7 +333,8 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
   const Mat4f vp = proj * view;
   // key light over the camera's right shoulder, so what the camera sees is lit
   const Vec3f fwd = (target - eye).normalized();
-  Vec3f right = fwd.cross(to_vec(spec.camera.up)).normalized();
+  Vec3f right = fwd.cross(to_vec(spec.camera.up));
+  right = right.norm() > 1e-6f ? right.normalized() : Vec3f(view.row(0).head<3>().transpose());
   const Vec3f light = (-fwd + 0.45f * right + 0.6f * to_vec(spec.camera.up).normalized()).normalized();
 
   // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle

@@ -21,15 +21,77 @@ LuaSandbox* self(lua_State* L) {
 }
 
 int scene_print(lua_State* L) {
+  // built on the Lua stack: luaL_tolstring may raise (a bad __tostring), and no C++ object may be
+  // alive across that longjmp
   const int n = lua_gettop(L);
-  std::string line;
+  lua_pushliteral(L, "[scene]");
   for (int i = 1; i <= n; ++i) {
-    if (i > 1) line += '\t';
-    line += luaL_tolstring(L, i, nullptr);
+    lua_pushstring(L, i == 1 ? " " : "\t");
+    luaL_tolstring(L, i, nullptr);
+  }
+  lua_concat(L, 2 * n + 1);
+  std::fprintf(stderr, "%s\n", lua_tostring(L, -1));
+  return 0;
+}
+
+// Library functions whose C loops run outside the instruction hook, wrapped with bounds.
+// The original function is upvalue 1.
+constexpr lua_Integer kMaxLoop = lua_Integer(1) << 24;
+
+int guarded_rep(lua_State* L) {
+  size_t len = 0, sep = 0;
+  luaL_checklstring(L, 1, &len);
+  const lua_Integer n = luaL_checkinteger(L, 2);
+  luaL_optlstring(L, 3, "", &sep);
+  if (n <= 0 || (len == 0 && sep == 0)) {
+    lua_pushliteral(L, "");  // the original loops n times over nothing
+    return 1;
+  }
+  const double total = double(len) * double(n) + double(sep) * double(n - 1);
+  if (total > double(self(L)->limits().memory_bytes)) return luaL_error(L, "string.rep: result larger than the memory limit");
+  lua_pushvalue(L, lua_upvalueindex(1));
+  lua_insert(L, 1);
+  lua_call(L, lua_gettop(L) - 1, 1);
+  return 1;
+}
+
+int guarded_move(lua_State* L) {
+  const lua_Integer f = luaL_checkinteger(L, 2), e = luaL_checkinteger(L, 3);
+  if (e >= f && (e - f >= kMaxLoop || e - f < 0)) return luaL_error(L, "table.move: range larger than 2^24 elements");
+  lua_pushvalue(L, lua_upvalueindex(1));
+  lua_insert(L, 1);
+  lua_call(L, lua_gettop(L) - 1, LUA_MULTRET);
+  return lua_gettop(L);
+}
+
+// insert and remove shift up to #t elements; a __len metamethod could make #t anything
+int guarded_shift(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  if (luaL_getmetafield(L, 1, "__len") != LUA_TNIL) return luaL_error(L, "table.insert/remove: tables with __len are not allowed");
+  lua_pushvalue(L, lua_upvalueindex(1));
+  lua_insert(L, 1);
+  lua_call(L, lua_gettop(L) - 1, LUA_MULTRET);
+  return lua_gettop(L);
+}
+
+// Finalizers run with hooks off (Lua 5.4 GCTM), out of the limits' reach: no __gc for scripts.
+int guarded_setmetatable(lua_State* L) {
+  if (lua_type(L, 2) == LUA_TTABLE) {
+    lua_pushliteral(L, "__gc");
+    if (lua_rawget(L, 2) != LUA_TNIL) return luaL_error(L, "setmetatable: __gc finalizers are not allowed in scenes");
     lua_pop(L, 1);
   }
-  std::fprintf(stderr, "[scene] %s\n", line.c_str());
-  return 0;
+  lua_pushvalue(L, lua_upvalueindex(1));
+  lua_insert(L, 1);
+  lua_call(L, lua_gettop(L) - 1, 1);
+  return 1;
+}
+
+void wrap(lua_State* L, int table, const char* name, lua_CFunction guard) {
+  table = lua_absindex(L, table);
+  lua_getfield(L, table, name);
+  lua_pushcclosure(L, guard, 1);
+  lua_setfield(L, table, name);
 }
 
 }  // namespace
@@ -44,7 +106,6 @@ void* LuaSandbox::alloc(void* ud, void* ptr, std::size_t osize, std::size_t nsiz
   }
   const std::size_t limit = s->limits_.memory_bytes + (s->in_call_ ? 0 : kHostHeadroom);
   if (nsize > old && s->used_ - old + nsize > limit) {
-    s->memory_exceeded_ = true;
     return nullptr;  // Lua raises a memory error
   }
   void* p = std::realloc(ptr, nsize);
@@ -90,6 +151,7 @@ int LuaSandbox::pcall(lua_State* L) {
   luaL_checkany(L, 1);
   const int status = lua_pcall(L, lua_gettop(L) - 1, LUA_MULTRET, 0);
   if (status != LUA_OK && self(L)->budget_exhausted()) return lua_error(L);
+  luaL_checkstack(L, 1, "pcall results");
   lua_pushboolean(L, status == LUA_OK);
   lua_insert(L, 1);
   return lua_gettop(L);
@@ -102,6 +164,7 @@ int LuaSandbox::xpcall(lua_State* L) {
   lua_rotate(L, 3, 1);  // f, handler, f, args...
   const int status = lua_pcall(L, n - 2, LUA_MULTRET, 2);
   if (status != LUA_OK && self(L)->budget_exhausted()) return lua_error(L);
+  luaL_checkstack(L, 1, "xpcall results");
   lua_pushboolean(L, status == LUA_OK);
   lua_replace(L, 1);  // status, handler, results...
   lua_remove(L, 2);
@@ -135,6 +198,14 @@ void LuaSandbox::open_libraries() {
   }
   lua_pushcfunction(L, scene_print);
   lua_setglobal(L, "print");
+  lua_pushglobaltable(L);
+  wrap(L, -1, "setmetatable", guarded_setmetatable);
+  lua_pop(L, 1);
+  lua_getglobal(L, "table");
+  wrap(L, -1, "move", guarded_move);
+  wrap(L, -1, "insert", guarded_shift);
+  wrap(L, -1, "remove", guarded_shift);
+  lua_pop(L, 1);
   lua_pushcfunction(L, &LuaSandbox::pcall);
   lua_setglobal(L, "pcall");
   lua_pushcfunction(L, &LuaSandbox::xpcall);
@@ -145,6 +216,7 @@ void LuaSandbox::open_libraries() {
     lua_pushnil(L);
     lua_setfield(L, -2, name);
   }
+  wrap(L, -1, "rep", guarded_rep);
   lua_pop(L, 1);
   // the string metatable (shared by all strings) is read-only to scripts
   lua_pushliteral(L, "");
@@ -157,7 +229,6 @@ void LuaSandbox::open_libraries() {
 }
 
 bool LuaSandbox::load(const std::string& source, const std::string& chunkname, std::string& error) {
-  memory_exceeded_ = false;
   in_call_ = true;  // compiling is the script's allocation
   const int rc = luaL_loadbufferx(L_, source.data(), source.size(), ("@" + chunkname).c_str(), "t");
   in_call_ = false;
@@ -173,15 +244,12 @@ bool LuaSandbox::call(int nargs, int nresults, std::string& error, bool fresh_bu
     executed_ = 0;
     started_ = std::chrono::steady_clock::now();
   }
-  memory_exceeded_ = false;
   in_call_ = true;
   const int rc = lua_pcall(L_, nargs, nresults, 0);
   in_call_ = false;
   if (rc == LUA_OK) return true;
-  if (rc == LUA_ERRMEM || memory_exceeded_) {
+  if (rc == LUA_ERRMEM) {
     error = "memory limit exceeded (" + std::to_string(limits_.memory_bytes >> 20) + " MiB; an allocation bomb?)";
-    // keep the script's own location when Lua gave one
-    if (rc != LUA_ERRMEM && lua_tostring(L_, -1)) error = std::string(lua_tostring(L_, -1)) + " [" + error + "]";
   } else {
     error = lua_tostring(L_, -1) ? lua_tostring(L_, -1) : "error object is not a string";
   }

@@ -49,7 +49,6 @@ class LuaSandbox {
   SandboxLimits limits_;
   lua_State* L_ = nullptr;
   std::size_t used_ = 0;
-  bool memory_exceeded_ = false;
   bool in_call_ = false;  // the script runs: its memory limit applies without the host's headroom
   long long executed_ = 0;
   std::chrono::steady_clock::time_point started_;

@@ -123,7 +123,7 @@ class Parser {
       } else if (is_sym(t_[p], "[")) {
         // [expr] = value: a string literal key is named, others are not mapped
         const size_t close = skip(p + 1, "]");
-        if (close == p + 3 && t_[p + 1].kind == Token::String) {
+        if (close == p + 2 && t_[p + 1].kind == Token::String) {
           key = '.';
           key += t_[p + 1].text;
         }

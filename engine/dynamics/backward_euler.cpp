@@ -46,7 +46,7 @@ BackwardEuler::BackwardEuler(const Model& model) {
     tet_K0_.resize(model.tets.size());
   }
   hinge_H_.resize(model.hinges.size());
-  Vec3 dummy[4];
+  const Vec3 dummy[4] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};  // the Hessian is constant
   for (size_t e = 0; e < model.hinges.size(); ++e) hinge_energy(model.hinges[e], dummy, nullptr, &hinge_H_[e]);
 }
 

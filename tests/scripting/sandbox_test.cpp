@@ -81,8 +81,10 @@ TEST_CASE("sandbox: an allocation bomb ends with a memory error", "[sandbox]") {
   limits.memory_bytes = 32u << 20;
   CHECK_THAT(run("local t = {} for i = 1, 1e9 do t[i] = string.rep('x', 1000) .. i end", limits),
              Contains("memory limit exceeded (32 MiB"));
-  CHECK_THAT(run("return string.rep('x', 1 << 30)", limits), Contains("memory limit exceeded"));
-  CHECK_THAT(run("return string.rep('x', 1 << 62)", limits), Contains("resulting string too large"));
+  CHECK_THAT(run("return string.rep('x', 1 << 30)", limits), Contains("string.rep: result larger than the memory limit"));
+  // several allocations each under the limit, together over it
+  CHECK_THAT(run("local a = string.rep('x', 12 << 20) local b = a .. a return #(b .. a)", limits),
+             Contains("memory limit exceeded"));
   // the state stays usable after the error
   LuaSandbox lua(limits);
   std::string err;
@@ -132,4 +134,29 @@ for i = 1, 1e9 do
 end
 return { keep = keep })";
   CHECK_THROWS_WITH(load_scene_source(scene, "full.lua", limits), Contains("keep: unknown key"));
+}
+
+TEST_CASE("sandbox: library loops outside the hook's reach are bounded", "[sandbox]") {
+  SandboxLimits limits;
+  limits.seconds = 2;
+  CHECK(run("return #string.rep('', math.maxinteger)", limits) == "ok: 0");
+  CHECK_THAT(run("return string.rep('ab', 1 << 40, ',')", limits), Contains("larger than the memory limit"));
+  CHECK(run("return string.rep('ab', 3, ',')", limits) == "ok: ab,ab,ab");
+  CHECK(run("return ('x'):rep(2)", limits) == "ok: xx");
+  CHECK_THAT(run("table.move({}, 1, math.maxinteger, 1, {})", limits), Contains("range larger than 2^24"));
+  CHECK(run("return table.concat(table.move({1, 2, 3}, 1, 3, 2, {}), ',', 2, 4)", limits) == "ok: 1,2,3");
+  CHECK_THAT(run("table.insert(setmetatable({}, {__len = function() return math.maxinteger - 1 end}), 1, 0)", limits),
+             Contains("__len are not allowed"));
+  CHECK(run("local t = {1, 3} table.insert(t, 2, 2) table.remove(t, 1) return t[1] .. t[2]", limits) == "ok: 23");
+}
+
+TEST_CASE("sandbox: no finalizers (they would run with the hook off)", "[sandbox]") {
+  CHECK_THAT(run("setmetatable({}, {__gc = function() while true do end end})"), Contains("__gc finalizers are not allowed"));
+  CHECK(run("return getmetatable(setmetatable({}, {__index = {a = 1}})).__index.a") == "ok: 1");
+}
+
+TEST_CASE("sandbox: print survives a bad __tostring", "[sandbox]") {
+  CHECK_THAT(run("print('abc', setmetatable({}, {__tostring = function() return {} end}))"),
+             Contains("'__tostring' must return a string"));
+  CHECK(run("print('a', 1, nil, true) return 'printed'") == "ok: printed");
 }

@@ -106,6 +106,12 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
   CHECK_THAT(error_of(edit("stretch = 100", "young = 100")), StartsWith("scene.lua:6: materials.cotton.young: not a cloth parameter"));
   CHECK_THAT(error_of(edit("x < -0.49", "x < -5")), StartsWith("scene.lua:15: pins[2]: selects no vertex"));
   CHECK_THAT(error_of(edit("every = 2", "every = 0")), StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
+  // a ["quoted"] key is mapped like a plain one
+  {
+    std::string quoted = edit("cotton = { kind", "[\"cotton\"] = { kind");
+    quoted.replace(quoted.find("density = 0.2"), 13, "density = -1");
+    CHECK_THAT(error_of(quoted), StartsWith("scene.lua:6: materials.cotton.density"));
+  }
   CHECK_THAT(error_of("return 42"), StartsWith("scene.lua:1: scene: expected the script to return a scene table, got 42"));
   CHECK_THAT(error_of("error('boom')"), StartsWith("scene.lua:1: boom"));
 }

@@ -45,6 +45,7 @@ BackwardEuler::BackwardEuler(const Model& model) {
     tri_K0_.resize(model.tris.size());
     tet_K0_.resize(model.tets.size());
   }
+  hinge_g_.resize(model.hinges.size());
   hinge_H_.resize(model.hinges.size());
   const Vec3 dummy[4] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};  // the Hessian is constant
   for (size_t e = 0; e < model.hinges.size(); ++e) hinge_energy(model.hinges[e], dummy, nullptr, &hinge_H_[e]);
@@ -99,7 +100,7 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
   for (int e = 0; e < nh; ++e) {
     Vec3 q[4];
     gather(x, model.hinges[e].v, q);
-    elastic += hinge_energy(model.hinges[e], q, nullptr, nullptr);
+    elastic += hinge_energy(model.hinges[e], q, derivatives ? &hinge_g_[e] : nullptr, nullptr);
   }
 
   if (derivatives) {
@@ -114,13 +115,7 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     };
     for (int e = 0; e < nt; ++e) scatter(model.tris[e].v, tri_g_[e]);
     for (int e = 0; e < nk; ++e) scatter(model.tets[e].v, tet_g_[e]);
-    for (int e = 0; e < nh; ++e) {
-      Vec3 q[4];
-      gather(x, model.hinges[e].v, q);
-      Vec12 g;
-      hinge_energy(model.hinges[e], q, &g, nullptr);
-      scatter(model.hinges[e].v, g);
-    }
+    for (int e = 0; e < nh; ++e) scatter(model.hinges[e].v, hinge_g_[e]);
   }
   return inertia + damping + elastic;
 }

@@ -49,6 +49,7 @@ class BackwardEuler {
   std::vector<Mat9> tri_H_, tri_K0_;
   std::vector<Vec12> tet_g_;
   std::vector<Mat12> tet_H_, tet_K0_;
+  std::vector<Vec12> hinge_g_;
   std::vector<Mat12> hinge_H_;  // constant
   Eigen::VectorXd grad_;        // reduced gradient
   std::vector<Eigen::Triplet<double>> triplets_;

@@ -5,6 +5,7 @@ add_library(taut_engine STATIC
   dynamics/backward_euler.cpp
   measure/strain.cpp
   step/step.cpp
+  projection/problem.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)

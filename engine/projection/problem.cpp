@@ -1,0 +1,99 @@
+#include "engine/projection/problem.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "engine/measure/strain.hpp"
+
+namespace taut {
+
+Mat3 element_F(const ProjElement& e, const Points& x) {
+  Mat3 F = Mat3::Zero();
+  for (int a = 0; a < 4; ++a) F += x.row(e.v[a]).transpose() * e.G.row(a);
+  return F;
+}
+
+ElementCheck check_element(const ProjElement& e, const Points& x) {
+  const Mat3 F = element_F(e, x);
+  ElementCheck c{};
+  if (e.triangle) {
+    const Vec2 s = singular_values(Mat32(F.leftCols<2>()));
+    c.sigma_min = s[0];
+    c.sigma_max = s[1];
+    const Vec3 x0 = x.row(e.v[0]), x1 = x.row(e.v[1]), x2 = x.row(e.v[2]);
+    c.flipped = (x1 - x0).cross(x2 - x0).dot(e.normal0) <= 0.0;
+  } else {
+    const Vec3 s = singular_values(F);
+    c.sigma_min = s[0];
+    c.sigma_max = s[2];
+    c.flipped = F.determinant() <= 0.0;
+  }
+  c.violation = 0.0;
+  if (e.upper) c.violation = std::max(c.violation, c.sigma_max - e.s_max);
+  if (e.lower) c.violation = std::max(c.violation, e.s_min - c.sigma_min);
+  return c;
+}
+
+double projection_objective(const ProjectionProblem& p, const Points& x) {
+  return (p.mass.array() * (x - p.target).rowwise().squaredNorm().array()).sum();
+}
+
+ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
+  ProblemCheck c;
+  for (const auto& e : p.elements) {
+    const ElementCheck ec = check_element(e, x);
+    c.max_violation = std::max(c.max_violation, ec.violation);
+    c.flipped += ec.flipped ? 1 : 0;
+  }
+  for (const auto& r : p.rows) {
+    double v = 0;
+    for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
+    c.max_row_violation = std::max({c.max_row_violation, r.lo - v, v - r.hi});
+  }
+  c.objective = projection_objective(p, x);
+  return c;
+}
+
+void validate(const ProjectionProblem& p) {
+  const int n = p.num_points();
+  auto fail = [](const std::string& what) { throw std::invalid_argument("projection problem: " + what); };
+  if (p.mass.size() != n || int(p.fixed.size()) != n) fail("mass, target and fixed sizes differ");
+  for (int i = 0; i < n; ++i)
+    if (!p.fixed[i] && !(p.mass[i] > 0.0 && std::isfinite(p.mass[i])))
+      fail("point " + std::to_string(i) + " is free but its mass is not positive");
+  if (!p.target.allFinite()) fail("targets are not finite");
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const auto& e = p.elements[k];
+    for (int a : e.v)
+      if (a < 0 || a >= n) fail("element " + std::to_string(k) + " names point " + std::to_string(a));
+    if (e.upper && !(e.s_max > 0.0 && std::isfinite(e.s_max))) fail("element " + std::to_string(k) + ": s_max must be positive");
+    if (e.lower && !(e.s_min >= 0.0 && std::isfinite(e.s_min))) fail("element " + std::to_string(k) + ": s_min must be >= 0");
+    if (e.upper && e.lower && e.s_min > e.s_max) fail("element " + std::to_string(k) + ": s_min > s_max");
+  }
+  for (size_t k = 0; k < p.rows.size(); ++k) {
+    const auto& r = p.rows[k];
+    if (r.lo > r.hi) fail("row " + std::to_string(k) + ": lo > hi");
+    for (const auto& t : r.terms)
+      if (t.point < 0 || t.point >= n) fail("row " + std::to_string(k) + " names point " + std::to_string(t.point));
+  }
+}
+
+Mat3 polar_rotation(const Mat3& F) {
+  Eigen::JacobiSVD<Mat3> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 U = svd.matrixU();
+  const Mat3 V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0.0) U.col(2) = -U.col(2);  // flip the weakest direction
+  return U * V.transpose();
+}
+
+double update_frames(ProjectionProblem& p, const Points& x) {
+  double change = 0;
+  for (auto& e : p.elements) {
+    const Mat3 R = polar_rotation(element_F(e, x));
+    change = std::max(change, (R - e.frame).norm());
+    e.frame = R;
+  }
+  return change;
+}
+
+}  // namespace taut

@@ -1,0 +1,84 @@
+#pragma once
+// The projection problem every solver takes (DESIGN.md sections 2 and 4):
+//   minimise  sum_i m_i |x_i - x*_i|^2        (the paper's Eq. 1, ||M^1/2 (q' - q)||^2)
+//   over the points that are not fixed, subject to
+//   - linear rows        lo <= sum_k c_k . x_{p_k} <= hi          (glue; collision rows later);
+//   - strain elements    F = sum_a x_{v[a]} G.row(a)  (3x3, F = D_q D_u^-1):
+//       upper LMI  [[s_max I, F], [F^T, s_max I]] >= 0            (sigma_max(F) <= s_max, exact)
+//       lower LMI  (R^T F + F^T R) / 2 >= s_min I                 (Kovalsky et al.'s convex subset
+//                                                                 of sigma_min >= s_min, det F > 0)
+// A triangle is an element whose fourth point is its auxiliary vertex; it carries its normal at the
+// start of the step, against which "flipped" is measured.
+#include <array>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "engine/types.hpp"
+
+namespace taut {
+
+using Mat43 = Eigen::Matrix<double, 4, 3>;
+
+struct ProjElement {
+  std::array<int, 4> v{};  // point indices
+  Mat43 G = Mat43::Zero(); // F = sum_a x_{v[a]} * G.row(a)
+  double s_min = 0, s_max = std::numeric_limits<double>::infinity();
+  bool upper = true, lower = true;  // which LMIs the element imposes
+  Mat3 frame = Mat3::Identity();    // R of the lower LMI (a rotation)
+  bool triangle = false;            // v[3] is the triangle's auxiliary vertex
+  Vec3 normal0 = Vec3::Zero();      // triangles: unit normal at the start of the step
+  int source = -1;                  // caller's index (model triangle or tetrahedron)
+};
+
+struct LinearTerm {
+  int point;
+  Vec3 coef;
+};
+
+struct LinearRow {
+  std::vector<LinearTerm> terms;
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  std::string label;  // what it came from, for reports ("glue 3")
+};
+
+struct ProjectionProblem {
+  Eigen::VectorXd mass;     // kg, per point
+  Points target;            // x*, one row per point
+  std::vector<char> fixed;  // per point: held at its target
+  std::vector<ProjElement> elements;
+  std::vector<LinearRow> rows;
+
+  int num_points() const { return int(target.rows()); }
+};
+
+// F of an element at positions x.
+Mat3 element_F(const ProjElement& e, const Points& x);
+
+// Strain of one element as the limits see it: for triangles the singular values of the 3x2 part
+// of F (the triangle's own strain), for tetrahedra those of F.
+struct ElementCheck {
+  double sigma_min, sigma_max, violation;  // violation = max(0, sigma_max - s_max, s_min - sigma_min)
+  bool flipped;                            // triangle: normal against normal0; tetrahedron: det F <= 0
+};
+ElementCheck check_element(const ProjElement& e, const Points& x);
+
+struct ProblemCheck {
+  double max_violation = 0;  // over elements
+  int flipped = 0;
+  double max_row_violation = 0;  // over linear rows
+  double objective = 0;          // sum m_i |x_i - x*_i|^2
+};
+ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
+double projection_objective(const ProjectionProblem& p, const Points& x);
+
+// Throws std::invalid_argument naming the first inconsistency (sizes, indices, limits).
+void validate(const ProjectionProblem& p);
+
+// Kovalsky frames: R of the polar decomposition F = R S with the reflection removed (det R = +1).
+Mat3 polar_rotation(const Mat3& F);
+// Sets every element's frame from x; returns the largest change |R_new - R_old| (Frobenius).
+double update_frames(ProjectionProblem& p, const Points& x);
+
+}  // namespace taut

@@ -1,0 +1,69 @@
+#pragma once
+// One interface and one report for every projection solver (DESIGN.md sections 4 and 5).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/projection/problem.hpp"
+
+namespace taut {
+
+enum class SolveStatus { Optimal, Infeasible, IterationLimit, NumericalFailure };
+const char* to_string(SolveStatus s);
+
+// One row of a solver's trace: where the iterate stands after each iteration.
+struct TracePoint {
+  double wall_s;         // since the solve (or the whole projection) started
+  double max_violation;  // over elements, of the current positions
+  int flipped;
+  double objective;           // sum m_i |x_i - x*_i|^2 of the current positions
+  double primal_residual = 0; // solver's own measures where it has them (ipm: scaled residuals, gap)
+  double dual_residual = 0;
+  double gap = 0;
+  int round = 0;  // Kovalsky round (frames), from 0
+};
+
+struct SolveReport {
+  std::string solver;
+  SolveStatus status = SolveStatus::NumericalFailure;
+  int iterations = 0;  // solver iterations over all rounds
+  int rounds = 1;      // frame rounds
+  double wall_s = 0;
+  double objective = 0;
+  double max_violation = 0;
+  int flipped = 0;
+  std::vector<int> offending;  // infeasible: elements (indices into the problem) that cannot be met
+  std::string message;         // human-readable detail for a status other than optimal
+  std::vector<TracePoint> trace;
+};
+
+struct SolverSettings {
+  double tolerance = 1e-9;     // ipm/sdpa: relative residuals and gap
+  int max_iterations = 100;    // per solve (narain: total inner CG iterations)
+  int narain_inner = 10;       // narain: CG iterations per sub-solve (ARCSim's 10)
+  double narain_mu = 1e3;      // narain: fixed penalty
+  int max_rounds = 20;         // Kovalsky frame rounds
+  double round_tolerance = 1e-6;  // stop rounds when the objective falls by less than this, relatively
+  bool verbose = false;
+};
+
+class ProjectionSolver {
+ public:
+  virtual ~ProjectionSolver() = default;
+  virtual std::string name() const = 0;
+  // Solves from the targets (or warm-starts from x when `warm`); writes every point's position into x.
+  // Never leaves non-finite values in x: on failure x holds the best iterate or the targets.
+  virtual SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) = 0;
+  // Whether the solver uses the elements' frames (then project() runs Kovalsky rounds).
+  virtual bool uses_frames() const { return true; }
+};
+
+// "ipm", "sdpa", "narain"; throws std::invalid_argument for an unknown name.
+std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s);
+std::vector<std::string> solver_names();
+
+// Kovalsky rounds around a solver: frames from the targets, solve, frames from the solution,
+// solve again, until the objective stops falling (or max_rounds). The trace spans all rounds.
+SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x);
+
+}  // namespace taut

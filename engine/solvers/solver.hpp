@@ -38,12 +38,12 @@ struct SolveReport {
 };
 
 struct SolverSettings {
-  double tolerance = 1e-9;     // ipm/sdpa: relative residuals and gap
+  double tolerance = 1e-8;     // ipm/sdpa: relative residuals and gap
   int max_iterations = 100;    // per solve (narain: total inner CG iterations)
   int narain_inner = 10;       // narain: CG iterations per sub-solve (ARCSim's 10)
   double narain_mu = 1e3;      // narain: fixed penalty
-  int max_rounds = 20;         // Kovalsky frame rounds
-  double round_tolerance = 1e-6;  // stop rounds when the objective falls by less than this, relatively
+  int max_rounds = 10;            // Kovalsky frame rounds
+  double round_tolerance = 1e-3;  // stop rounds when the objective falls by less than this, relatively
   bool verbose = false;
 };
 

@@ -1,0 +1,87 @@
+#include "engine/projection/strain.hpp"
+
+#include <stdexcept>
+
+namespace taut {
+
+ProjElement triangle_element(int i, int j, int k, int aux, const Mat2& Dm_inv, const Vec3& normal0, double s_min,
+                             double s_max) {
+  ProjElement e;
+  e.v = {i, j, k, aux};
+  e.G.setZero();
+  e.G.block<1, 2>(1, 0) = Dm_inv.row(0);
+  e.G.block<1, 2>(2, 0) = Dm_inv.row(1);
+  e.G.block<1, 2>(0, 0) = -(Dm_inv.row(0) + Dm_inv.row(1));
+  e.G(3, 2) = 1.0;
+  e.G(0, 2) = -1.0;
+  e.s_min = s_min;
+  e.s_max = s_max;
+  e.triangle = true;
+  e.normal0 = normal0;
+  return e;
+}
+
+ProjElement tet_element(const std::array<int, 4>& v, const Mat3& Dm_inv, double s_min, double s_max) {
+  ProjElement e;
+  e.v = v;
+  e.G.bottomRows<3>() = Dm_inv;
+  e.G.row(0) = -Dm_inv.colwise().sum();
+  e.s_min = s_min;
+  e.s_max = s_max;
+  return e;
+}
+
+ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_start, const Points& candidate,
+                                 double aux_mass) {
+  const MeshInfo& mi = model.meshes.at(mesh);
+  const MaterialDef& mat = model.materials.at(mi.material);
+  if (!mat.strain_limits) throw std::invalid_argument("mesh '" + mi.name + "' has no strain limits");
+  const auto [lo, hi] = *mat.strain_limits;
+  const int first = mi.first_vertex, nv = mi.num_vertices;
+  int ntri = 0;
+  for (const auto& t : model.tris) ntri += t.mesh == mesh ? 1 : 0;
+  ProjectionProblem p;
+  const int n = nv + ntri;
+  p.mass.resize(n);
+  p.target.resize(n, 3);
+  p.fixed.assign(n, 0);
+  for (int i = 0; i < nv; ++i) {
+    p.mass[i] = model.mass[first + i];
+    p.target.row(i) = candidate.row(first + i);
+    p.fixed[i] = model.pinned[first + i];
+  }
+  int aux = nv;
+  for (size_t t = 0; t < model.tris.size(); ++t) {
+    const TriElement& te = model.tris[t];
+    if (te.mesh != mesh) continue;
+    const Vec3 a = x_start.row(te.v[0]), b = x_start.row(te.v[1]), c = x_start.row(te.v[2]);
+    Vec3 n0 = (b - a).cross(c - a);
+    n0 = n0.norm() > 0 ? Vec3(n0.normalized()) : Vec3::UnitZ();
+    ProjElement e = triangle_element(te.v[0] - first, te.v[1] - first, te.v[2] - first, aux, te.rest.Dm_inv, n0, lo, hi);
+    e.source = int(t);
+    double m = 0;
+    for (int v : te.v) m += model.mass[v];
+    p.mass[aux] = aux_mass * m / 3.0;
+    p.target.row(aux) = candidate.row(te.v[0]) + n0.transpose();
+    p.elements.push_back(e);
+    ++aux;
+  }
+  for (size_t t = 0; t < model.tets.size(); ++t) {
+    const TetElement& te = model.tets[t];
+    if (te.mesh != mesh) continue;
+    ProjElement e = tet_element({te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first}, te.rest.Dm_inv, lo, hi);
+    e.source = int(t);
+    p.elements.push_back(e);
+  }
+  return p;
+}
+
+LinearRow glue_row(int i, int j, const Vec3& n, double d_min, double d_max) {
+  LinearRow r;
+  r.terms = {{i, n}, {j, -n}};
+  r.lo = d_min;
+  r.hi = d_max;
+  return r;
+}
+
+}  // namespace taut

@@ -1,0 +1,753 @@
+#include "engine/solvers/ipm.hpp"
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+namespace taut {
+namespace {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+using Mat12 = Eigen::Matrix<double, 12, 12>;
+using Mat9x12 = Eigen::Matrix<double, 9, 12>;
+using MatS = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;  // small, no heap
+using VecS = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
+
+// One PSD block with its Nesterov-Todd scaling: R^T z R = R^-1 s R^-T = diag(lam), W = R R^T,
+// so that s = W z W and H(U) = W^-1 U W^-1 = Wi U Wi.
+template <int K>
+struct Cone {
+  using M = Eigen::Matrix<double, K, K>;
+  using V = Eigen::Matrix<double, K, 1>;
+  M s, z, R, Rinv, Wi;
+  V lam;
+  M rs, Y, ds, dz;  // primal residual, scaled complementarity term (lam <> bs), directions
+
+  // NT scaling from Cholesky factors: with M = Lz^T Ls = U diag(lam) V^T, R = Ls V lam^-1/2 and
+  // R^-1 = lam^-1/2 U^T Lz^T. V and lam come from the symmetric eigenproblem of M^T M = Ls^T z Ls,
+  // whose eigenvalues lam^2 are all close to mu near the central path (well conditioned).
+  bool scale() {
+    s = 0.5 * (s + s.transpose()).eval();
+    z = 0.5 * (z + z.transpose()).eval();
+    Eigen::LLT<M> ls(s), lz(z);
+    if (ls.info() != Eigen::Success || lz.info() != Eigen::Success) return false;
+    const M Ls = ls.matrixL();
+    const M MtM = Ls.transpose() * z * Ls;
+    Eigen::SelfAdjointEigenSolver<M> eig(MtM);
+    if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0.0)) return false;
+    lam = eig.eigenvalues().cwiseSqrt();
+    const M& Vm = eig.eigenvectors();
+    const V isq = lam.cwiseSqrt().cwiseInverse();
+    R = Ls * Vm * isq.asDiagonal();
+    // U = M V lam^-1, so R^-1 = lam^-1/2 lam^-1 V^T M^T Lz^T = lam^-3/2 V^T Ls^T z
+    Rinv = (isq.array().cube().matrix()).asDiagonal() * Vm.transpose() * Ls.transpose() * z;
+    Wi = Rinv.transpose() * Rinv;
+    return lam.allFinite() && Wi.allFinite();
+  }
+  // Whether s + t ds and z + t dz stay positive definite.
+  bool admits(double t) const {
+    return Eigen::LLT<M>(s + t * ds).info() == Eigen::Success && Eigen::LLT<M>(z + t * dz).info() == Eigen::Success;
+  }
+  // Largest t with s + t ds >= 0 and z + t dz >= 0, at most cap.
+  static double boundary(const M& s, const M& d, double cap) {
+    Eigen::LLT<M> l(s);
+    if (l.info() != Eigen::Success) return 0.0;
+    const M Li = l.matrixL().solve(M::Identity());
+    const M m = Li * d * Li.transpose();
+    const double e = Eigen::SelfAdjointEigenSolver<M>(m, Eigen::EigenvaluesOnly).eigenvalues()[0];
+    return e < 0 ? std::min(cap, -1.0 / e) : cap;
+  }
+  // Step to the boundary, at most cap: the cheap Cholesky test settles most blocks.
+  double max_step(double cap) const {
+    if (admits(cap)) return cap;
+    return std::min(boundary(s, ds, cap), boundary(z, dz, cap));
+  }
+  // Corrector's complementarity term in the scaled space: Y = lam <> bs with
+  // bs = -lam o lam - (R^-1 ds R^-T) o (R^T dz R) + sigma mu I  (o the Jordan product (XY + YX) / 2).
+  void corrector(double sigma_mu) {
+    const M a = Rinv * ds * Rinv.transpose(), b = R.transpose() * dz * R;
+    M bs = -0.5 * (a * b + b * a);
+    for (int i = 0; i < K; ++i) bs(i, i) += sigma_mu - lam[i] * lam[i];
+    for (int i = 0; i < K; ++i)
+      for (int j = 0; j < K; ++j) Y(i, j) = 2.0 * bs(i, j) / (lam[i] + lam[j]);
+  }
+  void predictor() {
+    Y.setZero();
+    Y.diagonal() = -lam;
+  }
+  // H(Y-term + rs) = R^-T (Y + R^-1 rs R^-T) R^-1, the right-hand side's share of this block
+  M rhs_term() const { return Rinv.transpose() * (Y + Rinv * rs * Rinv.transpose()) * Rinv; }
+  // dz from ds in the scaled space, where both terms have the size of lam (no cancellation of
+  // large unscaled terms, which would cost the dual residual about eps / mu)
+  void dual_direction() { dz = Rinv.transpose() * (Y - Rinv * ds * Rinv.transpose()) * Rinv; }
+};
+
+// The upper LMI [[s I, F], [F^T, s I]]: its linear part and the adjoint of that.
+Mat6 upper_map(const Mat3& dF) {
+  Mat6 m = Mat6::Zero();
+  m.topRightCorner<3, 3>() = dF;
+  m.bottomLeftCorner<3, 3>() = dF.transpose();
+  return m;
+}
+Mat3 upper_adjoint(const Mat6& Z) { return 2.0 * Z.topRightCorner<3, 3>(); }
+// The lower LMI (R^T F + F^T R) / 2 - s_min I.
+Mat3 lower_map(const Mat3& R, const Mat3& dF) {
+  const Mat3 m = R.transpose() * dF;
+  return 0.5 * (m + m.transpose());
+}
+Mat3 lower_adjoint(const Mat3& R, const Mat3& Z) { return R * Z; }
+
+// A side of a linear row as a scalar cone: s = sign * (a . x) - sign * bound >= 0.
+struct RowSide {
+  int row;
+  double sign, bound;
+  double s, z, rs, D, ds, dz;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+class IpmSolver final : public ProjectionSolver {
+ public:
+  explicit IpmSolver(const SolverSettings& s) : settings_(s) {}
+  std::string name() const override { return "ipm"; }
+  SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
+
+ private:
+  void setup(const ProjectionProblem& p);
+  Mat3 F_of(const ProjElement& e, const Points& x) const {
+    Mat3 F = Mat3::Zero();
+    for (int a = 0; a < 4; ++a) F += x.row(e.v[a]).transpose() * e.G.row(a);
+    return F;
+  }
+  Mat3 dF_of(const ProjElement& e, const Eigen::VectorXd& dx) const {
+    Mat3 F = Mat3::Zero();
+    for (int a = 0; a < 4; ++a)
+      if (free_[e.v[a]] >= 0) F += dx.segment<3>(3 * free_[e.v[a]]) * e.G.row(a);
+    return F;
+  }
+  double row_value(const LinearRow& r, const Points& x) const {
+    double v = 0;
+    for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
+    return v;
+  }
+  double row_delta(const LinearRow& r, const Eigen::VectorXd& dx) const {
+    double v = 0;
+    for (const auto& t : r.terms)
+      if (free_[t.point] >= 0) v += t.coef.dot(dx.segment<3>(3 * free_[t.point]));
+    return v;
+  }
+  // F-space gradient of an element's blocks applied to (upper, lower) matrices.
+  Mat3 element_adjoint(size_t k, const Mat6* U, const Mat3* L) const {
+    const ProjElement& e = (*prob_).elements[k];
+    Mat3 g = Mat3::Zero();
+    if (e.upper) g += upper_adjoint(*U);
+    if (e.lower) g += lower_adjoint(e.frame, *L);
+    return g;
+  }
+  void add_point_gradient(const ProjElement& e, const Mat3& gF, double scale, Eigen::VectorXd& out) const {
+    for (int a = 0; a < 4; ++a)
+      if (free_[e.v[a]] >= 0) out.segment<3>(3 * free_[e.v[a]]) += scale * gF * e.G.row(a).transpose();
+  }
+  void residuals(const Points& x);
+  bool assemble_and_factor();
+  void solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx);
+
+  SolverSettings settings_;
+  const ProjectionProblem* prob_ = nullptr;
+  // structure, rebuilt only when the problem's structure changes
+  std::vector<int> signature_;
+  std::vector<int> free_, shared_;  // per point: free index / shared index, or -1
+  int nfree_ = 0, nshared_ = 0;
+  struct ElemLocal {
+    std::array<int, 4> sh{}, pv{};  // local indices (0..3) of shared and private points
+    int nsh = 0, npv = 0;
+    std::array<int, 48> slot{};     // per (i, j) of shared points, i, j < 4, column c: first value slot
+  };
+  std::vector<ElemLocal> local_;
+  std::vector<std::vector<int>> row_slot_;  // per row: 3 slots per (i, j) term pair
+  std::vector<int> diag_slot_;              // per shared unknown: its diagonal slot
+  Eigen::SparseMatrix<double> N_;
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  bool analysed_ = false;
+  // iterate
+  std::vector<Cone<6>> up_;
+  std::vector<Cone<3>> lo_;
+  std::vector<RowSide> sides_;
+  Eigen::VectorXd rx_;  // per free unknown
+  // per element: condensed system pieces
+  std::vector<MatS> Nc_, Nps_;
+  std::vector<Eigen::LLT<MatS>> Ppv_;
+  std::vector<Mat3> gF_;
+ public:
+  double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
+  ~IpmSolver() override {
+    if (settings_.verbose)
+      std::fprintf(stderr, "ipm time: residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f (solves %.3f, factor %.3f)\n",
+                   prof_[0], prof_[1], prof_[2], prof_[3], prof_[4], prof_[5], prof_[6]);
+  }
+ private:  // per element: F-space gradient, gathered in parallel, scattered serially
+};
+
+// Structural signature: a solve reuses the symbolic analysis when this is unchanged.
+std::vector<int> structure_of(const ProjectionProblem& p) {
+  std::vector<int> sig;
+  sig.reserve(p.fixed.size() + 5 * p.elements.size() + 8 * p.rows.size() + 3);
+  sig.push_back(p.num_points());
+  for (char f : p.fixed) sig.push_back(f);
+  sig.push_back(int(p.elements.size()));
+  for (const auto& e : p.elements)
+    for (int a = 0; a < 4; ++a) sig.push_back(e.v[a]);
+  sig.push_back(int(p.rows.size()));
+  for (const auto& r : p.rows) {
+    sig.push_back(int(r.terms.size()));
+    for (const auto& t : r.terms) sig.push_back(t.point);
+  }
+  return sig;
+}
+
+void IpmSolver::setup(const ProjectionProblem& p) {
+  std::vector<int> sig = structure_of(p);
+  if (analysed_ && sig == signature_) return;
+  signature_ = std::move(sig);
+  analysed_ = false;
+  const int n = p.num_points();
+  free_.assign(n, -1);
+  shared_.assign(n, -1);
+  nfree_ = 0;
+  for (int i = 0; i < n; ++i)
+    if (!p.fixed[i]) free_[i] = nfree_++;
+  // a free point touched by exactly one element and no row is private to that element
+  std::vector<int> uses(n, 0);
+  for (const auto& e : p.elements)
+    for (int a = 0; a < 4; ++a) uses[e.v[a]] += 1;
+  for (const auto& r : p.rows)
+    for (const auto& t : r.terms) uses[t.point] += 2;
+  nshared_ = 0;
+  for (int i = 0; i < n; ++i)
+    if (free_[i] >= 0 && uses[i] != 1) shared_[i] = nshared_++;
+
+  // lower-triangle pattern of 3x3 blocks
+  std::vector<Eigen::Triplet<double>> trip;
+  auto block = [&](int I, int J) {
+    if (I < J) std::swap(I, J);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r)
+        if (I != J || r >= c) trip.emplace_back(3 * I + r, 3 * J + c, 0.0);
+  };
+  for (int i = 0; i < nshared_; ++i) block(i, i);
+  local_.assign(p.elements.size(), ElemLocal{});
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const auto& e = p.elements[k];
+    ElemLocal& L = local_[k];
+    for (int a = 0; a < 4; ++a) {
+      const int v = e.v[a];
+      if (free_[v] < 0) continue;
+      if (shared_[v] >= 0) L.sh[L.nsh++] = a;
+      else L.pv[L.npv++] = a;
+    }
+    for (int i = 0; i < L.nsh; ++i)
+      for (int j = 0; j <= i; ++j) block(shared_[e.v[L.sh[i]]], shared_[e.v[L.sh[j]]]);
+  }
+  for (const auto& r : p.rows)
+    for (const auto& t : r.terms)
+      for (const auto& u : r.terms)
+        if (free_[t.point] >= 0 && free_[u.point] >= 0) block(shared_[t.point], shared_[u.point]);
+  N_.resize(3 * nshared_, 3 * nshared_);
+  N_.setFromTriplets(trip.begin(), trip.end());
+  N_.makeCompressed();
+  auto slot_of = [&](int row, int col) {
+    const int* begin = N_.innerIndexPtr() + N_.outerIndexPtr()[col];
+    const int* end = N_.innerIndexPtr() + N_.outerIndexPtr()[col + 1];
+    return int(std::lower_bound(begin, end, row) - N_.innerIndexPtr());
+  };
+  // first slot of column c of block (I, J), I >= J: row 3I (or 3I + c on the diagonal)
+  auto block_slots = [&](int I, int J, int* out) {
+    for (int c = 0; c < 3; ++c) out[c] = slot_of(3 * I + (I == J ? c : 0), 3 * J + c);
+  };
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const auto& e = p.elements[k];
+    ElemLocal& L = local_[k];
+    for (int i = 0; i < L.nsh; ++i)
+      for (int j = 0; j < L.nsh; ++j) {
+        const int I = shared_[e.v[L.sh[i]]], J = shared_[e.v[L.sh[j]]];
+        if (I >= J) block_slots(I, J, &L.slot[(i * 4 + j) * 3]);
+      }
+  }
+  row_slot_.assign(p.rows.size(), {});
+  for (size_t k = 0; k < p.rows.size(); ++k) {
+    const auto& r = p.rows[k];
+    const int m = int(r.terms.size());
+    row_slot_[k].assign(size_t(3 * m * m), -1);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) {
+        const int I = shared_[r.terms[i].point], J = shared_[r.terms[j].point];
+        if (free_[r.terms[i].point] >= 0 && free_[r.terms[j].point] >= 0 && I >= J)
+          block_slots(I, J, &row_slot_[k][size_t(3 * (i * m + j))]);
+      }
+  }
+  diag_slot_.resize(3 * nshared_);
+  for (int u = 0; u < 3 * nshared_; ++u) diag_slot_[u] = slot_of(u, u);
+}
+
+// Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
+void IpmSolver::residuals(const Points& x) {
+  const ProjectionProblem& p = *prob_;
+  rx_.setZero(3 * nfree_);
+  for (int i = 0; i < p.num_points(); ++i)
+    if (free_[i] >= 0) rx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
+  const long ne = long(p.elements.size());
+#pragma omp parallel for schedule(static) if (ne > 2000)
+  for (long k = 0; k < ne; ++k) {
+    const auto& e = p.elements[k];
+    const Mat3 F = F_of(e, x);
+    if (e.upper) up_[k].rs = up_[k].s - (upper_map(F) + e.s_max * Mat6::Identity());
+    if (e.lower) lo_[k].rs = lo_[k].s - (lower_map(e.frame, F) - e.s_min * Mat3::Identity());
+    gF_[k] = element_adjoint(k, &up_[k].z, &lo_[k].z);
+  }
+  for (long k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], -1.0, rx_);
+  for (auto& sd : sides_) {
+    const LinearRow& r = p.rows[sd.row];
+    sd.rs = sd.s - (sd.sign * row_value(r, x) - sd.sign * sd.bound);
+    for (const auto& t : r.terms)
+      if (free_[t.point] >= 0) rx_.segment<3>(3 * free_[t.point]) -= sd.z * sd.sign * t.coef;
+  }
+}
+
+bool IpmSolver::assemble_and_factor() {
+  const ProjectionProblem& p = *prob_;
+  const long ne = long(p.elements.size());
+  bool ok = true;
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(&& : ok)
+  for (long k = 0; k < ne; ++k) {
+    const auto& e = p.elements[k];
+    const ElemLocal& L = local_[k];
+    // K: the element's blocks in F-space (9x9, F vectorised column-major), then T^T K T
+    Mat9 K = Mat9::Zero();
+    for (int f = 0; f < 9; ++f) {
+      Mat3 E = Mat3::Zero();
+      E(f % 3, f / 3) = 1.0;
+      Mat3 col = Mat3::Zero();
+      if (e.upper) {
+        const Mat6& W = up_[k].Wi;
+        const Mat3 P = W.topLeftCorner<3, 3>(), B = W.topRightCorner<3, 3>(), C = W.bottomRightCorner<3, 3>();
+        col += 2.0 * (P * E * C + B * E.transpose() * B);
+      }
+      if (e.lower) {
+        const Mat3& W = lo_[k].Wi;
+        col += lower_adjoint(e.frame, W * lower_map(e.frame, E) * W);
+      }
+      K.col(f) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(col.data());
+    }
+    Mat9x12 T = Mat9x12::Zero();
+    for (int a = 0; a < 4; ++a)
+      for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r) T(r + 3 * c, 3 * a + r) = e.G(a, c);
+    const Mat12 Ne = T.transpose() * K * T;
+    // eliminate private points: Nc = N_ss - N_sp (N_pp + M_p)^-1 N_ps
+    MatS Nss(3 * L.nsh, 3 * L.nsh), Npp(3 * L.npv, 3 * L.npv), Nps(3 * L.npv, 3 * L.nsh);
+    for (int i = 0; i < L.nsh; ++i)
+      for (int j = 0; j < L.nsh; ++j) Nss.block<3, 3>(3 * i, 3 * j) = Ne.block<3, 3>(3 * L.sh[i], 3 * L.sh[j]);
+    for (int i = 0; i < L.npv; ++i) {
+      for (int j = 0; j < L.npv; ++j) Npp.block<3, 3>(3 * i, 3 * j) = Ne.block<3, 3>(3 * L.pv[i], 3 * L.pv[j]);
+      for (int j = 0; j < L.nsh; ++j) Nps.block<3, 3>(3 * i, 3 * j) = Ne.block<3, 3>(3 * L.pv[i], 3 * L.sh[j]);
+      Npp.block<3, 3>(3 * i, 3 * i).diagonal().array() += p.mass[e.v[L.pv[i]]];
+    }
+    if (L.npv > 0) {
+      Ppv_[k].compute(Npp);
+      if (Ppv_[k].info() != Eigen::Success) ok = false;
+      if (L.nsh > 0) Nss -= Nps.transpose() * Ppv_[k].solve(Nps);
+    }
+    Nc_[k] = Nss;
+    Nps_[k] = Nps;
+  }
+  if (!ok) return false;
+  double* val = N_.valuePtr();
+  std::fill(val, val + N_.nonZeros(), 0.0);
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const ElemLocal& L = local_[k];
+    const auto& e = p.elements[k];
+    const MatS& Nc = Nc_[k];
+    for (int i = 0; i < L.nsh; ++i)
+      for (int j = 0; j < L.nsh; ++j) {
+        const int I = shared_[e.v[L.sh[i]]], J = shared_[e.v[L.sh[j]]];
+        if (I < J) continue;
+        const int* s = &L.slot[(i * 4 + j) * 3];
+        for (int c = 0; c < 3; ++c)
+          for (int r = (I == J ? c : 0); r < 3; ++r) val[s[c] + r - (I == J ? c : 0)] += Nc(3 * i + r, 3 * j + c);
+      }
+  }
+  for (const auto& sd : sides_) {
+    const LinearRow& r = p.rows[sd.row];
+    const double h = sd.z / sd.s;
+    const int m = int(r.terms.size());
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) {
+        const int* s = &row_slot_[sd.row][size_t(3 * (i * m + j))];
+        if (s[0] < 0) continue;
+        const int I = shared_[r.terms[i].point], J = shared_[r.terms[j].point];
+        const Mat3 B = h * r.terms[i].coef * r.terms[j].coef.transpose();
+        for (int c = 0; c < 3; ++c)
+          for (int rr = (I == J ? c : 0); rr < 3; ++rr) val[s[c] + rr - (I == J ? c : 0)] += B(rr, c);
+      }
+  }
+  for (int i = 0; i < p.num_points(); ++i)
+    if (shared_[i] >= 0)
+      for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
+  if (nshared_ == 0) return true;  // every free point is private to its element
+  if (!analysed_) {
+    llt_.analyzePattern(N_);
+    analysed_ = true;
+  }
+  const auto tf = std::chrono::steady_clock::now();
+  llt_.factorize(N_);
+  prof_[6] += seconds_since(tf);
+  return llt_.info() == Eigen::Success;
+}
+
+// Solves (M + A^T H A) dx = rhs (rhs over all free unknowns) through the condensed system.
+void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx) {
+  const ProjectionProblem& p = *prob_;
+  Eigen::VectorXd rs(3 * nshared_);
+  for (int i = 0; i < p.num_points(); ++i)
+    if (shared_[i] >= 0) rs.segment<3>(3 * shared_[i]) = rhs.segment<3>(3 * free_[i]);
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const ElemLocal& L = local_[k];
+    if (L.npv == 0 || L.nsh == 0) continue;
+    const auto& e = p.elements[k];
+    VecS rp(3 * L.npv);
+    for (int i = 0; i < L.npv; ++i) rp.segment<3>(3 * i) = rhs.segment<3>(3 * free_[e.v[L.pv[i]]]);
+    const VecS t = Nps_[k].transpose() * Ppv_[k].solve(rp);
+    for (int j = 0; j < L.nsh; ++j) rs.segment<3>(3 * shared_[e.v[L.sh[j]]]) -= t.segment<3>(3 * j);
+  }
+  const Eigen::VectorXd ds = nshared_ > 0 ? Eigen::VectorXd(llt_.solve(rs)) : Eigen::VectorXd();
+  dx.setZero(3 * nfree_);
+  for (int i = 0; i < p.num_points(); ++i)
+    if (shared_[i] >= 0) dx.segment<3>(3 * free_[i]) = ds.segment<3>(3 * shared_[i]);
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const ElemLocal& L = local_[k];
+    if (L.npv == 0) continue;
+    const auto& e = p.elements[k];
+    VecS rp(3 * L.npv), xs(3 * L.nsh);
+    for (int i = 0; i < L.npv; ++i) rp.segment<3>(3 * i) = rhs.segment<3>(3 * free_[e.v[L.pv[i]]]);
+    for (int j = 0; j < L.nsh; ++j) xs.segment<3>(3 * j) = dx.segment<3>(3 * free_[e.v[L.sh[j]]]);
+    if (L.nsh > 0) rp -= Nps_[k] * xs;
+    const VecS xp = Ppv_[k].solve(rp);
+    for (int i = 0; i < L.npv; ++i) dx.segment<3>(3 * free_[e.v[L.pv[i]]]) = xp.segment<3>(3 * i);
+  }
+}
+
+SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SolveReport rep;
+  rep.solver = name();
+  validate(p);
+  prob_ = &p;
+  if (!warm || x.rows() != p.num_points()) x = p.target;
+  for (int i = 0; i < p.num_points(); ++i)
+    if (p.fixed[i]) x.row(i) = p.target.row(i);
+
+  auto finish = [&](SolveStatus st, std::string msg) {
+    const ProblemCheck c = check_problem(p, x);
+    rep.status = st;
+    rep.message = std::move(msg);
+    rep.objective = c.objective;
+    rep.max_violation = c.max_violation;
+    rep.flipped = c.flipped;
+    rep.wall_s = seconds_since(t0);
+    return rep;
+  };
+
+  // an element whose points are all fixed cannot be changed: check it exactly
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const auto& e = p.elements[k];
+    if (std::all_of(e.v.begin(), e.v.end(), [&](int v) { return p.fixed[v] != 0; })) {
+      const Mat3 F = F_of(e, x);
+      const double up = e.upper ? Eigen::JacobiSVD<Mat3>(F).singularValues()[0] - e.s_max : 0.0;
+      const Mat3 Ls = lower_map(e.frame, F);
+      const double low = e.lower ? e.s_min - Eigen::SelfAdjointEigenSolver<Mat3>(Ls).eigenvalues()[0] : 0.0;
+      if (std::max(up, low) > settings_.tolerance) rep.offending.push_back(int(k));
+    }
+  }
+  if (!rep.offending.empty())
+    return finish(SolveStatus::Infeasible,
+                  std::to_string(rep.offending.size()) + " element(s) with every point fixed are outside their limits");
+
+  setup(p);
+  const size_t ne = p.elements.size();
+  up_.resize(ne);
+  lo_.resize(ne);
+  Nc_.resize(ne);
+  Nps_.resize(ne);
+  Ppv_.resize(ne);
+  gF_.resize(ne);
+  sides_.clear();
+  for (size_t k = 0; k < p.rows.size(); ++k) {
+    if (std::isfinite(p.rows[k].lo)) sides_.push_back({int(k), 1.0, p.rows[k].lo, 0, 0, 0, 0, 0, 0});
+    if (std::isfinite(p.rows[k].hi)) sides_.push_back({int(k), -1.0, p.rows[k].hi, 0, 0, 0, 0, 0, 0});
+  }
+  int degree = 0;
+  for (const auto& e : p.elements) degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
+  degree += int(sides_.size());
+
+  // Scale of the duals: at the optimum z balances m |dx| against |G|, so start z near m / |G|^2
+  // (per element) rather than at 1, which would be many orders of magnitude off for light meshes.
+  double diam = (p.target.colwise().maxCoeff() - p.target.colwise().minCoeff()).norm();
+  if (!(diam > 0)) diam = 1.0;
+  double mass_free = 0;
+  for (int i = 0; i < p.num_points(); ++i)
+    if (!p.fixed[i]) mass_free += p.mass[i];
+  // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
+  for (size_t k = 0; k < ne; ++k) {
+    const auto& e = p.elements[k];
+    const Mat3 F = F_of(e, x);
+    double m = 0;
+    for (int a = 0; a < 4; ++a) m += p.mass[e.v[a]];
+    const double zeta = std::max(m / std::max(e.G.squaredNorm(), 1e-300), 1e-300);
+    if (e.upper) {
+      Mat6 S = upper_map(F) + e.s_max * Mat6::Identity();
+      const double lmin = Eigen::SelfAdjointEigenSolver<Mat6>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
+      S.diagonal().array() += std::max(0.0, 0.5 * e.s_max - lmin);
+      up_[k].s = S;
+      up_[k].z = zeta * Mat6::Identity();
+    }
+    if (e.lower) {
+      Mat3 S = lower_map(e.frame, F) - e.s_min * Mat3::Identity();
+      const double lmin = Eigen::SelfAdjointEigenSolver<Mat3>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
+      S.diagonal().array() += std::max(0.0, 0.5 * std::max(e.s_min, 0.1) - lmin);
+      lo_[k].s = S;
+      lo_[k].z = zeta * Mat3::Identity();
+    }
+  }
+  for (auto& sd : sides_) {
+    const LinearRow& r = p.rows[sd.row];
+    double a2 = 0, m = 0;
+    for (const auto& t : r.terms) {
+      a2 += t.coef.squaredNorm();
+      m += p.mass[t.point];
+    }
+    sd.s = std::max(sd.sign * row_value(r, x) - sd.sign * sd.bound, 0.0) + 1e-2 * diam;
+    sd.z = std::max(m * 1e-2 * diam / std::max(a2, 1e-300), 1e-300);
+  }
+  const double f_floor = 0.5 * mass_free * (1e-6 * diam) * (1e-6 * diam);
+
+  Eigen::VectorXd rhs, dx;
+  const int maxit = settings_.max_iterations;
+  int it = 0;
+  double best_pcert = std::numeric_limits<double>::infinity();
+  int stalls = 0;
+  for (;; ++it) {
+    auto tA = std::chrono::steady_clock::now();
+    residuals(x);
+    prof_[0] += seconds_since(tA);
+    // measures of progress
+    double gap = 0, pres2 = 0;
+    for (size_t k = 0; k < ne; ++k) {
+      const auto& e = p.elements[k];
+      if (e.upper) {
+        gap += (up_[k].s.cwiseProduct(up_[k].z)).sum();
+        pres2 += up_[k].rs.squaredNorm();
+      }
+      if (e.lower) {
+        gap += (lo_[k].s.cwiseProduct(lo_[k].z)).sum();
+        pres2 += lo_[k].rs.squaredNorm();
+      }
+    }
+    for (const auto& sd : sides_) {
+      gap += sd.s * sd.z;
+      pres2 += (sd.rs / diam) * (sd.rs / diam);
+    }
+    const double pres = std::sqrt(pres2);
+    // dual residual relative to the two terms that must cancel
+    Eigen::VectorXd mdx(3 * nfree_);
+    for (int i = 0; i < p.num_points(); ++i)
+      if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
+    const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), 1e-300});
+    const double dres = rx_.norm() / dscale;
+    const double fobj = 0.5 * projection_objective(p, x);
+    const double rgap = gap / std::max(fobj, f_floor);
+    {
+      tA = std::chrono::steady_clock::now();
+      const ProblemCheck c = check_problem(p, x);
+      prof_[1] += seconds_since(tA);
+      TracePoint tp{seconds_since(t0), c.max_violation, c.flipped, c.objective, pres, dres, rgap, 0};
+      rep.trace.push_back(tp);
+      if (settings_.verbose)
+        std::fprintf(stderr, "ipm %3d  pres %.2e  dres %.2e  gap %.2e  viol %.2e  flipped %d  obj %.9g\n", it, pres,
+                     dres, rgap, c.max_violation, c.flipped, c.objective);
+    }
+    rep.iterations = it;
+    const double tol = settings_.tolerance;
+    if (pres <= tol && dres <= tol && rgap <= tol) return finish(SolveStatus::Optimal, "");
+    // certificate of primal infeasibility: z >= 0 with A^T z ~ 0 and <C, z> < 0
+    {
+      double cz = 0;
+      Eigen::VectorXd atz = mdx - rx_;
+      for (size_t k = 0; k < ne; ++k) {
+        const auto& e = p.elements[k];
+        Mat3 Ff = Mat3::Zero();
+        for (int a = 0; a < 4; ++a)
+          if (p.fixed[e.v[a]]) Ff += p.target.row(e.v[a]).transpose() * e.G.row(a);
+        if (e.upper) {
+          cz += (up_[k].z.cwiseProduct(upper_map(Ff) + e.s_max * Mat6::Identity())).sum();
+        }
+        if (e.lower) {
+          cz += (lo_[k].z.cwiseProduct(lower_map(e.frame, Ff) - e.s_min * Mat3::Identity())).sum();
+        }
+      }
+      for (const auto& sd : sides_) {
+        double fixed_part = 0;
+        for (const auto& t : p.rows[sd.row].terms)
+          if (p.fixed[t.point]) fixed_part += t.coef.dot(p.target.row(t.point).transpose());
+        cz += sd.z * (sd.sign * fixed_part - sd.sign * sd.bound);
+      }
+      if (cz < 0) {
+        const double pcert = atz.norm() * diam / -cz;
+        best_pcert = std::min(best_pcert, pcert);
+        if (pcert < 1e-6 && pres > tol) {
+          // the certificate's support: elements carrying a sizeable share of z
+          std::vector<std::pair<double, int>> w;
+          double zmax = 0;
+          for (size_t k = 0; k < ne; ++k) {
+            const double zk = (p.elements[k].upper ? up_[k].z.norm() : 0.0) + (p.elements[k].lower ? lo_[k].z.norm() : 0.0);
+            zmax = std::max(zmax, zk);
+            w.push_back({zk, int(k)});
+          }
+          for (const auto& [zk, k] : w)
+            if (zk >= 1e-2 * zmax) rep.offending.push_back(k);
+          return finish(SolveStatus::Infeasible, "the constraints cannot all be met (certificate " +
+                                                     std::to_string(pcert) + "); " +
+                                                     std::to_string(rep.offending.size()) + " element(s) involved");
+        }
+      }
+    }
+    if (it >= maxit) return finish(SolveStatus::IterationLimit, "no convergence in " + std::to_string(maxit) + " iterations");
+
+    // scaling and normal equations
+    tA = std::chrono::steady_clock::now();
+    bool ok = true;
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(&& : ok)
+    for (long k = 0; k < long(ne); ++k) {
+      if (p.elements[k].upper) ok = up_[k].scale() && ok;
+      if (p.elements[k].lower) ok = lo_[k].scale() && ok;
+    }
+    prof_[2] += seconds_since(tA);
+    tA = std::chrono::steady_clock::now();
+    ok = ok && assemble_and_factor();
+    prof_[3] += seconds_since(tA);
+    if (!ok)
+      return finish(SolveStatus::NumericalFailure, "scaling or factorisation failed at iteration " + std::to_string(it));
+    const double mu = gap / std::max(degree, 1);
+
+    const double cap = 1.0 / 0.99;  // a step of 0.99 of this is a full step
+    auto solve_with_D = [&]() {
+      // rhs = -rx + A^T H (D + rs)
+      rhs = -rx_;
+#pragma omp parallel for schedule(static) if (ne > 2000)
+      for (long k = 0; k < long(ne); ++k) {
+        const auto& e = p.elements[k];
+        Mat6 U = Mat6::Zero();
+        Mat3 L = Mat3::Zero();
+        if (e.upper) U = up_[k].rhs_term();
+        if (e.lower) L = lo_[k].rhs_term();
+        gF_[k] = element_adjoint(k, &U, &L);
+      }
+      for (size_t k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], 1.0, rhs);
+      for (const auto& sd : sides_) {
+        const double y = sd.z / sd.s * (sd.D + sd.rs);
+        for (const auto& t : p.rows[sd.row].terms)
+          if (free_[t.point] >= 0) rhs.segment<3>(3 * free_[t.point]) += y * sd.sign * t.coef;
+      }
+      auto tB = std::chrono::steady_clock::now();
+      solve_direction(rhs, dx);
+      prof_[5] += seconds_since(tB);
+      double step = cap;
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(min : step)
+      for (long k = 0; k < long(ne); ++k) {
+        const auto& e = p.elements[k];
+        const Mat3 dF = dF_of(e, dx);
+        if (e.upper) {
+          auto& c = up_[k];
+          c.ds = upper_map(dF) - c.rs;
+          c.dual_direction();
+          step = std::min(step, c.max_step(step));
+        }
+        if (e.lower) {
+          auto& c = lo_[k];
+          c.ds = lower_map(e.frame, dF) - c.rs;
+          c.dual_direction();
+          step = std::min(step, c.max_step(step));
+        }
+      }
+      for (auto& sd : sides_) {
+        sd.ds = sd.sign * row_delta(p.rows[sd.row], dx) - sd.rs;
+        sd.dz = sd.z / sd.s * (sd.D - sd.ds);
+        if (sd.ds < 0) step = std::min(step, -sd.s / sd.ds);
+        if (sd.dz < 0) step = std::min(step, -sd.z / sd.dz);
+      }
+      return step;
+    };
+    // predictor: D = -s
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper) up_[k].predictor();
+      if (p.elements[k].lower) lo_[k].predictor();
+    }
+    for (auto& sd : sides_) sd.D = -sd.s;
+    tA = std::chrono::steady_clock::now();
+    const double alpha_a = std::min(1.0, solve_with_D());
+    double gap_a = 0;
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper)
+        gap_a += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
+      if (p.elements[k].lower)
+        gap_a += ((lo_[k].s + alpha_a * lo_[k].ds).cwiseProduct(lo_[k].z + alpha_a * lo_[k].dz)).sum();
+    }
+    for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
+    const double sigma = std::pow(std::clamp(gap_a / std::max(gap, 1e-300), 0.0, 1.0), 3);
+    // corrector
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper) up_[k].corrector(sigma * mu);
+      if (p.elements[k].lower) lo_[k].corrector(sigma * mu);
+    }
+    for (auto& sd : sides_) {
+      // scalar cone: lam = sqrt(s z), D = bs / z with bs = -s z - ds dz + sigma mu
+      sd.D = (-sd.s * sd.z - sd.ds * sd.dz + sigma * mu) / sd.z;
+    }
+    const double alpha = std::min(1.0, 0.99 * solve_with_D());
+    prof_[4] += seconds_since(tA);
+    if (settings_.verbose) std::fprintf(stderr, "      alpha_a %.3f sigma %.2e alpha %.3f\n", alpha_a, sigma, alpha);
+    if (!dx.allFinite()) return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));
+    for (int i = 0; i < p.num_points(); ++i)
+      if (free_[i] >= 0) x.row(i) += alpha * dx.segment<3>(3 * free_[i]).transpose();
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper) {
+        up_[k].s += alpha * up_[k].ds;
+        up_[k].z += alpha * up_[k].dz;
+      }
+      if (p.elements[k].lower) {
+        lo_[k].s += alpha * lo_[k].ds;
+        lo_[k].z += alpha * lo_[k].dz;
+      }
+    }
+    for (auto& sd : sides_) {
+      sd.s += alpha * sd.ds;
+      sd.z += alpha * sd.dz;
+    }
+    stalls = alpha < 1e-8 ? stalls + 1 : 0;
+    if (stalls >= 5)
+      return finish(SolveStatus::NumericalFailure, "step length vanished at iteration " + std::to_string(it) +
+                                                       (best_pcert < 1e-2 ? " (the problem looks infeasible)" : ""));
+  }
+}
+
+}  // namespace
+
+std::unique_ptr<ProjectionSolver> make_ipm_solver(const SolverSettings& s) { return std::make_unique<IpmSolver>(s); }
+
+}  // namespace taut

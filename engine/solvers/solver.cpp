@@ -1,0 +1,84 @@
+#include "engine/solvers/solver.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "engine/solvers/ipm.hpp"
+
+namespace taut {
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::Optimal: return "optimal";
+    case SolveStatus::Infeasible: return "infeasible";
+    case SolveStatus::IterationLimit: return "iteration_limit";
+    case SolveStatus::NumericalFailure: return "numerical_failure";
+  }
+  return "unknown";
+}
+
+std::vector<std::string> solver_names() { return {"ipm"}; }
+
+std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s) {
+  if (name == "ipm") return make_ipm_solver(s);
+  std::string known;
+  for (const auto& n : solver_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown solver '" + name + "' (known: " + known + ")");
+}
+
+SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  if (solver.uses_frames()) update_frames(p, p.target);
+  SolveReport out;
+  out.solver = solver.name();
+  out.rounds = 0;
+  x = p.target;
+  Points xr;
+  for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
+    const double start = elapsed();
+    xr = x;
+    SolveReport r = solver.solve(p, xr, round > 0);
+    for (auto& tp : r.trace) {
+      tp.wall_s += start;
+      tp.round = round;
+    }
+    out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
+    out.iterations += r.iterations;
+    out.rounds = round + 1;
+    if (r.status != SolveStatus::Optimal) {
+      if (round == 0) {
+        x = xr;
+        out.status = r.status;
+        out.message = r.message;
+        out.offending = r.offending;
+        out.objective = r.objective;
+        out.max_violation = r.max_violation;
+        out.flipped = r.flipped;
+        break;
+      }
+      // a later round failed: the previous round's solution is feasible and stays
+      out.message = "round " + std::to_string(round) + " ended " + to_string(r.status) + " (" + r.message +
+                    "); kept round " + std::to_string(round - 1);
+      break;
+    }
+    // A later round may only lower the objective, and may not flip a triangle: each round lets an
+    // element turn by a bounded angle, and many rounds could carry a light auxiliary vertex (and
+    // its triangle) over; the paper's guarantee is about one projection from the step's frames.
+    const bool improved = round == 0 || (r.objective < out.objective && r.flipped <= out.flipped);
+    const bool small = round > 0 && out.objective - r.objective <= s.round_tolerance * out.objective;
+    if (improved) {
+      x = xr;
+      out.status = r.status;
+      out.objective = r.objective;
+      out.max_violation = r.max_violation;
+      out.flipped = r.flipped;
+    }
+    if (!solver.uses_frames() || small || !improved) break;
+    if (update_frames(p, x) < 1e-12) break;  // same frames, same problem
+  }
+  out.wall_s = elapsed();
+  return out;
+}
+
+}  // namespace taut

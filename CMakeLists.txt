@@ -24,6 +24,12 @@ find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 add_library(taut::cholmod INTERFACE IMPORTED)
 target_include_directories(taut::cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(taut::cholmod INTERFACE ${CHOLMOD_LIBRARY})
+# ALGLIB (libalglib-dev): no CMake config; its headers sit in include/libalglib
+find_path(ALGLIB_INCLUDE_DIR optimization.h PATH_SUFFIXES libalglib REQUIRED)
+find_library(ALGLIB_LIBRARY alglib REQUIRED)
+add_library(taut::alglib INTERFACE IMPORTED)
+target_include_directories(taut::alglib SYSTEM INTERFACE ${ALGLIB_INCLUDE_DIR})
+target_link_libraries(taut::alglib INTERFACE ${ALGLIB_LIBRARY})
 
 # scripting
 find_package(Lua 5.4 EXACT REQUIRED)

@@ -6,6 +6,9 @@ add_library(taut_engine STATIC
   measure/strain.cpp
   step/step.cpp
   projection/problem.cpp
+  solvers/narain.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)
+# ALGLIB stays inside the engine (engine/solvers/narain.cpp); its headers are not part of our API
+target_link_libraries(taut_engine PRIVATE taut::alglib)

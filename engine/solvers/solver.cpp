@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "engine/solvers/ipm.hpp"
+#include "engine/solvers/narain.hpp"
 
 namespace taut {
 
@@ -17,10 +18,11 @@ const char* to_string(SolveStatus s) {
   return "unknown";
 }
 
-std::vector<std::string> solver_names() { return {"ipm"}; }
+std::vector<std::string> solver_names() { return {"ipm", "narain"}; }
 
 std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s) {
   if (name == "ipm") return make_ipm_solver(s);
+  if (name == "narain") return make_narain_solver(s);
   std::string known;
   for (const auto& n : solver_names()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown solver '" + name + "' (known: " + known + ")");

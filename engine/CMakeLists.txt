@@ -10,6 +10,7 @@ add_library(taut_engine STATIC
   solvers/solver.cpp
   solvers/ipm.cpp
   solvers/narain.cpp
+  solvers/local.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)

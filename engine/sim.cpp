@@ -1,7 +1,10 @@
 #include "engine/sim.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+
+#include "engine/solvers/solver.hpp"
 
 namespace taut {
 
@@ -30,6 +33,12 @@ void check_material(const MaterialDef& m) {
     const auto [lo, hi] = *m.strain_limits;
     check(lo > 0 && lo <= 1 && hi >= 1, at + "strain_limits must satisfy 0 < s_min <= 1 <= s_max");
   }
+  const StrainLimitingDef& l = m.limiting;
+  const auto names = solver_names();
+  check(std::find(names.begin(), names.end(), l.solver) != names.end(), at + "unknown strain solver '" + l.solver + "'");
+  check(l.aux_mass > 0 && std::isfinite(l.aux_mass), at + "strain aux_mass must be > 0");
+  check(l.tolerance > 0 && l.tolerance < 1, at + "strain tolerance must be in (0, 1)");
+  check(l.max_iterations >= 1 && l.max_rounds >= 1, at + "strain max_iterations and max_rounds must be >= 1");
 }
 
 void add_hinges(Model& model, const Tris& f, double bend) {

@@ -33,15 +33,29 @@ struct DampingParams {
   double stiffness = 0.0;  // s: force -stiffness * K(x0) * v (K the elastic Hessian at step start)
 };
 
+enum class StrainMode { Global, Local };
+
+// How a material's strain limits are enforced (DESIGN.md section 2, the paper's 4.1 and 5.1).
+struct StrainLimitingDef {
+  bool enabled = true;         // false: the limits are only measured
+  std::string solver = "ipm";  // ipm, sdpa or narain
+  StrainMode mode = StrainMode::Global;
+  double aux_mass = 0.01;      // a triangle's auxiliary vertex: this fraction of its mass / 3
+  double tolerance = 1e-8;     // solver tolerance (ipm, sdpa: relative residuals and gap)
+  int max_iterations = 100;    // per solve (narain: CG iterations in all)
+  int max_rounds = 10;         // Kovalsky frame rounds
+};
+
 struct MaterialDef {
   std::string name;
   MaterialKind kind = MaterialKind::Cloth;
   ClothParams cloth;
   SolidParams solid;
   DampingParams damping;
-  // Strain limits [s_min, s_max] on the singular values of F: measured in every step's report;
-  // enforced once strain limiting is in the step.
+  // Strain limits [s_min, s_max] on the singular values of F: measured in every step's report and
+  // enforced after integration (unless limiting.enabled is false).
   std::optional<std::array<double, 2>> strain_limits;
+  StrainLimitingDef limiting;
 };
 
 enum class MeshSource { Grid, Box };

@@ -175,7 +175,8 @@ std::string read_file(const std::string& path) {
 void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a material table", -1);
-  r.keys(-1, path, {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits"});
+  r.keys(-1, path, {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits",
+                    "strain_limiting"});
   std::string kind;
   if (!r.string(-1, "kind", path, kind)) r.fail(path, "missing key 'kind' (expected \"cloth\" or \"solid\")");
   if (kind == "cloth") m.kind = MaterialKind::Cloth;
@@ -215,6 +216,39 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
     const auto a = r.numbers<2>(p, what);
     if (!(a[0] > 0 && a[0] <= 1 && a[1] >= 1)) r.expected(p, what, -1);
     m.strain_limits = {a[0], a[1]};
+    lua_pop(L, 1);
+  }
+  if (r.field(-1, "strain_limiting")) {
+    const std::string p = Reader::join(path, "strain_limiting");
+    const std::string what = "false, or a table {solver = \"ipm\" | \"sdpa\" | \"narain\", mode = \"global\" | \"local\", ...}";
+    if (lua_isboolean(L, -1)) {
+      m.limiting.enabled = lua_toboolean(L, -1);
+    } else {
+      if (!lua_istable(L, -1)) r.expected(p, what, -1);
+      r.keys(-1, p, {"solver", "mode", "aux_mass", "tolerance", "max_iterations", "max_rounds"});
+      if (r.string(-1, "solver", p, m.limiting.solver)) {
+        const auto names = solver_names();
+        if (std::find(names.begin(), names.end(), m.limiting.solver) == names.end()) {
+          std::string known;
+          for (const auto& n : names) known += (known.empty() ? "\"" : ", \"") + n + "\"";
+          rawfield(L, -1, "solver");
+          r.expected(Reader::join(p, "solver"), known, -1);
+        }
+      }
+      std::string mode;
+      if (r.string(-1, "mode", p, mode)) {
+        if (mode == "global") m.limiting.mode = StrainMode::Global;
+        else if (mode == "local") m.limiting.mode = StrainMode::Local;
+        else {
+          rawfield(L, -1, "mode");
+          r.expected(Reader::join(p, "mode"), "\"global\" or \"local\"", -1);
+        }
+      }
+      r.number(-1, "aux_mass", p, m.limiting.aux_mass, positive, "a number > 0 (fraction of the triangle's mass / 3)");
+      r.number(-1, "tolerance", p, m.limiting.tolerance, [](double v) { return v > 0 && v < 1; }, "a number in (0, 1)");
+      r.integer(-1, "max_iterations", p, m.limiting.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
+      r.integer(-1, "max_rounds", p, m.limiting.max_rounds, [](int v) { return v >= 1; }, "an integer >= 1");
+    }
     lua_pop(L, 1);
   }
 }

@@ -3,6 +3,9 @@
 #include <Eigen/Geometry>
 #include <chrono>
 
+#include "engine/projection/strain.hpp"
+#include "engine/solvers/local.hpp"
+
 namespace taut {
 
 State initial_state(const Model& model) {
@@ -29,7 +32,20 @@ Stepper::Stepper(const Model& model) : integrator_(model) {
                        r.newton = integrator_.solve(m, s.x, s.v, s.target, candidate_);
                        if (!r.newton.failure.empty()) throw StepError(s.step, "integrate", r.newton.failure);
                      }});
-  // later stages (strain limiting, collisions) go here, each only when the model has them
+  // later stages go here, each only when the model has them
+  for (size_t m = 0; m < model.meshes.size(); ++m) {
+    const MaterialDef& mat = model.materials[model.meshes[m].material];
+    if (!mat.strain_limits || !mat.limiting.enabled) continue;
+    Limiter l;
+    l.mesh = int(m);
+    l.settings.tolerance = mat.limiting.tolerance;
+    l.settings.max_iterations = mat.limiting.max_iterations;
+    l.settings.max_rounds = mat.limiting.max_rounds;
+    l.solver = make_solver(mat.limiting.solver, l.settings);
+    limiters_.push_back(std::move(l));
+  }
+  if (!limiters_.empty())
+    stages_.push_back({"strain", [this](const Model& m, State& s, StepReport& r) { limit_strain(m, s, r.limiting); }});
   stages_.push_back({"finish", [this](const Model& m, State& s, StepReport&) {
                        if (!candidate_.allFinite()) throw StepError(s.step, "finish", "positions are not finite");
                        s.v = (candidate_ - x0_) / m.dt;
@@ -40,6 +56,48 @@ Stepper::Stepper(const Model& model) : integrator_(model) {
   stages_.push_back({"measure", [this](const Model& m, State& s, StepReport& r) {
                        measure_strain(m, s.x, ref_normals_, tri_strain_, tet_strain_, r.strain);
                      }});
+}
+
+void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
+  r.active = true;
+  for (auto& l : limiters_) {
+    const MeshInfo& mi = model.meshes[l.mesh];
+    const StrainLimitingDef& def = model.materials[mi.material].limiting;
+    ProjectionProblem p = strain_problem(model, l.mesh, x0_, candidate_, def.aux_mass);
+    Points x;
+    SolveReport sr;
+    int zones = 0;
+    if (def.mode == StrainMode::Local) sr = project_local(p, *l.solver, l.settings, LocalSettings{}, x, &zones);
+    else sr = project(p, *l.solver, l.settings, x);
+    // ipm and sdpa must meet the limits; narain is the baseline that may not, and says so
+    const bool must_meet = l.solver->uses_frames();
+    if (sr.status != SolveStatus::Optimal && must_meet) {
+      std::string msg = "mesh '" + mi.name + "': " + l.solver->name() + " " + to_string(sr.status) + ": " + sr.message;
+      if (!sr.offending.empty()) {
+        msg += " (elements";
+        for (size_t i = 0; i < std::min<size_t>(sr.offending.size(), 8); ++i) {
+          msg += ' ';
+          msg += std::to_string(p.elements[sr.offending[i]].source);
+        }
+        msg += sr.offending.size() > 8 ? " ...)" : ")";
+      }
+      throw StepError(state.step, "strain", msg);
+    }
+    if (!x.topRows(mi.num_vertices).allFinite()) throw StepError(state.step, "strain", "mesh '" + mi.name + "': positions are not finite");
+    candidate_.middleRows(mi.first_vertex, mi.num_vertices) = x.topRows(mi.num_vertices);
+    r.solver = l.solver->name();
+    r.mode = def.mode == StrainMode::Local ? "local" : "global";
+    if (int(sr.status) > int(r.status)) {
+      r.status = sr.status;
+      r.message = sr.message;
+    }
+    r.iterations += sr.iterations;
+    r.rounds += sr.rounds;
+    r.zones += zones;
+    r.max_violation = std::max(r.max_violation, sr.max_violation);
+    r.flipped += sr.flipped;
+    r.objective += sr.objective;
+  }
 }
 
 std::vector<std::string> Stepper::stage_names() const {

@@ -10,6 +10,7 @@
 #include "engine/dynamics/backward_euler.hpp"
 #include "engine/measure/strain.hpp"
 #include "engine/sim.hpp"
+#include "engine/solvers/solver.hpp"
 
 namespace taut {
 
@@ -37,12 +38,25 @@ struct StageTime {
   double seconds;
 };
 
+// What the strain stage did in one step, over every strain-limited mesh.
+struct LimitReport {
+  bool active = false;
+  std::string solver, mode;
+  SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
+  int iterations = 0, rounds = 0, zones = 0;
+  double max_violation = 0;  // after the projection, by the solver's check
+  int flipped = 0;
+  double objective = 0;      // sum m |x - x*|^2 moved by the projection
+  std::string message;
+};
+
 struct StepReport {
   int step = 0;   // index of this step, from 0
   double t = 0;   // s, at the end of the step
   std::vector<StageTime> wall;
   double total = 0;  // s
   NewtonReport newton;
+  LimitReport limiting;
   StrainStats strain;
 };
 
@@ -74,7 +88,14 @@ class Stepper {
     std::string name;
     std::function<void(const Model&, State&, StepReport&)> run;
   };
+  struct Limiter {
+    int mesh;
+    std::unique_ptr<ProjectionSolver> solver;
+    SolverSettings settings;
+  };
+  void limit_strain(const Model& model, State& state, LimitReport& r);
   std::vector<Stage> stages_;
+  std::vector<Limiter> limiters_;
   BackwardEuler integrator_;
   Points x0_, candidate_, ref_normals_;
   std::vector<ElementStrain> tri_strain_, tet_strain_;

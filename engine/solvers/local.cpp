@@ -1,0 +1,160 @@
+#include "engine/solvers/local.hpp"
+
+#include <chrono>
+#include <numeric>
+#include <unordered_map>
+
+namespace taut {
+namespace {
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int find(int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void unite(int a, int b) { parent[find(a)] = find(b); }
+};
+
+}  // namespace
+
+SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
+                          const LocalSettings& ls, Points& x, int* zones_out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  validate(p);
+  const int n = p.num_points();
+  const int ne = int(p.elements.size());
+  std::vector<std::vector<int>> touching(n);  // point -> elements
+  for (int k = 0; k < ne; ++k)
+    for (int a : p.elements[k].v) touching[a].push_back(k);
+  std::vector<std::vector<int>> rows_of(n);  // point -> rows
+  for (int r = 0; r < int(p.rows.size()); ++r)
+    for (const auto& t : p.rows[r].terms) rows_of[t.point].push_back(r);
+
+  SolveReport out;
+  out.solver = solver.name();
+  out.rounds = 0;
+  int zones_total = 0;
+  x = p.target;
+  for (int i = 0; i < n; ++i)
+    if (p.fixed[i]) x.row(i) = p.target.row(i);
+  const double detect = ls.detect_factor * s.tolerance;
+  out.status = SolveStatus::IterationLimit;
+  for (int pass = 0;; ++pass) {
+    std::vector<int> seeds;
+    for (int k = 0; k < ne; ++k) {
+      const ElementCheck c = check_element(p.elements[k], x);
+      if (c.violation > detect || c.flipped) seeds.push_back(k);
+    }
+    double row_violation = 0;
+    for (const auto& r : p.rows) {
+      double v = 0;
+      for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
+      row_violation = std::max({row_violation, r.lo - v, v - r.hi});
+    }
+    const ProblemCheck c = check_problem(p, x);
+    out.trace.push_back({elapsed(), c.max_violation, c.flipped, c.objective, row_violation, 0, 0, pass});
+    if (seeds.empty() && row_violation <= detect) {
+      out.status = SolveStatus::Optimal;
+      break;
+    }
+    if (pass >= ls.max_passes) {
+      out.message = "elements still outside their limits after " + std::to_string(ls.max_passes) + " passes";
+      break;
+    }
+    out.rounds = pass + 1;
+    // zones: the seeds and one ring around them, merged through shared points
+    std::vector<char> in_zone(ne, 0);
+    for (int k : seeds)
+      for (int a : p.elements[k].v)
+        for (int m : touching[a]) in_zone[m] = 1;
+    // violated rows pull their points' elements in
+    for (int r = 0; r < int(p.rows.size()); ++r) {
+      double v = 0;
+      for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
+      if (p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)
+        for (const auto& t : p.rows[r].terms)
+          for (int m : touching[t.point]) in_zone[m] = 1;
+    }
+    UnionFind uf(n);
+    for (int k = 0; k < ne; ++k)
+      if (in_zone[k])
+        for (int a = 1; a < 4; ++a) uf.unite(p.elements[k].v[0], p.elements[k].v[a]);
+    std::unordered_map<int, std::vector<int>> zones;
+    for (int k = 0; k < ne; ++k)
+      if (in_zone[k]) zones[uf.find(p.elements[k].v[0])].push_back(k);
+    zones_total += int(zones.size());
+    for (auto& [root, elems] : zones) {
+      // the zone's own problem: its elements' points free (unless fixed), anything else a row
+      // touches held at its current position
+      ProjectionProblem z;
+      std::unordered_map<int, int> local;
+      std::vector<int> global;
+      auto add_point = [&](int g) {
+        if (local.emplace(g, int(global.size())).second) global.push_back(g);
+      };
+      for (int k : elems)
+        for (int a : p.elements[k].v) add_point(a);
+      const int nzone = int(global.size());
+      std::vector<int> zone_rows;
+      for (int i = 0; i < nzone; ++i)
+        for (int r : rows_of[global[i]]) zone_rows.push_back(r);
+      std::sort(zone_rows.begin(), zone_rows.end());
+      zone_rows.erase(std::unique(zone_rows.begin(), zone_rows.end()), zone_rows.end());
+      for (int r : zone_rows)
+        for (const auto& t : p.rows[r].terms) add_point(t.point);
+      const int m = int(global.size());
+      z.mass.resize(m);
+      z.target.resize(m, 3);
+      z.fixed.assign(m, 0);
+      for (int i = 0; i < m; ++i) {
+        const int g = global[i];
+        z.mass[i] = p.mass[g];
+        const bool outside = i >= nzone;
+        z.fixed[i] = p.fixed[g] || outside;
+        z.target.row(i) = outside || p.fixed[g] ? x.row(g) : p.target.row(g);
+      }
+      for (int k : elems) {
+        ProjElement e = p.elements[k];
+        for (int& a : e.v) a = local.at(a);
+        e.source = k;
+        z.elements.push_back(e);
+      }
+      for (int r : zone_rows) {
+        LinearRow row = p.rows[r];
+        for (auto& t : row.terms) t.point = local.at(t.point);
+        z.rows.push_back(row);
+      }
+      Points xz;
+      SolveReport zr = project(z, solver, s, xz);
+      out.iterations += zr.iterations;
+      if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) {
+        for (int k : zr.offending) out.offending.push_back(z.elements[k].source);
+        out.status = zr.status;
+        out.message = "zone of " + std::to_string(elems.size()) + " elements: " + zr.message;
+        for (int i = 0; i < nzone; ++i)
+          if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
+        const ProblemCheck f = check_problem(p, x);
+        out.objective = f.objective;
+        out.max_violation = f.max_violation;
+        out.flipped = f.flipped;
+        out.wall_s = elapsed();
+        if (zones_out) *zones_out = zones_total;
+        return out;
+      }
+      for (int i = 0; i < nzone; ++i)
+        if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
+    }
+  }
+  const ProblemCheck f = check_problem(p, x);
+  out.objective = f.objective;
+  out.max_violation = f.max_violation;
+  out.flipped = f.flipped;
+  out.wall_s = elapsed();
+  if (zones_out) *zones_out = zones_total;
+  return out;
+}
+
+}  // namespace taut

@@ -1,0 +1,23 @@
+#pragma once
+// Local strain limiting (the paper's section 5.1, DESIGN.md section 2): elements that violate
+// their limits (or are flipped) seed SL zones; zones that share points merge; each zone grows by
+// one ring of neighbouring elements and is projected on its own with everything else held where
+// it is; repeat until no element violates. The extreme case, one zone over the whole mesh, is
+// global strain limiting.
+#include "engine/solvers/solver.hpp"
+
+namespace taut {
+
+struct LocalSettings {
+  int max_passes = 50;  // detection passes before giving up (status iteration_limit)
+  // an element violates when its violation exceeds this multiple of the solver tolerance (a
+  // solved zone meets its limits to about the tolerance, so it must not be detected again)
+  double detect_factor = 10.0;
+};
+
+// Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones
+// solved over all passes. The trace has one point per pass, measured on the whole problem.
+SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
+                          const LocalSettings& ls, Points& x, int* zones = nullptr);
+
+}  // namespace taut

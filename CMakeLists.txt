@@ -24,6 +24,21 @@ find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 add_library(taut::cholmod INTERFACE IMPORTED)
 target_include_directories(taut::cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(taut::cholmod INTERFACE ${CHOLMOD_LIBRARY})
+# SDPA 7.3 (libsdpa-dev): a static libsdpa.a with no CMake or pkg-config file. It calls MUMPS'
+# dmumps_c and BLAS/LAPACK (dgemm_, dsyev_, dpotrf_, ...) and uses pthreads. The shared
+# libdmumps_seq brings its own dependencies (mumps_common_seq, pord, mpiseq, scotch, gfortran),
+# so sdpa + dmumps_seq + openblas + pthread is the whole link line; only the sequential MUMPS is
+# linked although the package also pulls the MPI one. OpenBLAS (which holds LAPACK too) comes
+# with libsdpa-dev (it depends on libopenblas-pthread-dev); plain -llapack -lblas resolve to
+# OpenBLAS' alternatives here and do not link on their own, so there is no fallback to them.
+find_path(SDPA_INCLUDE_DIR sdpa_call.h PATH_SUFFIXES sdpa REQUIRED)
+find_library(SDPA_LIBRARY NAMES libsdpa.a sdpa REQUIRED)
+find_library(DMUMPS_SEQ_LIBRARY dmumps_seq REQUIRED)
+find_library(OPENBLAS_LIBRARY openblas REQUIRED)
+find_package(Threads REQUIRED)
+add_library(taut::sdpa INTERFACE IMPORTED)
+target_include_directories(taut::sdpa SYSTEM INTERFACE ${SDPA_INCLUDE_DIR})
+target_link_libraries(taut::sdpa INTERFACE ${SDPA_LIBRARY} ${DMUMPS_SEQ_LIBRARY} ${OPENBLAS_LIBRARY} Threads::Threads)
 
 # scripting
 find_package(Lua 5.4 EXACT REQUIRED)

@@ -1,5 +1,6 @@
 add_library(taut_engine STATIC
   sim.cpp
+  blas.cpp
   mesh/generators.cpp
   dynamics/energies.cpp
   dynamics/backward_euler.cpp
@@ -11,8 +12,10 @@ add_library(taut_engine STATIC
   solvers/ipm.cpp
   solvers/narain.cpp
   solvers/local.cpp
+  solvers/sdpa.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)
 # ALGLIB stays inside the engine (engine/solvers/narain.cpp); its headers are not part of our API
 target_link_libraries(taut_engine PRIVATE taut::alglib)
+target_link_libraries(taut_engine PRIVATE taut::sdpa)  # its headers stay in solvers/sdpa.cpp

@@ -1,5 +1,7 @@
 #include "engine/dynamics/backward_euler.hpp"
 
+#include "engine/blas.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -27,6 +29,7 @@ Eigen::Matrix<double, 3 * N, 1> local_delta(const Points& x, const Points& x0, c
 }  // namespace
 
 BackwardEuler::BackwardEuler(const Model& model) {
+  limit_blas_threads();
   const int n = model.num_vertices();
   dof_.assign(n, -1);
   for (int i = 0; i < n; ++i)

@@ -3,8 +3,10 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "engine/blas.hpp"
 #include "engine/solvers/ipm.hpp"
 #include "engine/solvers/narain.hpp"
+#include "engine/solvers/sdpa.hpp"
 
 namespace taut {
 
@@ -18,10 +20,12 @@ const char* to_string(SolveStatus s) {
   return "unknown";
 }
 
-std::vector<std::string> solver_names() { return {"ipm", "narain"}; }
+std::vector<std::string> solver_names() { return {"ipm", "sdpa", "narain"}; }
 
 std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s) {
+  limit_blas_threads();
   if (name == "ipm") return make_ipm_solver(s);
+  if (name == "sdpa") return make_sdpa_solver(s);
   if (name == "narain") return make_narain_solver(s);
   std::string known;
   for (const auto& n : solver_names()) known += (known.empty() ? "" : ", ") + n;

@@ -91,6 +91,9 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.strain.max_violation) row("violation", "%.2e", *s.strain.max_violation);
   row("flipped", "%d", s.strain.flipped);
   if (s.step > 0) row("newton", "%d iterations", s.newton_iterations);
+  if (s.step > 0 && s.limiting.active)
+    row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), s.limiting.mode.c_str(), s.limiting.iterations,
+        to_string(s.limiting.status));
   for (const auto& w : s.wall) row(w.name.c_str(), "%.2f ms", 1e3 * w.seconds);
   return o;
 }

@@ -19,6 +19,7 @@ struct OverlayStats {
   double t = 0;
   StrainStats strain;
   int newton_iterations = 0;
+  LimitReport limiting;
   std::vector<StageTime> wall;
 };
 Overlay make_overlay(const Scene& scene, const OverlayStats& s);

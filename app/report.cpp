@@ -21,17 +21,29 @@ nlohmann::json step_json(const StepReport& r) {
   nlohmann::json wall = nlohmann::json::object();
   for (const auto& st : r.wall) wall[st.name] = st.seconds;
   wall["total"] = r.total;
-  return {{"step", r.step},
-          {"t", r.t},
-          {"wall_s", wall},
-          {"newton",
-           {{"iterations", r.newton.iterations},
-            {"converged", r.newton.converged},
-            {"stationary", r.newton.stationary},
-            {"capped", r.newton.capped},
-            {"update", number_or_null(r.newton.update)},
-            {"line_search_cuts", r.newton.line_search_cuts}}},
-          {"strain", strain_json(r.strain)}};
+  nlohmann::json j = {{"step", r.step},
+                      {"t", r.t},
+                      {"wall_s", wall},
+                      {"newton",
+                       {{"iterations", r.newton.iterations},
+                        {"converged", r.newton.converged},
+                        {"stationary", r.newton.stationary},
+                        {"capped", r.newton.capped},
+                        {"update", number_or_null(r.newton.update)},
+                        {"line_search_cuts", r.newton.line_search_cuts}}},
+                      {"strain", strain_json(r.strain)}};
+  if (r.limiting.active)
+    j["strain_limiting"] = {{"solver", r.limiting.solver},
+                            {"mode", r.limiting.mode},
+                            {"status", to_string(r.limiting.status)},
+                            {"iterations", r.limiting.iterations},
+                            {"rounds", r.limiting.rounds},
+                            {"zones", r.limiting.zones},
+                            {"max_violation", number_or_null(r.limiting.max_violation)},
+                            {"flipped", r.limiting.flipped},
+                            {"objective", number_or_null(r.limiting.objective)},
+                            {"message", r.limiting.message}};
+  return j;
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) {

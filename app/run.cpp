@@ -138,6 +138,19 @@ int run_command(const RunOptions& opt) {
                            {"max_violation", violation ? nlohmann::json(*violation) : nlohmann::json(nullptr)}};
       summary["newton_iterations_mean"] = double(newton_total) / steps.size();
       summary["newton_capped_steps"] = capped;
+      if (steps.front().contains("strain_limiting")) {
+        long its = 0, rounds = 0;
+        int not_optimal = 0;
+        for (const auto& s : steps) {
+          its += s["strain_limiting"]["iterations"].get<int>();
+          rounds += s["strain_limiting"]["rounds"].get<int>();
+          not_optimal += s["strain_limiting"]["status"] != "optimal";
+        }
+        summary["strain_limiting"] = {{"solver", steps.front()["strain_limiting"]["solver"]},
+                                      {"iterations_mean", double(its) / steps.size()},
+                                      {"rounds_mean", double(rounds) / steps.size()},
+                                      {"steps_not_optimal", not_optimal}};
+      }
     }
     if (frame_count > 0)
       summary["frame_s"] = {{"render_median", median(render_s)}, {"write_median", median(write_s)}};
@@ -202,6 +215,7 @@ int run_command(const RunOptions& opt) {
       nlohmann::json sj = step_json(r);
       ov.strain = r.strain;
       ov.newton_iterations = r.newton.iterations;
+      ov.limiting = r.limiting;
       ov.wall = r.wall;
       if (frames && (i + 1) % scene.render.every == 0) {
         double t;

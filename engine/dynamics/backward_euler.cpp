@@ -211,15 +211,15 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
     assemble(model);
     if (!analysed_) {
       llt_.setMode(Eigen::CholmodAuto);  // CHOLMOD picks simplicial or supernodal by the pattern
-      llt_.analyzePattern(H_);
+      with_serial_library([&] { llt_.analyzePattern(H_); });
       analysed_ = true;
     }
-    llt_.factorize(H_);
+    with_serial_library([&] { llt_.factorize(H_); });
     if (llt_.info() != Eigen::Success) {
       rep.failure = "sparse Cholesky factorisation failed (matrix not positive definite)";
       break;
     }
-    d = llt_.solve(-grad_);
+    with_serial_library([&] { d = llt_.solve(-grad_); });
     if (!d.allFinite()) {
       rep.failure = "Newton direction is not finite";
       break;

@@ -1,5 +1,7 @@
 #include "engine/solvers/ipm.hpp"
 
+#include "engine/blas.hpp"
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -189,8 +191,8 @@ class IpmSolver final : public ProjectionSolver {
   double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
   ~IpmSolver() override {
     if (settings_.verbose)
-      std::fprintf(stderr, "ipm time: residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f (solves %.3f, factor %.3f)\n",
-                   prof_[0], prof_[1], prof_[2], prof_[3], prof_[4], prof_[5], prof_[6]);
+      std::fprintf(stderr, "ipm time: setup %.3f residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f (solves %.3f, factor %.3f)\n",
+                   prof_[7], prof_[0], prof_[1], prof_[2], prof_[3], prof_[4], prof_[5], prof_[6]);
   }
  private:  // per element: F-space gradient, gathered in parallel, scattered serially
 };
@@ -402,11 +404,11 @@ bool IpmSolver::assemble_and_factor() {
       for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
   if (nshared_ == 0) return true;  // every free point is private to its element
   if (!analysed_) {
-    llt_.analyzePattern(N_);
+    with_serial_library([&] { llt_.analyzePattern(N_); });
     analysed_ = true;
   }
   const auto tf = std::chrono::steady_clock::now();
-  llt_.factorize(N_);
+  with_serial_library([&] { llt_.factorize(N_); });
   prof_[6] += seconds_since(tf);
   return llt_.info() == Eigen::Success;
 }
@@ -426,7 +428,8 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
     const VecS t = Nps_[k].transpose() * Ppv_[k].solve(rp);
     for (int j = 0; j < L.nsh; ++j) rs.segment<3>(3 * shared_[e.v[L.sh[j]]]) -= t.segment<3>(3 * j);
   }
-  const Eigen::VectorXd ds = nshared_ > 0 ? Eigen::VectorXd(llt_.solve(rs)) : Eigen::VectorXd();
+  Eigen::VectorXd ds;
+  if (nshared_ > 0) with_serial_library([&] { ds = llt_.solve(rs); });
   dx.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0) dx.segment<3>(3 * free_[i]) = ds.segment<3>(3 * shared_[i]);
@@ -479,7 +482,11 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     return finish(SolveStatus::Infeasible,
                   std::to_string(rep.offending.size()) + " element(s) with every point fixed are outside their limits");
 
-  setup(p);
+  {
+    const auto ts = std::chrono::steady_clock::now();
+    setup(p);
+    prof_[7] += seconds_since(ts);
+  }
   const size_t ne = p.elements.size();
   up_.resize(ne);
   lo_.resize(ne);
@@ -504,7 +511,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   for (int i = 0; i < p.num_points(); ++i)
     if (!p.fixed[i]) mass_free += p.mass[i];
   // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
-  for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000)
+  for (long k = 0; k < long(ne); ++k) {
     const auto& e = p.elements[k];
     const Mat3 F = F_of(e, x);
     double m = 0;
@@ -535,7 +543,14 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     sd.s = std::max(sd.sign * row_value(r, x) - sd.sign * sd.bound, 0.0) + 1e-2 * diam;
     sd.z = std::max(m * 1e-2 * diam / std::max(a2, 1e-300), 1e-300);
   }
-  const double f_floor = 0.5 * mass_free * (1e-6 * diam) * (1e-6 * diam);
+  // The gap is relative to the objective, or to this floor when the projection moves almost
+  // nothing: the energy of moving all free mass by one element length (1 / |G| per element, RMS).
+  // With tolerance 1e-8 the objective is then exact to 1e-8 of that, and the positions to about
+  // 1e-4 of an element.
+  double g2 = 0;
+  for (const auto& e : p.elements) g2 += e.G.squaredNorm() / 3.0;
+  const double ell = p.elements.empty() ? diam : std::sqrt(double(p.elements.size()) / std::max(g2, 1e-300));
+  const double f_floor = 0.5 * mass_free * ell * ell;
 
   Eigen::VectorXd rhs, dx;
   const int maxit = settings_.max_iterations;
@@ -548,7 +563,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     prof_[0] += seconds_since(tA);
     // measures of progress
     double gap = 0, pres2 = 0;
-    for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : gap, pres2)
+    for (long k = 0; k < long(ne); ++k) {
       const auto& e = p.elements[k];
       if (e.upper) {
         gap += (up_[k].s.cwiseProduct(up_[k].z)).sum();
@@ -589,7 +605,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     {
       double cz = 0;
       Eigen::VectorXd atz = mdx - rx_;
-      for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : cz)
+      for (long k = 0; k < long(ne); ++k) {
         const auto& e = p.elements[k];
         Mat3 Ff = Mat3::Zero();
         for (int a = 0; a < 4; ++a)
@@ -702,7 +719,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     tA = std::chrono::steady_clock::now();
     const double alpha_a = std::min(1.0, solve_with_D());
     double gap_a = 0;
-    for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : gap_a)
+    for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper)
         gap_a += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
       if (p.elements[k].lower)
@@ -711,7 +729,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
     const double sigma = std::pow(std::clamp(gap_a / std::max(gap, 1e-300), 0.0, 1.0), 3);
     // corrector
-    for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000)
+    for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper) up_[k].corrector(sigma * mu);
       if (p.elements[k].lower) lo_[k].corrector(sigma * mu);
     }
@@ -725,7 +744,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (!dx.allFinite()) return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) x.row(i) += alpha * dx.segment<3>(3 * free_[i]).transpose();
-    for (size_t k = 0; k < ne; ++k) {
+#pragma omp parallel for schedule(static) if (ne > 2000)
+    for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper) {
         up_[k].s += alpha * up_[k].ds;
         up_[k].z += alpha * up_[k].dz;

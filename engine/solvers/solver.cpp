@@ -40,6 +40,18 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
   out.solver = solver.name();
   out.rounds = 0;
   x = p.target;
+  // Nothing to project: the targets already meet every limit and no triangle is flipped. This is
+  // the common case in a simulation, and the answer is exact.
+  {
+    const ProblemCheck c = check_problem(p, x);
+    if (c.max_violation <= 0.0 && c.max_row_violation <= 0.0 && c.flipped == 0) {
+      out.status = SolveStatus::Optimal;
+      out.rounds = 0;
+      out.trace.push_back({elapsed(), 0.0, 0, 0.0, 0, 0, 0, 0});
+      out.wall_s = elapsed();
+      return out;
+    }
+  }
   Points xr;
   for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
     const double start = elapsed();

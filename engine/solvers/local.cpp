@@ -42,6 +42,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     if (p.fixed[i]) x.row(i) = p.target.row(i);
   const double detect = ls.detect_factor * s.tolerance;
   out.status = SolveStatus::IterationLimit;
+  std::vector<char> in_zone(ne, 0);
   for (int pass = 0;; ++pass) {
     std::vector<int> seeds;
     for (int k = 0; k < ne; ++k) {
@@ -65,8 +66,9 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       break;
     }
     out.rounds = pass + 1;
-    // zones: the seeds and one ring around them, merged through shared points
-    std::vector<char> in_zone(ne, 0);
+    // zones: the seeds and one ring around them, merged through shared points. Zones only grow
+    // from pass to pass (the paper's "as SL zones expand"): a zone re-projected on its own again
+    // would pull its earlier neighbours back towards their violating targets.
     for (int k : seeds)
       for (int a : p.elements[k].v)
         for (int m : touching[a]) in_zone[m] = 1;
@@ -83,8 +85,10 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       if (in_zone[k])
         for (int a = 1; a < 4; ++a) uf.unite(p.elements[k].v[0], p.elements[k].v[a]);
     std::unordered_map<int, std::vector<int>> zones;
+    std::vector<char> has_seed(n, 0);
+    for (int k : seeds) has_seed[uf.find(p.elements[k].v[0])] = 1;
     for (int k = 0; k < ne; ++k)
-      if (in_zone[k]) zones[uf.find(p.elements[k].v[0])].push_back(k);
+      if (in_zone[k] && has_seed[uf.find(p.elements[k].v[0])]) zones[uf.find(p.elements[k].v[0])].push_back(k);
     zones_total += int(zones.size());
     for (auto& [root, elems] : zones) {
       // the zone's own problem: its elements' points free (unless fixed), anything else a row

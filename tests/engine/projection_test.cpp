@@ -1,0 +1,266 @@
+// The projection problem, Kovalsky frames, the ipm solver against SDPA, infeasibility, flips,
+// local mode and a strain-limited cloth in the step (issue: strain limiting by SDP).
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "engine/dynamics/energies.hpp"
+#include "engine/projection/strain.hpp"
+#include "engine/sim.hpp"
+#include "engine/solvers/ipm.hpp"
+#include "engine/solvers/local.hpp"
+#include "engine/solvers/sdpa.hpp"
+#include "engine/step/step.hpp"
+
+using namespace taut;
+
+namespace {
+
+Model sheet_model(int nx, int ny, double lo, double hi, double w = 1.0, double h = 1.0) {
+  SimDef d;
+  MaterialDef m;
+  m.name = "cloth";
+  m.cloth.density = 1.0;
+  m.strain_limits = std::array<double, 2>{lo, hi};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "sheet";
+  md.grid.size = {w, h};
+  md.grid.resolution = {nx, ny};
+  md.grid.plane = Plane::XY;
+  d.meshes.push_back(md);
+  return build_model(d);
+}
+
+// Rest positions scaled by (sx, sy) about the centre.
+Points scaled(const Points& X, double sx, double sy) {
+  Points x = X;
+  const Vec3 c = X.colwise().mean();
+  for (int i = 0; i < x.rows(); ++i) {
+    x(i, 0) = c[0] + sx * (X(i, 0) - c[0]);
+    x(i, 1) = c[1] + sy * (X(i, 1) - c[1]);
+  }
+  return x;
+}
+
+SolverSettings one_round(double tol = 1e-9) {
+  SolverSettings s;
+  s.tolerance = tol;
+  s.max_rounds = 1;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("projection: F is linear in the points and matches the direct computation", "[projection]") {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Points x(8, 3);
+  for (int i = 0; i < x.rows(); ++i) x.row(i) << u(rng), u(rng), u(rng);
+  // triangle: the first two columns are the triangle's own gradient, the third x_aux - x_0
+  const TriRest tr = triangle_rest(Vec3(0, 0, 0), Vec3(1, 0.1, 0), Vec3(0.2, 0.8, 0.1));
+  const ProjElement t = triangle_element(0, 1, 2, 3, tr.Dm_inv, Vec3::UnitZ(), 0.9, 1.1);
+  const Mat3 Ft = element_F(t, x);
+  const Mat32 F2 = triangle_F(x.row(0), x.row(1), x.row(2), tr.Dm_inv);
+  CHECK((Ft.leftCols<2>() - F2).norm() < 1e-13);
+  CHECK((Ft.col(2) - (x.row(3) - x.row(0)).transpose()).norm() < 1e-13);
+  // tetrahedron
+  const TetRest te = tet_rest(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0.1, 1, 0), Vec3(0.2, 0.3, 0.9));
+  const ProjElement k = tet_element({4, 5, 6, 7}, te.Dm_inv, 0.9, 1.1);
+  CHECK((element_F(k, x) - tet_F(x.row(4), x.row(5), x.row(6), x.row(7), te.Dm_inv)).norm() < 1e-13);
+  // linear (no constant part): F(a x + b y) = a F(x) + b F(y)
+  Points y = Points::Random(8, 3);
+  const double a = 0.7, b = -1.3;
+  for (const ProjElement* e : {&t, &k})
+    CHECK((element_F(*e, Points(a * x + b * y)) - (a * element_F(*e, x) + b * element_F(*e, y))).norm() < 1e-12);
+}
+
+TEST_CASE("projection: Kovalsky frames are rotations, with the reflection removed", "[projection]") {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    Mat3 F;
+    for (int i = 0; i < 9; ++i) F.data()[i] = n(rng);
+    const Mat3 R = polar_rotation(F);
+    CHECK((R.transpose() * R - Mat3::Identity()).norm() < 1e-12);
+    CHECK(R.determinant() == Approx(1.0).margin(1e-12));
+    if (F.determinant() > 0) {
+      // the polar factor: R^T F symmetric positive definite
+      const Mat3 S = R.transpose() * F;
+      CHECK((S - S.transpose()).norm() < 1e-10);
+      CHECK(Eigen::SelfAdjointEigenSolver<Mat3>(S).eigenvalues().minCoeff() > 0);
+    }
+  }
+}
+
+TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projection][sdpa]") {
+  // Triangles (with auxiliary vertices), tetrahedra, pinned points and glue rows; targets perturbed
+  // at random. One frame round so that both solve the same convex problem. Tolerances: the
+  // objective to 1e-6 relative and every position to 1e-5 (both solvers stop at about 1e-8 relative
+  // gap, so their optima differ by much less than that).
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 6; ++trial) {
+    ProjectionProblem p;
+    const bool solid = trial % 2 == 1;
+    Model model = [&] {
+      SimDef d;
+      MaterialDef m;
+      m.name = "m";
+      m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
+      m.strain_limits = std::array<double, 2>{0.9, 1.1};
+      d.materials.push_back(m);
+      MeshDef md;
+      md.name = "mesh";
+      if (solid) {
+        md.source = MeshSource::Box;
+        md.box.size = {1.0, 0.5, 0.5};
+        md.box.resolution = {2, 1, 1};
+      } else {
+        md.grid.resolution = {3, 2};
+        md.grid.plane = Plane::XY;
+      }
+      d.meshes.push_back(md);
+      PinDef pin;
+      pin.name = "pin";
+      pin.vertices = {0};
+      d.pins.push_back(pin);
+      return build_model(d);
+    }();
+    Points cand = model.X;
+    for (int i = 1; i < cand.rows(); ++i) cand.row(i) += 0.15 * Vec3(u(rng), u(rng), u(rng)).transpose();
+    p = strain_problem(model, 0, model.X, cand, 0.05);
+    // a glue row between two vertices far apart, d_min <= n . (x_i - x_j) <= d_max, with a narrow
+    // band around the rest distance (so the rest shape stays feasible) that the targets leave
+    const int i = int(model.X.rows()) - 1, j = 1;
+    const Vec3 nrm = Vec3(1, 0.2, 0).normalized();
+    const double rest = nrm.dot((model.X.row(i) - model.X.row(j)).transpose());
+    p.rows.push_back(glue_row(i, j, nrm, rest - 0.01, rest + 0.01));
+    SolverSettings s = one_round();
+    auto ipm = make_ipm_solver(s);
+    auto sdpa = make_sdpa_solver(s);
+    ProjectionProblem p2 = p;
+    Points xi, xs;
+    const SolveReport ri = project(p, *ipm, s, xi);
+    const SolveReport rs = project(p2, *sdpa, s, xs);
+    INFO("trial " << trial << ": ipm " << to_string(ri.status) << " " << ri.message << "; sdpa " << to_string(rs.status)
+                  << " " << rs.message);
+    REQUIRE(ri.status == SolveStatus::Optimal);
+    REQUIRE(rs.status == SolveStatus::Optimal);
+    CHECK(ri.objective > 0);
+    CHECK(std::abs(ri.objective - rs.objective) <= 1e-6 * rs.objective);
+    CHECK((xi - xs).cwiseAbs().maxCoeff() < 1e-5);
+    CHECK(ri.max_violation < 1e-7);
+    CHECK(check_problem(p, xi).max_row_violation < 1e-8);
+  }
+}
+
+TEST_CASE("projection: pins that force a strain beyond the limits are infeasible", "[projection]") {
+  // two opposite corners of a small sheet pinned twice as far apart as at rest: no placement of
+  // the rest keeps every triangle within [0.95, 1.05]
+  Model model = sheet_model(4, 4, 0.95, 1.05);
+  Points cand = model.X;
+  const int a = 0, b = int(model.X.rows()) - 1;
+  const Vec3 c = model.X.colwise().mean();
+  for (int v : {a, b}) cand.row(v) = (c + 2.0 * (model.X.row(v).transpose() - c)).transpose();
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  p.fixed[a] = p.fixed[b] = 1;
+  SolverSettings s = one_round(1e-8);
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  INFO(r.message);
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(!r.offending.empty());
+  CHECK(x.allFinite());
+  // and an element whose points are all fixed beyond its limits is reported exactly
+  ProjectionProblem q = strain_problem(model, 0, model.X, scaled(model.X, 1.5, 1.0), 0.01);
+  for (auto& f : q.fixed) f = 1;
+  const SolveReport rq = project(q, *ipm, s, x);
+  CHECK(rq.status == SolveStatus::Infeasible);
+  CHECK(rq.offending.size() == q.elements.size());
+}
+
+TEST_CASE("projection: the paper's Fig. 2 sheet compressed lengthwise, ipm flips nothing", "[projection]") {
+  Model model = sheet_model(20, 10, 0.99, 1.01, 2.0, 1.0);
+  const Points cand = scaled(model.X, 0.5, 1.0);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  CHECK(r.flipped == 0);
+  CHECK(r.max_violation < 1e-6);  // the solver's tolerance is 1e-8 on the residuals
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.flipped == 0);
+  CHECK(c.max_violation == Approx(r.max_violation));
+}
+
+TEST_CASE("projection: local mode ends within the limits and matches global on one zone", "[projection]") {
+  // a sheet with one corner region stretched: local SL zones grow from the violating elements
+  Model model = sheet_model(12, 12, 0.95, 1.05);
+  Points cand = model.X;
+  for (int i = 0; i < cand.rows(); ++i)
+    if (model.X(i, 0) > 0.2 && model.X(i, 1) > 0.2) cand(i, 0) += 0.3 * (model.X(i, 0) - 0.2);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points xl;
+  int zones = 0;
+  const SolveReport rl = project_local(p, *ipm, s, LocalSettings{}, xl, &zones);
+  INFO(rl.message);
+  REQUIRE(rl.status == SolveStatus::Optimal);
+  CHECK(zones >= 1);
+  const ProblemCheck c = check_problem(p, xl);
+  CHECK(c.max_violation <= 10 * s.tolerance);  // LocalSettings::detect_factor x the tolerance
+  CHECK(c.flipped == 0);
+  // elements far from the stretched corner were never touched
+  for (int i = 0; i < model.X.rows(); ++i)
+    if (model.X(i, 0) < -0.3 && model.X(i, 1) < -0.3) CHECK((xl.row(i) - cand.row(i)).norm() == 0.0);
+  // global mode finds an objective no larger (it may move everything)
+  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xg;
+  const SolveReport rg = project(pg, *ipm, s, xg);
+  REQUIRE(rg.status == SolveStatus::Optimal);
+  CHECK(rg.objective <= rl.objective * (1 + 1e-6));
+}
+
+TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at every step", "[projection][step]") {
+  SimDef d;
+  MaterialDef m;
+  m.name = "cotton";
+  m.cloth.stretch = 50.0;  // soft, so that gravity alone would stretch it beyond 5%
+  m.cloth.shear = 5.0;
+  m.damping.mass = 0.1;
+  m.strain_limits = std::array<double, 2>{0.95, 1.05};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "cloth";
+  md.grid.resolution = {8, 8};
+  md.grid.plane = Plane::XZ;
+  md.grid.center = Vec3(0, 1, 0);
+  d.meshes.push_back(md);
+  PinDef pin;
+  pin.name = "corners";
+  pin.vertices = {72, 80};  // the two corners at z = +0.5
+  d.pins.push_back(pin);
+  d.dt = 0.01;
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  const auto names = stepper.stage_names();
+  CHECK(std::find(names.begin(), names.end(), "strain") != names.end());
+  int projected = 0;
+  for (int k = 0; k < 40; ++k) {
+    const StepReport r = stepper.step(model, st);
+    REQUIRE(r.limiting.active);
+    REQUIRE(r.limiting.status == SolveStatus::Optimal);
+    projected += r.limiting.iterations > 0 ? 1 : 0;
+    REQUIRE(r.strain.max_violation.has_value());
+    // measured on the step's final positions by the step's own strain measure
+    CHECK(*r.strain.max_violation < 1e-6);
+    CHECK(r.strain.flipped == 0);
+  }
+  CHECK(projected > 0);  // the limits were active, not trivially met
+}

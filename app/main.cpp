@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
+#include "app/bench.hpp"
 #include "app/run.hpp"
 
 int main(int argc, char** argv) {
@@ -30,6 +31,21 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)->capture_default_str();
   cmd->footer("Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
               "Scene format: docs/scenes.md. Report format: docs/report.md.");
+  taut::BenchOptions bench;
+  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks that write error-against-time reports");
+  bench_cmd->require_subcommand(1);
+  CLI::App* bstrain = bench_cmd->add_subcommand(
+      "strain", "Strain limiting: the paper's Figs. 2, 4 and 6, ipm against sdpa and narain, ipm's scaling.\n"
+                "Writes OUT/bench.json, OUT/traces/CASE_SOLVER.csv and OUT/plots/CASE.png");
+  bstrain->add_option("--out,-o", bench.out, "Output directory (created if missing)")->required();
+  bstrain->add_option("--case", bench.cases,
+                      "Run only these cases (fig4_099, fig4_090, fig2, fig6, three_solvers, scale_N)");
+  bstrain->add_flag("--quick", bench.quick, "Small meshes only: checks the pipeline in seconds, not the figures");
+  bstrain->add_flag("!--no-plots", bench.plots, "Write no plots (no python3 needed)");
+  bstrain->add_flag("--sdpa-everywhere", bench.sdpa_everywhere, "Also run sdpa on the large cases (about a minute each)");
+  bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bstrain->footer("Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
+                  "See docs/solvers.md for what each case measures.");
   app.footer("Run 'taut run --help' for the options of a command.");
 
   try {
@@ -47,5 +63,6 @@ int main(int argc, char** argv) {
   if (threads > 0) omp_set_num_threads(threads);
   run.limits.memory_bytes = std::size_t(memory_mb * (1 << 20));
   if (cmd->parsed()) return taut::run_command(run);
+  if (bstrain->parsed()) return taut::bench_strain(bench);
   return 2;
 }

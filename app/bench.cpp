@@ -1,0 +1,339 @@
+#include "app/bench.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "app/plot_script.hpp"
+#include "app/report.hpp"
+#include "engine/projection/strain.hpp"
+#include "engine/sim.hpp"
+#include "engine/solvers/solver.hpp"
+
+namespace fs = std::filesystem;
+
+namespace taut {
+namespace {
+
+struct SolverRun {
+  std::string label;   // unique within a case: "ipm", "narain_arcsim", ...
+  std::string solver;  // make_solver name
+  SolverSettings settings;
+  std::string note;
+};
+
+struct Case {
+  std::string name, description;
+  std::function<ProjectionProblem()> build;
+  std::array<double, 2> limits;
+  std::vector<SolverRun> runs;
+  double target_violation = 1e-6;  // time_to_target: first trace point at or below this, none flipped
+};
+
+// A sheet of nx x ny cells (two triangles each) of size w x h in the xy-plane, unit areal density,
+// deformed by (sx, sy) about its centre: the paper's Fig. 2 and Fig. 4 set-ups.
+ProjectionProblem sheet_problem(int nx, int ny, double w, double h, double sx, double sy, double lo, double hi) {
+  SimDef d;
+  MaterialDef m;
+  m.name = "sheet";
+  m.cloth.density = 1.0 / (w * h);  // a unit mass in all
+  m.strain_limits = std::array<double, 2>{lo, hi};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "sheet";
+  md.grid.size = {w, h};
+  md.grid.resolution = {nx, ny};
+  md.grid.plane = Plane::XY;
+  d.meshes.push_back(md);
+  const Model model = build_model(d);
+  Points x = model.X;
+  x.col(0) *= sx;
+  x.col(1) *= sy;
+  return strain_problem(model, 0, model.X, x, 0.01);
+}
+
+// The tetrahedral bar of Fig. 6: stretched to twice its length, compressed to half its height.
+ProjectionProblem bar_problem(int nx, int ny, int nz, double lo, double hi) {
+  SimDef d;
+  MaterialDef m;
+  m.name = "bar";
+  m.kind = MaterialKind::Solid;
+  m.solid.density = 1.0 / (1.0 * 0.2 * 0.2);
+  m.strain_limits = std::array<double, 2>{lo, hi};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "bar";
+  md.source = MeshSource::Box;
+  md.box.size = {1.0, 0.2, 0.2};
+  md.box.resolution = {nx, ny, nz};
+  d.meshes.push_back(md);
+  const Model model = build_model(d);
+  Points x = model.X;
+  x.col(0) *= 2.0;
+  x.col(1) *= 0.5;
+  return strain_problem(model, 0, model.X, x, 0.01);
+}
+
+SolverRun ipm_run(int rounds = 10) {
+  SolverRun r{"ipm", "ipm", {}, ""};
+  r.settings.max_rounds = rounds;
+  if (rounds == 1) r.note = "one frame round";
+  return r;
+}
+SolverRun sdpa_run() {
+  SolverRun r{"sdpa", "sdpa", {}, "SDPA 7.3, same problem, one 4x4 LMI per point for the objective"};
+  return r;
+}
+SolverRun narain_arcsim() {
+  SolverRun r{"narain_arcsim", "narain", {}, "ARCSim's caps: 100 CG iterations in all, 10 per sub-solve"};
+  r.settings.max_iterations = 100;
+  r.settings.narain_inner = 10;
+  r.settings.tolerance = 1e-6;
+  return r;
+}
+SolverRun narain_long(int total) {
+  SolverRun r{"narain_long", "narain", {}, std::to_string(total) + " CG iterations in all, 50 per sub-solve"};
+  r.settings.max_iterations = total;
+  r.settings.narain_inner = 50;
+  r.settings.tolerance = 1e-6;
+  return r;
+}
+
+std::vector<Case> all_cases(const BenchOptions& opt) {
+  const bool q = opt.quick;
+  std::vector<Case> cs;
+  auto add = [&](Case c) { cs.push_back(std::move(c)); };
+  const int fx = q ? 16 : 80, fy = q ? 12 : 60;  // 9,600 triangles (quick: 384)
+  const int longit = q ? 500 : 3000;
+  for (auto [lo, hi, tag] : {std::tuple{0.99, 1.01, "099"}, std::tuple{0.9, 1.1, "090"}}) {
+    Case c;
+    c.name = std::string("fig4_") + tag;
+    c.description = "Fig. 4: a unit sheet of " + std::to_string(2 * fx * fy) +
+                    " triangles stretched to twice its length and compressed to half its height";
+    c.limits = {lo, hi};
+    c.build = [=] { return sheet_problem(fx, fy, 1.0, 1.0, 2.0, 0.5, lo, hi); };
+    c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
+    if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add(c);
+  }
+  {
+    const int nx = q ? 16 : 60, ny = q ? 8 : 30;
+    Case c;
+    c.name = "fig2";
+    c.description = "Fig. 2: a 2x1 sheet of " + std::to_string(2 * nx * ny) +
+                    " triangles compressed lengthwise to half, limits [0.99, 1.01]: where flips show";
+    c.limits = {0.99, 1.01};
+    c.build = [=] { return sheet_problem(nx, ny, 2.0, 1.0, 0.5, 1.0, 0.99, 1.01); };
+    c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
+    if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add(c);
+  }
+  {
+    const int nx = q ? 10 : 20, n = q ? 2 : 4;
+    Case c;
+    c.name = "fig6";
+    c.description = "Fig. 6: a 1 x 0.2 x 0.2 tetrahedral bar (" + std::to_string(6 * nx * n * n) +
+                    " tets) stretched 2x in length and compressed 0.5 in height, limits [0.95, 1.05]";
+    c.limits = {0.95, 1.05};
+    c.build = [=] { return bar_problem(nx, n, n, 0.95, 1.05); };
+    c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
+    if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add(c);
+  }
+  {
+    const int n = q ? 10 : 32;  // 2,048 triangles
+    Case c;
+    c.name = "three_solvers";
+    c.description = "Fig. 4's set-up on a sheet of " + std::to_string(2 * n * n) +
+                    " triangles, limits [0.99, 1.01], all three solvers (ipm and sdpa with one frame round: the same convex problem)";
+    c.limits = {0.99, 1.01};
+    c.build = [=] { return sheet_problem(n, n, 1.0, 1.0, 2.0, 0.5, 0.99, 1.01); };
+    c.runs = {ipm_run(1), sdpa_run(), narain_arcsim(), narain_long(longit)};
+    c.runs[1].settings.max_rounds = 1;
+    add(c);
+  }
+  const std::vector<int> sizes = q ? std::vector<int>{8, 16} : std::vector<int>{32, 64, 128, 256};
+  for (int n : sizes) {
+    Case c;
+    c.name = "scale_" + std::to_string(2 * n * n);
+    c.description = "scaling: Fig. 4's set-up at [0.99, 1.01] on " + std::to_string(2 * n * n) + " triangles, ipm, one frame round";
+    c.limits = {0.99, 1.01};
+    c.build = [=] { return sheet_problem(n, n, 1.0, 1.0, 2.0, 0.5, 0.99, 1.01); };
+    c.runs = {ipm_run(1)};
+    add(c);
+  }
+  if (!opt.cases.empty()) {
+    std::vector<Case> keep;
+    for (auto& c : cs)
+      if (std::find(opt.cases.begin(), opt.cases.end(), c.name) != opt.cases.end()) keep.push_back(c);
+    return keep;
+  }
+  return cs;
+}
+
+std::string machine_description() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, model;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " hardware threads, " +
+         std::to_string(omp_get_max_threads()) + " OpenMP threads";
+}
+
+// First trace time at which the violation is at most v and nothing is flipped.
+nlohmann::json time_to(const std::vector<TracePoint>& tr, double v) {
+  for (const auto& t : tr)
+    if (t.max_violation <= v && t.flipped == 0) return t.wall_s;
+  return nullptr;
+}
+
+}  // namespace
+
+int bench_strain(const BenchOptions& opt) {
+  std::vector<Case> cases;
+  try {
+    cases = all_cases(opt);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "taut bench strain: %s\n", e.what());
+    return 2;
+  }
+  if (cases.empty()) {
+    std::fprintf(stderr, "taut bench strain: --case matches no case\n");
+    return 2;
+  }
+  std::error_code ec;
+  fs::create_directories(fs::path(opt.out) / "traces", ec);
+  if (ec) {
+    std::fprintf(stderr, "taut bench strain: %s: %s\n", opt.out.c_str(), ec.message().c_str());
+    return 2;
+  }
+  nlohmann::json out = {{"bench", "strain"}, {"machine", machine_description()}, {"quick", opt.quick}};
+  out["cases"] = nlohmann::json::array();
+  bool failed = false;
+  std::vector<std::pair<double, double>> scaling;  // (elements, wall_s)
+  for (const Case& c : cases) {
+    ProjectionProblem base = c.build();
+    std::fprintf(stderr, "%s: %zu elements, %d points\n", c.name.c_str(), base.elements.size(), base.num_points());
+    struct Done {
+      SolverRun run;
+      SolveReport rep;
+    };
+    std::vector<Done> done;
+    for (const SolverRun& r : c.runs) {
+      ProjectionProblem p = base;
+      auto solver = make_solver(r.solver, r.settings);
+      Points x;
+      SolveReport rep = project(p, *solver, r.settings, x);
+      std::fprintf(stderr, "  %-14s %-17s %8.3f s  %5d it  %2d rounds  violation %.2e  flipped %d  objective %.9g\n",
+                   r.label.c_str(), to_string(rep.status), rep.wall_s, rep.iterations, rep.rounds, rep.max_violation,
+                   rep.flipped, rep.objective);
+      if (r.solver != "narain" && rep.status != SolveStatus::Optimal) failed = true;
+      done.push_back({r, std::move(rep)});
+    }
+    // the best objective among results that meet the limits (else among all)
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& d : done)
+      if (d.rep.max_violation <= 1e-6 && d.rep.flipped == 0) best = std::min(best, d.rep.objective);
+    if (!std::isfinite(best))
+      for (const auto& d : done) best = std::min(best, d.rep.objective);
+    nlohmann::json jc = {{"case", c.name},
+                         {"description", c.description},
+                         {"elements", base.elements.size()},
+                         {"points", base.num_points()},
+                         {"limits", {c.limits[0], c.limits[1]}},
+                         {"best_objective", number_or_null(best)}};
+    jc["results"] = nlohmann::json::array();
+    for (const auto& d : done) {
+      const std::string csv = "traces/" + c.name + "_" + d.run.label + ".csv";
+      {
+        std::ofstream f(fs::path(opt.out) / csv);
+        f << "wall_s,max_violation,flipped,objective,rel_gap,primal_residual,dual_residual,gap,round\n";
+        char buf[256];
+        for (const auto& t : d.rep.trace) {
+          const double rg = best > 0 ? std::abs(t.objective - best) / best : 0.0;
+          std::snprintf(buf, sizeof buf, "%.6f,%.6e,%d,%.12e,%.6e,%.6e,%.6e,%.6e,%d\n", t.wall_s, t.max_violation,
+                        t.flipped, t.objective, rg, t.primal_residual, t.dual_residual, t.gap, t.round);
+          f << buf;
+        }
+        if (!f) {
+          std::fprintf(stderr, "taut bench strain: cannot write %s\n", csv.c_str());
+          return 1;
+        }
+      }
+      nlohmann::json settings = {{"tolerance", d.run.settings.tolerance},
+                                 {"max_iterations", d.run.settings.max_iterations},
+                                 {"max_rounds", d.run.settings.max_rounds}};
+      if (d.run.solver == "narain") settings["inner_iterations"] = d.run.settings.narain_inner;
+      const double tgt = d.run.solver == "narain" ? 1e-3 : c.target_violation;
+      jc["results"].push_back({{"solver", d.run.solver},
+                               {"label", d.run.label},
+                               {"note", d.run.note},
+                               {"settings", settings},
+                               {"status", to_string(d.rep.status)},
+                               {"message", d.rep.message},
+                               {"wall_s", d.rep.wall_s},
+                               {"iterations", d.rep.iterations},
+                               {"rounds", d.rep.rounds},
+                               {"max_violation", number_or_null(d.rep.max_violation)},
+                               {"flipped", d.rep.flipped},
+                               {"objective", number_or_null(d.rep.objective)},
+                               {"rel_gap", number_or_null(best > 0 ? std::abs(d.rep.objective - best) / best : 0.0)},
+                               {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
+                               {"trace_csv", csv}});
+    }
+    if (c.name.rfind("scale_", 0) == 0 && !done.empty()) scaling.emplace_back(double(base.elements.size()), done[0].rep.wall_s);
+    out["cases"].push_back(jc);
+  }
+  if (scaling.size() >= 2) {
+    // least-squares slope of log(wall) against log(elements)
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (auto [n, t] : scaling) {
+      const double lx = std::log(n), ly = std::log(t);
+      sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
+    }
+    const double k = double(scaling.size());
+    const double slope = (k * sxy - sx * sy) / (k * sxx - sx * sx);
+    nlohmann::json js = {{"solver", "ipm"}, {"exponent", slope}, {"elements", nlohmann::json::array()}, {"wall_s", nlohmann::json::array()}};
+    for (auto [n, t] : scaling) {
+      js["elements"].push_back(n);
+      js["wall_s"].push_back(t);
+    }
+    out["scaling"] = js;
+    std::fprintf(stderr, "scaling: ipm wall time grows as n^%.2f\n", slope);
+  }
+  try {
+    write_json((fs::path(opt.out) / "bench.json").string(), out);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "taut bench strain: %s\n", e.what());
+    return 1;
+  }
+  if (opt.plots) {
+    const fs::path script = fs::path(opt.out) / "plot_bench.py";
+    std::ofstream(script) << kPlotScript;
+    // Debian's interpreter, which sees python3-matplotlib, before whatever python3 the PATH finds
+    // first (a pyenv shim, say)
+    const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+    const std::string cmd = python + " '" + script.string() + "' '" + opt.out + "'";
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0) {
+      std::fprintf(stderr, "taut bench strain: plotting failed (%s exited %d); bench.json and the traces are written\n",
+                   cmd.c_str(), rc);
+      return 1;
+    }
+  }
+  std::printf("%s\n", (fs::path(opt.out) / "bench.json").c_str());
+  return failed ? 1 : 0;
+}
+
+}  // namespace taut

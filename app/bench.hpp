@@ -1,0 +1,21 @@
+#pragma once
+// `taut bench strain`: the paper's strain-limiting comparisons (Figs. 2, 4, 6), ipm against SDPA
+// and Narain et al.'s method, and ipm's scaling with mesh size. Writes DIR/bench.json, one CSV
+// trace per solver and case (DIR/traces/), and plots of error against time (DIR/plots/).
+#include <string>
+#include <vector>
+
+namespace taut {
+
+struct BenchOptions {
+  std::string out;
+  std::vector<std::string> cases;  // empty: all
+  bool quick = false;              // small meshes only (a smoke test of the whole pipeline)
+  bool plots = true;
+  bool sdpa_everywhere = false;    // also run sdpa on the large cases (slow: about a minute each)
+};
+
+// Exit status: 0 done, 1 a solver failed where it must not (ipm or sdpa not optimal), 2 bad input.
+int bench_strain(const BenchOptions& opt);
+
+}  // namespace taut

@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Plots a `taut bench` directory: error against wall time for every case, all solvers of a case
+on one figure (max violation and relative objective gap, log scale), and ipm's scaling.
+Usage: plot_bench.py DIR   (reads DIR/bench.json and DIR/traces/*.csv, writes DIR/plots/*.png)"""
+import csv
+import json
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+FLOOR = 1e-16  # log axes: zeros are drawn here
+
+
+def read_trace(path):
+    rows = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            rows.append({k: float(v) for k, v in r.items()})
+    return rows
+
+
+def main(d):
+    with open(os.path.join(d, "bench.json")) as f:
+        bench = json.load(f)
+    os.makedirs(os.path.join(d, "plots"), exist_ok=True)
+    for case in bench["cases"]:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        for res in case["results"]:
+            tr = read_trace(os.path.join(d, res["trace_csv"]))
+            if not tr:
+                continue
+            t = [max(r["wall_s"], 1e-4) for r in tr]
+            label = "%s (%s, %.2f s)" % (res["label"], res["status"], res["wall_s"])
+            a1.plot(t, [max(r["max_violation"], FLOOR) for r in tr], marker=".", label=label)
+            a2.plot(t, [max(r["rel_gap"], FLOOR) for r in tr], marker=".", label=label)
+            flipped = [r for r in tr if r["flipped"] > 0]
+            if flipped:
+                a1.plot([max(r["wall_s"], 1e-4) for r in flipped], [max(r["max_violation"], FLOOR) for r in flipped],
+                        "x", color="k", ms=4)
+        lo, hi = case["limits"]
+        for a, what in ((a1, "max strain violation"), (a2, "relative objective gap to the best")):
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.set_xlabel("wall time (s)")
+            a.set_ylabel(what)
+            a.grid(True, which="both", alpha=0.3)
+        a1.axhline(1e-6, color="grey", lw=0.8, ls="--")
+        a1.set_title("violation (x: iterates with flipped elements)", fontsize=9)
+        a2.set_title("best objective %.9g" % (case["best_objective"] or float("nan")), fontsize=9)
+        a1.legend(fontsize=7)
+        fig.suptitle("%s: %d elements, limits [%g, %g]" % (case["case"], case["elements"], lo, hi), fontsize=10)
+        fig.tight_layout()
+        fig.savefig(os.path.join(d, "plots", case["case"] + ".png"), dpi=110)
+        plt.close(fig)
+    sc = bench.get("scaling")
+    if sc:
+        fig, a = plt.subplots(figsize=(5.5, 4.2))
+        n, t = sc["elements"], sc["wall_s"]
+        a.loglog(n, t, "o-", label="ipm")
+        # the fitted power law through the geometric means
+        gn = math.exp(sum(map(math.log, n)) / len(n))
+        gt = math.exp(sum(map(math.log, t)) / len(t))
+        k = sc["exponent"]
+        a.loglog(n, [gt * (x / gn) ** k for x in n], "--", label="fit: n^%.2f" % k)
+        a.loglog(n, [gt * (x / gn) ** 1.3 for x in n], ":", color="grey", label="n^1.3")
+        a.set_xlabel("triangles")
+        a.set_ylabel("wall time (s)")
+        a.grid(True, which="both", alpha=0.3)
+        a.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(d, "plots", "scaling.png"), dpi=110)
+        plt.close(fig)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(sys.argv[1])

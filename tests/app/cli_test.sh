@@ -71,8 +71,13 @@ assert r["scene"] == "hanging_cloth", r["scene"]
 assert len(r["steps"]) == 8
 s = r["steps"][3]
 assert s["step"] == 3 and abs(s["t"] - 0.04) < 1e-12
-for k in ("integrate", "finish", "measure", "total", "render", "write"):
+for k in ("integrate", "strain", "finish", "measure", "total", "render", "write"):
     assert k in s["wall_s"], k
+sl = s["strain_limiting"]
+assert sl["solver"] == "ipm" and sl["mode"] == "global" and sl["status"] == "optimal", sl
+for k in ("iterations", "rounds", "zones", "max_violation", "flipped", "objective"):
+    assert k in sl, k
+assert r["summary"]["strain_limiting"]["steps_not_optimal"] == 0
 for k in ("max_sigma", "min_sigma", "max_violation", "flipped"):
     assert k in s["strain"], k
 assert "render" not in r["steps"][2]["wall_s"]   # frames only every 4th step
@@ -91,6 +96,44 @@ awk '/^```lua$/{on=1; next} /^```$/{on=0} on' "$src/docs/scenes.md" >"$tmp/doc_e
 "$taut" run "$tmp/doc_example.lua" --out "$tmp/doc" --steps 3 --every 3 -q >"$tmp/err" 2>&1; rc=$?
 check "the docs/scenes.md example runs" status_is $rc 0
 check "... and renders" test -s "$tmp/doc/frames/0001.png"
+
+# strain limiting: bad settings are bad input, pins that tear the cloth are a failure of the run
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth", strain_limits = {0.9, 1.1},\n  strain_limiting = { solver = "mosek" } } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } }, render = false }\n' >"$tmp/badsolver.lua"
+"$taut" run "$tmp/badsolver.lua" --out "$tmp/bs" --steps 1 >"$tmp/err" 2>&1; rc=$?
+check "an unknown strain solver exits 2" status_is $rc 2
+check "... naming file, line and key" contains "$tmp/err" "badsolver.lua:2: materials.c.strain_limiting.solver: expected"
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth", strain_limits = {0.95, 1.05} } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {4, 4} } } },\n  pins = { { name = "a", mesh = "s", vertices = {0} }, { name = "b", mesh = "s", vertices = {24} } },\n  on_step = function(t, step) if step >= 1 then return { b = { translate = {1, 1, 0} } } end end,\n  render = false }\n' >"$tmp/tear.lua"
+"$taut" run "$tmp/tear.lua" --out "$tmp/tear" --steps 3 >"$tmp/err" 2>&1; rc=$?
+check "pins beyond the strain limits exit 1" status_is $rc 1
+check "... naming the step, the stage and infeasibility" contains "$tmp/err" "step 1, stage strain: mesh 's': ipm infeasible"
+check "... with a report that says so" contains "$tmp/tear/report.json" '"status": "failed"'
+
+# the strain benchmark's pipeline on small meshes
+"$taut" bench strain --out "$tmp/bench" --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "taut bench strain --quick exits 0" status_is $rc 0
+python3 - "$tmp/bench" <<'PY' && r=0 || r=1
+import json, os, sys
+d = sys.argv[1]
+b = json.load(open(os.path.join(d, "bench.json")))
+assert b["bench"] == "strain"
+names = [c["case"] for c in b["cases"]]
+for n in ("fig4_099", "fig4_090", "fig2", "fig6", "three_solvers"):
+    assert n in names, n
+for c in b["cases"]:
+    assert c["elements"] > 0 and len(c["limits"]) == 2
+    for res in c["results"]:
+        for k in ("solver", "status", "wall_s", "iterations", "max_violation", "flipped", "objective", "trace_csv"):
+            assert k in res, k
+        assert os.path.getsize(os.path.join(d, res["trace_csv"])) > 0
+        if res["solver"] in ("ipm", "sdpa"):
+            assert res["status"] == "optimal" and res["max_violation"] <= 1e-6 and res["flipped"] == 0, res
+    assert os.path.getsize(os.path.join(d, "plots", c["case"] + ".png")) > 0
+three = [c for c in b["cases"] if c["case"] == "three_solvers"][0]
+obj = {r["solver"]: r["objective"] for r in three["results"] if r["solver"] != "narain"}
+assert abs(obj["ipm"] - obj["sdpa"]) <= 1e-6 * obj["sdpa"], obj
+assert b["scaling"]["exponent"] > 0
+PY
+check "... and bench.json, traces and plots of the documented form" status_is $r 0
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

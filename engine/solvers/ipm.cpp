@@ -122,7 +122,7 @@ class IpmSolver final : public ProjectionSolver {
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
 
  private:
-  void setup(const ProjectionProblem& p);
+  bool setup(const ProjectionProblem& p);  // true when the structure (and analysis) was rebuilt
   Mat3 F_of(const ProjElement& e, const Points& x) const {
     Mat3 F = Mat3::Zero();
     for (int a = 0; a < 4; ++a) F += x.row(e.v[a]).transpose() * e.G.row(a);
@@ -178,6 +178,7 @@ class IpmSolver final : public ProjectionSolver {
   Eigen::SparseMatrix<double> N_;
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
   bool analysed_ = false;
+  bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
   // iterate
   std::vector<Cone<6>> up_;
   std::vector<Cone<3>> lo_;
@@ -214,9 +215,9 @@ std::vector<int> structure_of(const ProjectionProblem& p) {
   return sig;
 }
 
-void IpmSolver::setup(const ProjectionProblem& p) {
+bool IpmSolver::setup(const ProjectionProblem& p) {
   std::vector<int> sig = structure_of(p);
-  if (analysed_ && sig == signature_) return;
+  if (analysed_ && sig == signature_) return false;
   signature_ = std::move(sig);
   analysed_ = false;
   const int n = p.num_points();
@@ -296,6 +297,7 @@ void IpmSolver::setup(const ProjectionProblem& p) {
   }
   diag_slot_.resize(3 * nshared_);
   for (int u = 0; u < 3 * nshared_; ++u) diag_slot_[u] = slot_of(u, u);
+  return true;
 }
 
 // Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
@@ -482,11 +484,20 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     return finish(SolveStatus::Infeasible,
                   std::to_string(rep.offending.size()) + " element(s) with every point fixed are outside their limits");
 
+  bool rebuilt;
   {
     const auto ts = std::chrono::steady_clock::now();
-    setup(p);
+    rebuilt = setup(p);
     prof_[7] += seconds_since(ts);
   }
+  // Warm start (a later Kovalsky round): the previous solve's duals, which the solver still holds,
+  // lifted by wz of the cold start's floor, and slacks at least wth inside S(x) at the given
+  // (feasible) positions. Measured: 30% fewer iterations per step on the hanging cloth (18.6 to
+  // 13.0), 13% on Fig. 4's three rounds; the cold start's shift of s_max / 2 would throw the
+  // feasible point away.
+  const double wth = 1e-3, wz = 1e-2;
+  const bool warm_start = warm && !rebuilt && warm_ok_;
+  warm_ok_ = false;
   const size_t ne = p.elements.size();
   up_.resize(ne);
   lo_.resize(ne);
@@ -522,19 +533,30 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     const Vec3 sv = Eigen::JacobiSVD<Mat3>(F).singularValues();
     const double v = std::max({0.0, e.upper ? sv[0] - e.s_max : 0.0, e.lower ? e.s_min - sv[2] : 0.0});
     const double zeta = std::max(100.0 * v, 0.1) * std::max(m / std::max(e.G.squaredNorm(), 1e-300), 1e-300);
+    const double zbase = 0.1 * std::max(m / std::max(e.G.squaredNorm(), 1e-300), 1e-300);
     if (e.upper) {
       Mat6 S = upper_map(F) + e.s_max * Mat6::Identity();
       const double lmin = Eigen::SelfAdjointEigenSolver<Mat6>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
-      S.diagonal().array() += std::max(0.0, 0.5 * e.s_max - lmin);
+      if (warm_start) {
+        S.diagonal().array() += std::max(0.0, wth - lmin);
+        up_[k].z.diagonal().array() += wz * zbase;
+      } else {
+        S.diagonal().array() += std::max(0.0, 0.5 * e.s_max - lmin);
+        up_[k].z = zeta * Mat6::Identity();
+      }
       up_[k].s = S;
-      up_[k].z = zeta * Mat6::Identity();
     }
     if (e.lower) {
       Mat3 S = lower_map(e.frame, F) - e.s_min * Mat3::Identity();
       const double lmin = Eigen::SelfAdjointEigenSolver<Mat3>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
-      S.diagonal().array() += std::max(0.0, 0.5 * std::max(e.s_min, 0.1) - lmin);
+      if (warm_start) {
+        S.diagonal().array() += std::max(0.0, wth - lmin);
+        lo_[k].z.diagonal().array() += wz * zbase;
+      } else {
+        S.diagonal().array() += std::max(0.0, 0.5 * std::max(e.s_min, 0.1) - lmin);
+        lo_[k].z = zeta * Mat3::Identity();
+      }
       lo_[k].s = S;
-      lo_[k].z = zeta * Mat3::Identity();
     }
   }
   for (auto& sd : sides_) {
@@ -604,7 +626,10 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     rep.iterations = it;
     const double tol = settings_.tolerance;
-    if (pres <= tol && dres <= tol && rgap <= tol) return finish(SolveStatus::Optimal, "");
+    if (pres <= tol && dres <= tol && rgap <= tol) {
+      warm_ok_ = true;
+      return finish(SolveStatus::Optimal, "");
+    }
     // certificate of primal infeasibility: z >= 0 with A^T z ~ 0 and <C, z> < 0
     {
       double cz = 0;

@@ -324,7 +324,12 @@ int bench_strain(const BenchOptions& opt) {
     // Debian's interpreter, which sees python3-matplotlib, before whatever python3 the PATH finds
     // first (a pyenv shim, say)
     const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-    const std::string cmd = python + " '" + script.string() + "' '" + opt.out + "'";
+    auto quoted = [](const std::string& a) {
+      std::string q = "'";
+      for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+      return q + "'";
+    };
+    const std::string cmd = python + " " + quoted(script.string()) + " " + quoted(opt.out);
     const int rc = std::system(cmd.c_str());
     if (rc != 0) {
       std::fprintf(stderr, "taut bench strain: plotting failed (%s exited %d); bench.json and the traces are written\n",

@@ -59,8 +59,8 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     n0 = n0.norm() > 0 ? Vec3(n0.normalized()) : Vec3::UnitZ();
     ProjElement e = triangle_element(te.v[0] - first, te.v[1] - first, te.v[2] - first, aux, te.rest.Dm_inv, n0, lo, hi);
     e.source = int(t);
-    double m = 0;
-    for (int v : te.v) m += model.mass[v];
+    // the triangle's own mass (its vertices' lumped masses also carry their other triangles)
+    const double m = model.materials[te.material].cloth.density * te.rest.area;
     p.mass[aux] = aux_mass * m / 3.0;
     p.target.row(aux) = candidate.row(te.v[0]) + n0.transpose();
     p.elements.push_back(e);

@@ -205,8 +205,10 @@ std::vector<int> structure_of(const ProjectionProblem& p) {
   sig.push_back(p.num_points());
   for (char f : p.fixed) sig.push_back(f);
   sig.push_back(int(p.elements.size()));
-  for (const auto& e : p.elements)
+  for (const auto& e : p.elements) {
     for (int a = 0; a < 4; ++a) sig.push_back(e.v[a]);
+    sig.push_back((e.upper ? 1 : 0) + (e.lower ? 2 : 0));
+  }
   sig.push_back(int(p.rows.size()));
   for (const auto& r : p.rows) {
     sig.push_back(int(r.terms.size()));
@@ -404,7 +406,10 @@ bool IpmSolver::assemble_and_factor() {
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0)
       for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
-  if (nshared_ == 0) return true;  // every free point is private to its element
+  if (nshared_ == 0) {  // every free point is private to its element
+    analysed_ = true;
+    return true;
+  }
   if (!analysed_) {
     with_serial_library([&] { llt_.analyzePattern(N_); });
     analysed_ = true;
@@ -483,6 +488,13 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   if (!rep.offending.empty())
     return finish(SolveStatus::Infeasible,
                   std::to_string(rep.offending.size()) + " element(s) with every point fixed are outside their limits");
+  if (std::all_of(p.fixed.begin(), p.fixed.end(), [](char f) { return f != 0; })) {
+    // nothing can move: the exact check above decides (rows too)
+    const ProblemCheck c = check_problem(p, x);
+    if (c.max_row_violation > settings_.tolerance)
+      return finish(SolveStatus::Infeasible, "a linear row between fixed points is violated");
+    return finish(SolveStatus::Optimal, "");
+  }
 
   bool rebuilt;
   {
@@ -654,7 +666,9 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         cz += sd.z * (sd.sign * fixed_part - sd.sign * sd.bound);
       }
       if (cz < 0) {
-        const double pcert = atz.norm() * diam / -cz;
+        // -<C, z> carries the fixed points' absolute positions, so measure A^T z against the
+        // size of the coordinates too: a mesh far from the origin is not thereby infeasible
+        const double pcert = atz.norm() * (diam + p.target.cwiseAbs().maxCoeff()) / -cz;
         best_pcert = std::min(best_pcert, pcert);
         if (pcert < 1e-6 && pres > tol) {
           // the certificate's support: elements carrying a sizeable share of z
@@ -722,13 +736,13 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           auto& c = up_[k];
           c.ds = upper_map(dF) - c.rs;
           c.dual_direction();
-          step = std::min(step, c.max_step(step));
+          step = std::min(step, c.max_step(std::min(step, cap)));  // a thread's copy starts at +inf
         }
         if (e.lower) {
           auto& c = lo_[k];
           c.ds = lower_map(e.frame, dF) - c.rs;
           c.dual_direction();
-          step = std::min(step, c.max_step(step));
+          step = std::min(step, c.max_step(std::min(step, cap)));  // a thread's copy starts at +inf
         }
       }
       for (auto& sd : sides_) {

@@ -72,21 +72,31 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     for (int k : seeds)
       for (int a : p.elements[k].v)
         for (int m : touching[a]) in_zone[m] = 1;
-    // violated rows pull their points' elements in
+    // violated rows pull their points' elements in, and join their points into one zone
+    std::vector<int> violated_rows;
     for (int r = 0; r < int(p.rows.size()); ++r) {
       double v = 0;
       for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
-      if (p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)
+      if (!p.rows[r].terms.empty() && (p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)) {
+        violated_rows.push_back(r);
         for (const auto& t : p.rows[r].terms)
           for (int m : touching[t.point]) in_zone[m] = 1;
+      }
     }
     UnionFind uf(n);
     for (int k = 0; k < ne; ++k)
       if (in_zone[k])
         for (int a = 1; a < 4; ++a) uf.unite(p.elements[k].v[0], p.elements[k].v[a]);
+    for (int r : violated_rows)
+      for (const auto& t : p.rows[r].terms) uf.unite(p.rows[r].terms[0].point, t.point);
     std::unordered_map<int, std::vector<int>> zones;
     std::vector<char> has_seed(n, 0);
     for (int k : seeds) has_seed[uf.find(p.elements[k].v[0])] = 1;
+    for (int r : violated_rows) {
+      const int root = uf.find(p.rows[r].terms[0].point);
+      has_seed[root] = 1;
+      zones[root];  // a zone of rows alone (points no element touches) is still solved
+    }
     for (int k = 0; k < ne; ++k)
       if (in_zone[k] && has_seed[uf.find(p.elements[k].v[0])]) zones[uf.find(p.elements[k].v[0])].push_back(k);
     zones_total += int(zones.size());
@@ -101,6 +111,9 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       };
       for (int k : elems)
         for (int a : p.elements[k].v) add_point(a);
+      for (int r : violated_rows)  // a violated row's points move with its zone
+        if (uf.find(p.rows[r].terms[0].point) == root)
+          for (const auto& t : p.rows[r].terms) add_point(t.point);
       const int nzone = int(global.size());
       std::vector<int> zone_rows;
       for (int i = 0; i < nzone; ++i)

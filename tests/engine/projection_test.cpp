@@ -226,6 +226,29 @@ TEST_CASE("projection: local mode ends within the limits and matches global on o
   CHECK(rg.objective <= rl.objective * (1 + 1e-6));
 }
 
+TEST_CASE("projection: local mode solves a violated glue row among elements within their limits", "[projection]") {
+  // the sheet at rest meets its limits; a glue row asks two neighbouring vertices to be 2% further
+  // apart, which the limits allow: local mode must grow a zone from the row alone
+  Model model = sheet_model(6, 6, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 3 * 7 + 3, j = i + 1;  // vertex (3, 3) and its neighbour along x
+  const Vec3 n = Vec3::UnitX();
+  const double rest = n.dot((model.X.row(i) - model.X.row(j)).transpose());
+  p.rows.push_back(glue_row(i, j, n, rest - 0.02 / 6, rest - 0.01 / 6));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  int zones = 0;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x, &zones);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  CHECK(zones >= 1);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.max_row_violation <= 10 * s.tolerance);
+  CHECK(c.max_violation <= 10 * s.tolerance);
+  CHECK(c.flipped == 0);
+}
+
 TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at every step", "[projection][step]") {
   SimDef d;
   MaterialDef m;

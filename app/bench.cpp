@@ -208,9 +208,18 @@ int bench_strain(const BenchOptions& opt) {
     std::fprintf(stderr, "taut bench strain: %s\n", e.what());
     return 2;
   }
-  if (cases.empty()) {
-    std::fprintf(stderr, "taut bench strain: --case matches no case\n");
-    return 2;
+  {
+    BenchOptions all = opt;
+    all.cases.clear();
+    std::vector<std::string> names;
+    for (const auto& c : all_cases(all)) names.push_back(c.name);
+    for (const auto& want : opt.cases)
+      if (std::find(names.begin(), names.end(), want) == names.end()) {
+        std::string known;
+        for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+        std::fprintf(stderr, "taut bench strain: --case %s: no such case (known: %s)\n", want.c_str(), known.c_str());
+        return 2;
+      }
   }
   std::error_code ec;
   fs::create_directories(fs::path(opt.out) / "traces", ec);

@@ -179,6 +179,8 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
   return cs;
 }
 
+}  // namespace
+
 std::string machine_description() {
   std::ifstream in("/proc/cpuinfo");
   std::string line, model;
@@ -190,6 +192,8 @@ std::string machine_description() {
   return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " hardware threads, " +
          std::to_string(omp_get_max_threads()) + " OpenMP threads";
 }
+
+namespace {
 
 // First trace time at which the violation is at most v and nothing is flipped.
 nlohmann::json time_to(const std::vector<TracePoint>& tr, double v) {

@@ -18,4 +18,18 @@ struct BenchOptions {
 // Exit status: 0 done, 1 a solver failed where it must not (ipm or sdpa not optimal), 2 bad input.
 int bench_strain(const BenchOptions& opt);
 
+struct BenchRenderOptions {
+  std::string out;
+  int frames = 30;                 // timed frames (after one untimed warm-up)
+  int width = 1280, height = 720;
+  int triangles = 10000;           // about: a square grid of that many
+};
+
+// `taut bench render`: render time (drawing and reading back, no PNG) of a heatmap frame with the
+// overlay; writes DIR/bench.json and DIR/frame.png. Exit status: 0 done, 1 rendering failed, 2 bad input.
+int bench_render(const BenchRenderOptions& opt);
+
+// CPU model and thread counts, for bench.json.
+std::string machine_description();
+
 }  // namespace taut

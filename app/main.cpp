@@ -6,6 +6,7 @@
 
 #include "app/bench.hpp"
 #include "app/run.hpp"
+#include "app/snapshot.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
@@ -31,6 +32,28 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)->capture_default_str();
   cmd->footer("Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
               "Scene format: docs/scenes.md. Report format: docs/report.md.");
+  taut::SnapshotOptions snap;
+  double snap_memory_mb = memory_mb;
+  CLI::App* snap_cmd = app.add_subcommand(
+      "snapshot", "Render a scene's frames as 'run' does and compare each NNNN.png with REF/NNNN.png");
+  snap_cmd->add_option("scene", snap.run.scene, "Scene script (Lua)")->required();
+  snap_cmd->add_option("--ref", snap.ref, "Directory of the reference frames NNNN.png")->required();
+  snap_cmd->add_flag("--update", snap.update, "Write (or overwrite) the references instead of comparing; exits 0");
+  snap_cmd->add_option("--out,-o", snap.run.out,
+                       "Where a failing frame's actual image NNNN.png and NNNN_diff.png go, and report.json "
+                       "(default: TMPDIR/taut-snapshot/SCENE)");
+  snap_cmd->add_option("--steps", snap.run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);
+  snap_cmd->add_option("--every", snap.run.every, "Steps between frames (overrides render.every)")->check(CLI::PositiveNumber);
+  snap_cmd->add_option("--tolerance", snap.tolerance, "Largest fraction of a frame's pixels that may differ")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  snap_cmd->add_option("--threshold", snap.threshold,
+                       "A pixel differs when some channel differs by more than this (0..255)")
+      ->check(CLI::Range(0, 255))->capture_default_str();
+  snap_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  snap_cmd->add_option("--lua-memory-mb", snap_memory_mb, "Memory limit of the scene script, MiB")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  snap_cmd->footer("Exit status: 0 every frame matches (or --update wrote the references), 1 a frame differs, a\n"
+                   "reference is missing or extra, or the run failed; 2 bad input. See docs/snapshots.md.");
   taut::BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks that write error-against-time reports");
   bench_cmd->require_subcommand(1);
@@ -46,6 +69,17 @@ int main(int argc, char** argv) {
   bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
   bstrain->footer("Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
                   "See docs/solvers.md for what each case measures.");
+  taut::BenchRenderOptions brender;
+  CLI::App* brender_cmd = bench_cmd->add_subcommand(
+      "render", "Render time of a heatmap frame with the overlay (drawing and read-back, no PNG), median over\n"
+                "FRAMES frames. Writes OUT/bench.json and OUT/frame.png");
+  brender_cmd->add_option("--out,-o", brender.out, "Output directory (created if missing)")->required();
+  brender_cmd->add_option("--frames", brender.frames, "Timed frames")->check(CLI::PositiveNumber)->capture_default_str();
+  brender_cmd->add_option("--triangles", brender.triangles, "Triangles of the sheet (about)")
+      ->check(CLI::Range(2, 2000000))->capture_default_str();
+  brender_cmd->add_option("--width", brender.width, "Frame width")->check(CLI::Range(16, 8192))->capture_default_str();
+  brender_cmd->add_option("--height", brender.height, "Frame height")->check(CLI::Range(16, 8192))->capture_default_str();
+  brender_cmd->footer("Exit status: 0 done, 1 rendering failed, 2 bad input. See docs/snapshots.md.");
   app.footer("Run 'taut run --help' for the options of a command.");
 
   try {
@@ -63,6 +97,11 @@ int main(int argc, char** argv) {
   if (threads > 0) omp_set_num_threads(threads);
   run.limits.memory_bytes = std::size_t(memory_mb * (1 << 20));
   if (cmd->parsed()) return taut::run_command(run);
+  if (snap_cmd->parsed()) {
+    snap.run.limits.memory_bytes = std::size_t(snap_memory_mb * (1 << 20));
+    return taut::snapshot_command(snap);
+  }
   if (bstrain->parsed()) return taut::bench_strain(bench);
+  if (brender_cmd->parsed()) return taut::bench_render(brender);
   return 2;
 }

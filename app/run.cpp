@@ -74,15 +74,16 @@ int run_command(const RunOptions& opt) {
   if (opt.steps) scene.sim.steps = *opt.steps;
   if (opt.every) scene.render.every = *opt.every;
   const bool frames = opt.frames && scene.render.enabled;
+  const bool frames_to_disk = frames && !opt.on_frame;
 
   const fs::path out(opt.out), frames_dir = out / "frames";
   std::error_code ec;
-  fs::create_directories(frames ? frames_dir : out, ec);
+  fs::create_directories(frames_to_disk ? frames_dir : out, ec);
   if (ec || !fs::is_directory(out)) {
     std::fprintf(stderr, "taut: --out %s: cannot create directory: %s\n", opt.out.c_str(), ec.message().c_str());
     return 2;
   }
-  if (frames) remove_stale_frames(frames_dir);
+  if (frames_to_disk) remove_stale_frames(frames_dir);
 
   const Model model = build_model(scene.sim);
   State state = initial_state(model);
@@ -177,9 +178,13 @@ int run_command(const RunOptions& opt) {
       const Image img = renderer->render(draw_meshes(model, state, stepper), spec, scene.render.overlay ? &overlay : nullptr);
       render_time = seconds_since(t0);
       const auto t1 = std::chrono::steady_clock::now();
-      char name[32];
-      std::snprintf(name, sizeof name, "%04d.png", frame_count);
-      write_png((frames_dir / name).string(), img);
+      if (opt.on_frame) {
+        opt.on_frame(frame_count, img);
+      } else {
+        char name[32];
+        std::snprintf(name, sizeof name, "%04d.png", frame_count);
+        write_png((frames_dir / name).string(), img);
+      }
       write_s.push_back(seconds_since(t1));
       render_s.push_back(render_time);
       ++frame_count;
@@ -216,7 +221,7 @@ int run_command(const RunOptions& opt) {
       ov.strain = r.strain;
       ov.newton_iterations = r.newton.iterations;
       ov.limiting = r.limiting;
-      ov.wall = r.wall;
+      if (opt.overlay_wall_times) ov.wall = r.wall;
       if (frames && (i + 1) % scene.render.every == 0) {
         double t;
         render_frame(t);
@@ -246,7 +251,7 @@ int run_command(const RunOptions& opt) {
   if (!opt.quiet) {
     std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), int(steps.size()), state.t);
     std::printf("report: %s\n", report_path.string().c_str());
-    if (frame_count > 0) std::printf("frames: %s/0000.png .. %04d.png (%d)\n", frames_dir.string().c_str(), frame_count - 1, frame_count);
+    if (frame_count > 0 && frames_to_disk) std::printf("frames: %s/0000.png .. %04d.png (%d)\n", frames_dir.string().c_str(), frame_count - 1, frame_count);
   }
   return 0;
 }

@@ -1,8 +1,10 @@
 #pragma once
 // `taut run`: simulate a scene, write DIR/report.json and DIR/frames/NNNN.png.
+#include <functional>
 #include <optional>
 #include <string>
 
+#include "render/image.hpp"
 #include "scripting/sandbox.hpp"
 
 namespace taut {
@@ -14,7 +16,11 @@ struct RunOptions {
   std::optional<int> every;   // overrides render.every
   bool frames = true;         // false: no images (and no GL context)
   bool quiet = false;
+  bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
   SandboxLimits limits;
+  // When set, each frame goes here (frame number, image) instead of OUT/frames/NNNN.png; `taut
+  // snapshot` compares them. It may throw RenderError, which fails the run like a write error.
+  std::function<void(int frame, const Image&)> on_frame;
 };
 
 // Exit status: 0 success, 1 failure during the run, 2 bad input.

@@ -5,6 +5,7 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
 add_library(taut_render STATIC
   headless.cpp
+  compare.cpp
   image.cpp
   renderer.cpp
 )

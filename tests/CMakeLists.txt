@@ -29,3 +29,22 @@ endif()
 # the taut command end to end: exit codes, messages, what a run leaves
 add_test(NAME "taut cli" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/cli_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)
+
+# snapshot tests: fixed small scenes rendered by `taut snapshot` against stored reference frames.
+# Tolerance: at most 0.5% of a frame's pixels may differ by more than 8/255 in some channel, room
+# for rasterisation differences along edges between Mesa versions and GPUs (docs/snapshots.md).
+# Regenerate the references: cmake --build build --target update_snapshots
+if(TAUT_BUILD_RENDER)
+  set(TAUT_SNAPSHOT_SCENES fold_flip overstrain)
+  set(snapshot_dir ${CMAKE_CURRENT_SOURCE_DIR}/render/snapshots)
+  set(update_commands)
+  foreach(scene ${TAUT_SNAPSHOT_SCENES})
+    add_test(NAME "snapshot ${scene}"
+             COMMAND taut snapshot ${snapshot_dir}/${scene}.lua --ref ${snapshot_dir}/ref/${scene}
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/snapshots/${scene} --tolerance 0.005 --threshold 8)
+    set_tests_properties("snapshot ${scene}" PROPERTIES LABELS snapshot TIMEOUT 120)
+    list(APPEND update_commands COMMAND taut snapshot ${snapshot_dir}/${scene}.lua --ref ${snapshot_dir}/ref/${scene} --update)
+  endforeach()
+  add_custom_target(update_snapshots ${update_commands} DEPENDS taut
+                    COMMENT "Rewriting the snapshot references in tests/render/snapshots/ref/" VERBATIM)
+endif()

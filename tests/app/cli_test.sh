@@ -135,5 +135,38 @@ assert b["scaling"]["exponent"] > 0
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
 
+# taut snapshot: references written by --update match, a changed one fails with a diff
+"$taut" snapshot --help >"$tmp/snaphelp" 2>&1; rc=$?
+check "taut snapshot --help exits 0" status_is $rc 0
+for flag in --ref --update --out --steps --every --tolerance --threshold; do
+  check "taut snapshot --help documents $flag" contains "$tmp/snaphelp" "$flag"
+done
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {4, 4} } } },\n  pins = { { name = "p", mesh = "s", vertices = {0, 4} } },\n  render = { every = 2, width = 160, height = 120, overlay = false } }\n' >"$tmp/snap.lua"
+sed 's/overlay = false/overlay = false, wireframe = true/' "$tmp/snap.lua" >"$tmp/snap_wire.lua"
+"$taut" snapshot "$tmp/missing.lua" --ref "$tmp/ref" >"$tmp/err" 2>&1; rc=$?
+check "snapshot of a missing scene exits 2" status_is $rc 2
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --tolerance 2 >"$tmp/err" 2>&1; rc=$?
+check "snapshot with a bad tolerance exits 2" status_is $rc 2
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --out "$tmp/snapout" --steps 4 >"$tmp/out" 2>&1; rc=$?
+check "snapshot without references exits 1" status_is $rc 1
+check "... naming the missing file" contains "$tmp/out" "missing reference $tmp/ref/0000.png"
+check "... and suggesting --update" contains "$tmp/out" "update"
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --steps 4 --update >"$tmp/out" 2>&1; rc=$?
+check "snapshot --update exits 0" status_is $rc 0
+check "... and writes references 0000..0002" test -s "$tmp/ref/0000.png" -a -s "$tmp/ref/0002.png" -a ! -e "$tmp/ref/0003.png"
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --out "$tmp/snapout" --steps 4 >"$tmp/out" 2>&1; rc=$?
+check "snapshot against fresh references exits 0" status_is $rc 0
+check "... leaving no diffs" test ! -e "$tmp/snapout/0000_diff.png"
+"$taut" snapshot "$tmp/snap_wire.lua" --ref "$tmp/ref_wire" --steps 4 --update >/dev/null 2>&1
+cp "$tmp/ref_wire/0001.png" "$tmp/ref/0001.png"
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --out "$tmp/snapout" --steps 4 >"$tmp/out" 2>&1; rc=$?
+check "snapshot against a changed reference exits 1" status_is $rc 1
+check "... naming the frame and its fraction" grep -q "0001.png FAIL: .*% of pixels differ" "$tmp/out"
+check "... writing the actual frame and the diff" test -s "$tmp/snapout/0001.png" -a -s "$tmp/snapout/0001_diff.png"
+check "... and nothing for matching frames" test ! -e "$tmp/snapout/0000_diff.png"
+"$taut" snapshot "$tmp/snap.lua" --ref "$tmp/ref" --out "$tmp/snapout" --steps 2 >"$tmp/out" 2>&1; rc=$?
+check "snapshot with fewer frames than references exits 1" status_is $rc 1
+check "... naming the extra reference" contains "$tmp/out" "reference $tmp/ref/0002.png has no frame"
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

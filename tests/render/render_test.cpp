@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "render/compare.hpp"
 #include "render/renderer.hpp"
 
 using namespace taut;
@@ -89,4 +90,30 @@ TEST_CASE("headless frame: right size, not blank, PNG round trip", "[render]") {
 TEST_CASE("PNG writing to a missing directory fails with the path", "[render]") {
   Image img{2, 2, std::vector<std::uint8_t>(16, 255)};
   CHECK_THROWS_WITH(write_png("/nonexistent/dir/x.png", img), Catch::Matchers::Contains("/nonexistent/dir/x.png"));
+}
+
+TEST_CASE("image comparison: fraction of pixels beyond the threshold, diff image, sizes", "[render]") {
+  const Image a{4, 5, std::vector<std::uint8_t>(4 * 4 * 5, 100)};
+  Image b = a;
+  const ImageDiff same = compare_images(a, b, 8);
+  CHECK(same.differing == 0);
+  CHECK(same.fraction == 0.0);
+  CHECK(same.diff.width == 4);
+  CHECK(same.diff.height == 5);
+
+  b.rgba[4 * 3 + 1] = 108;  // pixel 3, green: exactly at the threshold counts as equal
+  CHECK(compare_images(a, b, 8).differing == 0);
+  b.rgba[4 * 7 + 3] = 91;  // pixel 7, alpha: one level beyond
+  const ImageDiff one = compare_images(a, b, 8);
+  CHECK(one.differing == 1);
+  CHECK(one.fraction == Approx(1.0 / 20));
+  CHECK(one.max_difference == 9);
+  // the differing pixel stands out in magenta, the others are grey
+  CHECK(int(one.diff.rgba[4 * 7]) > 128);
+  CHECK(int(one.diff.rgba[4 * 7 + 1]) == 0);
+  CHECK(one.diff.rgba[4 * 3] == one.diff.rgba[4 * 3 + 1]);
+  CHECK(compare_images(a, b, 9).differing == 0);
+
+  const Image c{5, 4, a.rgba};
+  CHECK_THROWS_WITH(compare_images(a, c, 8), Catch::Matchers::Contains("4x5") && Catch::Matchers::Contains("5x4"));
 }

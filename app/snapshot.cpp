@@ -59,7 +59,7 @@ int snapshot_command(SnapshotOptions opt) {
   // what an earlier failing comparison left would read as this run's failures
   numbered_pngs(out, true, true);
 
-  std::vector<Image> rendered;      // --update: kept until the run has succeeded
+  std::vector<Image> rendered;  // --update: kept until the run has succeeded
   std::vector<FrameResult> results;
   opt.run.quiet = true;
   opt.run.frames = true;

@@ -5,11 +5,11 @@
 namespace taut {
 
 struct ImageDiff {
-  long differing = 0;     // pixels whose largest channel difference exceeds the threshold
+  long differing = 0;  // pixels whose largest channel difference exceeds the threshold
   long pixels = 0;
-  double fraction = 0;    // differing / pixels
-  int max_difference = 0; // largest channel difference anywhere, 0..255
-  Image diff;             // the expected image faded to grey, differing pixels in magenta
+  double fraction = 0;     // differing / pixels
+  int max_difference = 0;  // largest channel difference anywhere, 0..255
+  Image diff;              // the expected image faded to grey, differing pixels in magenta
 };
 
 // threshold: a channel difference up to this (0..255) counts as equal; llvmpipe and GPU drivers

@@ -168,5 +168,18 @@ check "... and nothing for matching frames" test ! -e "$tmp/snapout/0000_diff.pn
 check "snapshot with fewer frames than references exits 1" status_is $rc 1
 check "... naming the extra reference" contains "$tmp/out" "reference $tmp/ref/0002.png has no frame"
 
+# the render benchmark's pipeline on a small frame
+"$taut" bench render --out "$tmp/brender" --frames 2 --width 160 --height 120 --triangles 200 >"$tmp/out" 2>&1; rc=$?
+check "taut bench render exits 0" status_is $rc 0
+python3 - "$tmp/brender" <<'PY' && r=0 || r=1
+import json, os, sys
+b = json.load(open(os.path.join(sys.argv[1], "bench.json")))
+assert b["bench"] == "render" and b["width"] == 160 and b["frames"] == 2, b
+assert 150 <= b["triangles"] <= 250, b["triangles"]
+assert 0 < b["render_s"]["min"] <= b["render_s"]["median"] <= b["render_s"]["max"], b
+assert os.path.getsize(os.path.join(sys.argv[1], "frame.png")) > 0
+PY
+check "... and bench.json of the documented form" status_is $r 0
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -22,7 +22,7 @@ std::string frame_name(int frame, const char* suffix = "") {
 
 // NNNN.png in dir (and, with diffs, NNNN_diff.png); the numbers of the plain ones
 std::vector<int> numbered_pngs(const fs::path& dir, bool remove, bool diffs) {
-  static const std::regex plain(R"((\d{4,})\.png)"), diff(R"(\d{4,}_diff\.png)");
+  static const std::regex plain(R"((\d{4,9})\.png)"), diff(R"(\d{4,9}_diff\.png)");
   std::vector<int> found;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {

@@ -74,7 +74,7 @@ assert s["step"] == 3 and abs(s["t"] - 0.04) < 1e-12
 for k in ("integrate", "strain", "finish", "measure", "total", "render", "write"):
     assert k in s["wall_s"], k
 sl = s["strain_limiting"]
-assert sl["solver"] == "ipm" and sl["mode"] == "global" and sl["status"] == "optimal", sl
+assert sl["solver"] == "ipm" and sl["mode"] == "local" and sl["status"] == "optimal", sl
 for k in ("iterations", "rounds", "zones", "max_violation", "flipped", "objective"):
     assert k in sl, k
 assert r["summary"]["strain_limiting"]["steps_not_optimal"] == 0

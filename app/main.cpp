@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "app/bench.hpp"
+#include "app/ccd_queries.hpp"
 #include "app/run.hpp"
 
 int main(int argc, char** argv) {
@@ -46,6 +47,21 @@ int main(int argc, char** argv) {
   bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
   bstrain->footer("Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
                   "See docs/solvers.md for what each case measures.");
+  taut::CcdQueriesOptions ccdq;
+  CLI::App* ccd_cmd = app.add_subcommand(
+      "ccd-queries", "Score the continuous collision detection on labelled queries (DIR/<scene>/<kind>/*.csv,\n"
+                     "kind vertex-face or edge-edge): false negatives, false positives, time per query");
+  ccd_cmd->add_option("dir", ccdq.dir, "Query folder, e.g. ../shared/data/ccd-queries")->required();
+  ccd_cmd->add_flag("--json", ccdq.json, "Print the figures as JSON");
+  ccd_cmd->add_flag("--verbose,-v", ccdq.verbose, "Also name every false positive on stderr");
+  ccd_cmd->add_option("--repeat", ccdq.repeat, "Passes over the data (timings cover all passes)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  ccd_cmd->add_option("--thickness", ccdq.thickness, "Minimum separation d (labels are for d = 0)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  ccd_cmd->add_option("--tolerance", ccdq.tolerance, "Size, relative to the query, below which a box counts as a contact")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  ccd_cmd->footer("Exit status: 0 no false negative, 1 some false negative (each is named on stderr),\n"
+                  "2 bad input (a malformed file, named with its line). Method and figures: docs/collisions.md.");
   app.footer("Run 'taut run --help' for the options of a command.");
 
   try {
@@ -64,5 +80,6 @@ int main(int argc, char** argv) {
   run.limits.memory_bytes = std::size_t(memory_mb * (1 << 20));
   if (cmd->parsed()) return taut::run_command(run);
   if (bstrain->parsed()) return taut::bench_strain(bench);
+  if (ccd_cmd->parsed()) return taut::ccd_queries_command(ccdq);
   return 2;
 }

@@ -13,6 +13,8 @@ add_library(taut_engine STATIC
   solvers/narain.cpp
   solvers/local.cpp
   solvers/sdpa.cpp
+  collision/ccd.cpp
+  collision/bvh.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)

@@ -1,0 +1,21 @@
+#pragma once
+// taut ccd-queries: scores the CCD against labelled queries (the format of shared/data/ccd-queries/FORMAT.txt).
+#include <string>
+
+#include "engine/collision/ccd.hpp"
+
+namespace taut {
+
+struct CcdQueriesOptions {
+  std::string dir;
+  bool json = false;
+  int repeat = 1;          // passes over the data; times are per query and pass
+  double thickness = 0;
+  double tolerance = CcdOptions{}.tolerance;
+  bool verbose = false;    // name every false positive on stderr too
+};
+
+// 0 no false negative, 1 some, 2 bad input (a malformed file, named with its line)
+int ccd_queries_command(const CcdQueriesOptions& opt);
+
+}  // namespace taut

@@ -1,0 +1,228 @@
+#include "engine/collision/ccd.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace taut {
+
+// Method (docs/collisions.md): both pair kinds are F(t,u,v) = G0(t) + u G1(t) + v G2(t) = 0 with each G a
+// difference of two linearly moving vertices, so F is multilinear in (t,u,v). Over a box of (t,u,v), every
+// component of F, and its projection on any fixed direction, takes its extremes at the 8 corners: if the
+// corner values (widened by a bound on their rounding error, and by the thickness) are all on one side of
+// zero, the box holds no contact. Boxes are examined earliest time first and split until excluded or tiny.
+
+namespace {
+
+constexpr double kEps = 0x1p-53;  // unit roundoff
+constexpr double kMinWidth = 0x1p-60;
+
+struct Pairs {  // G_m = x[a[m]] - x[b[m]]
+  int a[3], b[3];
+};
+constexpr Pairs kVf{{0, 1, 1}, {1, 2, 3}};  // P - A, A - B, A - C: F = P - ((1-u-v) A + u B + v C)
+constexpr Pairs kEe{{0, 1, 2}, {2, 0, 3}};  // A0 - B0, A1 - A0, B0 - B1: F = A(u) - B(v)
+
+struct Box {
+  double t0, t1, u0, u1, v0, v1;
+  int depth;
+};
+// earliest start first, then deepest first (so ties along a contact region go straight down, not wide)
+bool later(const Box& a, const Box& b) { return a.t0 != b.t0 ? a.t0 > b.t0 : a.depth < b.depth; }
+
+struct Query {
+  double x0[4][3], dx[4][3];
+  double err[3];  // bound on the rounding error of a computed F component
+  double d;       // thickness
+  Pairs g;
+  bool vf;
+
+  void G(double t, double out[3][3]) const {  // out[m][k]
+    double x[4][3];
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 3; ++k) x[j][k] = x0[j][k] + t * dx[j][k];
+    for (int m = 0; m < 3; ++m)
+      for (int k = 0; k < 3; ++k) out[m][k] = x[g.a[m]][k] - x[g.b[m]][k];
+  }
+  Vec3 F(double t, double u, double v) const {
+    double gg[3][3];
+    G(t, gg);
+    return {gg[0][0] + u * gg[1][0] + v * gg[2][0], gg[0][1] + u * gg[1][1] + v * gg[2][1],
+            gg[0][2] + u * gg[1][2] + v * gg[2][2]};
+  }
+};
+
+// true when the projections w . F of the corners are certainly all beyond the thickness on one side
+bool separates(const double w[3], const double F[8][3], const double fmax[3], const Query& q) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (int c = 0; c < 8; ++c) {
+    double g = w[0] * F[c][0] + w[1] * F[c][1] + w[2] * F[c][2];
+    lo = std::min(lo, g);
+    hi = std::max(hi, g);
+  }
+  double bound = 0, w1 = 0;
+  for (int k = 0; k < 3; ++k) {
+    bound += std::abs(w[k]) * (q.err[k] + 4 * kEps * fmax[k]);
+    w1 += std::abs(w[k]);
+  }
+  double thr = (q.d * w1 + bound) * (1 + 8 * kEps);  // |w . F| <= |w|_2 |F| <= |w|_1 d
+  return lo > thr || hi < -thr;
+}
+
+Vec3 contact_normal(const Query& q, double t, double u, double v, double scale) {
+  double gg[3][3];
+  q.G(t, gg);
+  Vec3 g1(gg[1][0], gg[1][1], gg[1][2]), g2(gg[2][0], gg[2][1], gg[2][2]);
+  Vec3 n = g1.cross(g2);  // the triangle's normal, or the edges' cross product
+  Vec3 f0 = q.F(0, u, v), motion = q.F(1, u, v) - f0;
+  double tiny = 1e-12 * scale;
+  if (n.norm() <= tiny * scale) n = f0;         // degenerate triangle or parallel edges: the start offset
+  if (n.norm() <= tiny) n = -motion;             // ... or against the relative motion
+  if (n.norm() <= tiny && g1.norm() > tiny) n = g1.cross(Vec3::UnitX()).norm() > g1.cross(Vec3::UnitY()).norm()
+                                                    ? g1.cross(Vec3::UnitX()) : g1.cross(Vec3::UnitY());
+  if (n.norm() <= tiny * tiny) n = Vec3::UnitZ();
+  n.normalize();
+  double s = n.dot(f0);
+  if (s < 0 || (std::abs(s) <= tiny && n.dot(motion) > 0)) n = -n;  // separated at the start
+  return n;
+}
+
+CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt, bool vf) {
+  CcdResult r;
+  Query q;
+  q.vf = vf;
+  q.g = vf ? kVf : kEe;
+  q.d = std::max(opt.thickness, 0.0);
+  // swept bounding boxes of the two sides: exact comparisons, so this never drops a contact
+  int n1 = vf ? 1 : 2;
+  double scale = 0;
+  for (int k = 0; k < 3; ++k) {
+    double lo1 = INFINITY, hi1 = -INFINITY, lo2 = INFINITY, hi2 = -INFINITY, m = 0;
+    for (int j = 0; j < 4; ++j) {
+      double a = x0[j][k], b = x1[j][k];
+      double& lo = j < n1 ? lo1 : lo2;
+      double& hi = j < n1 ? hi1 : hi2;
+      lo = std::min({lo, a, b});
+      hi = std::max({hi, a, b});
+      m = std::max({m, std::abs(a), std::abs(b)});
+      q.x0[j][k] = a;
+      q.dx[j][k] = b - a;
+    }
+    double thr = q.d * (1 + 4 * kEps);
+    if (lo1 - hi2 > thr || lo2 - hi1 > thr) return r;
+    q.err[k] = 128 * kEps * m + 1e-300;
+    scale = std::max(scale, std::max(hi1, hi2) - std::min(lo1, lo2));
+  }
+  double tol = std::max(opt.tolerance * scale, 16 * std::max({q.err[0], q.err[1], q.err[2]}));
+
+  // Phase 1 looks for a contact depth first (a stack, the earlier half on top). Once one is found, phase 2
+  // (a heap, earliest start first) raises the lower bound on the contact time: it ends when every box still
+  // open starts within time_tolerance of the earliest contact box.
+  thread_local std::vector<Box> boxes;
+  boxes.clear();
+  boxes.push_back({0, 1, 0, 1, 0, 1, 0});
+  bool found = false;
+  Box best{};
+  while (!boxes.empty()) {
+    if (found) {
+      if (boxes.front().t0 >= best.t0 - opt.time_tolerance) break;
+      std::pop_heap(boxes.begin(), boxes.end(), later);
+    }
+    Box b = boxes.back();
+    boxes.pop_back();
+    ++r.boxes;
+    if (vf && b.u0 + b.v0 > 1) continue;  // outside the triangle (rounding only keeps more)
+    double F[8][3], fmax[3] = {0, 0, 0}, flo[3], fhi[3];
+    double n[3];
+    for (int ti = 0; ti < 2; ++ti) {
+      double gg[3][3];
+      q.G(ti ? b.t1 : b.t0, gg);
+      if (ti == 0) {
+        n[0] = gg[1][1] * gg[2][2] - gg[1][2] * gg[2][1];
+        n[1] = gg[1][2] * gg[2][0] - gg[1][0] * gg[2][2];
+        n[2] = gg[1][0] * gg[2][1] - gg[1][1] * gg[2][0];
+      }
+      for (int c = 0; c < 4; ++c) {
+        double u = (c & 1) ? b.u1 : b.u0, v = (c & 2) ? b.v1 : b.v0;
+        for (int k = 0; k < 3; ++k) F[ti | (c << 1)][k] = gg[0][k] + u * gg[1][k] + v * gg[2][k];
+      }
+    }
+    bool excluded = false;
+    double extent = 0;
+    for (int k = 0; k < 3; ++k) {
+      flo[k] = INFINITY;
+      fhi[k] = -INFINITY;
+      for (int c = 0; c < 8; ++c) {
+        flo[k] = std::min(flo[k], F[c][k]);
+        fhi[k] = std::max(fhi[k], F[c][k]);
+      }
+      fmax[k] = std::max(std::abs(flo[k]), std::abs(fhi[k]));
+      double thr = (q.d + q.err[k]) * (1 + 8 * kEps);
+      if (flo[k] > thr || fhi[k] < -thr) excluded = true;
+      extent = std::max(extent, fhi[k] - flo[k]);
+    }
+    if (excluded) continue;
+    if (separates(n, F, fmax, q)) continue;
+    double mid[3] = {0, 0, 0};
+    for (int c = 0; c < 8; ++c)
+      for (int k = 0; k < 3; ++k) mid[k] += F[c][k];
+    if (separates(mid, F, fmax, q)) continue;
+
+    // split the dimension along which F changes most
+    double sens[3] = {0, 0, 0};
+    for (int c = 0; c < 8; ++c)
+      for (int dim = 0; dim < 3; ++dim) {
+        if (c & (1 << dim)) continue;
+        for (int k = 0; k < 3; ++k) sens[dim] = std::max(sens[dim], std::abs(F[c | (1 << dim)][k] - F[c][k]));
+      }
+    double width[3] = {b.t1 - b.t0, b.u1 - b.u0, b.v1 - b.v0};
+    int dim = -1;
+    for (int i = 0; i < 3; ++i)
+      if (width[i] > kMinWidth && (dim < 0 || sens[i] > sens[dim])) dim = i;
+    bool tiny = extent <= tol || dim < 0;
+    if (tiny || r.boxes >= opt.max_boxes) {  // a contact within the tolerance, or too much work
+      if (!found || b.t0 < best.t0) best = b;
+      if (!found) std::make_heap(boxes.begin(), boxes.end(), later);
+      found = true;
+      if (tiny) continue;
+      boxes.push_back(b);  // still open
+      break;
+    }
+    Box lo = b, hi = b;
+    lo.depth = hi.depth = b.depth + 1;
+    double* l = dim == 0 ? &lo.t1 : dim == 1 ? &lo.u1 : &lo.v1;
+    double* h = dim == 0 ? &hi.t0 : dim == 1 ? &hi.u0 : &hi.v0;
+    double m = dim == 0 ? 0.5 * (b.t0 + b.t1) : dim == 1 ? 0.5 * (b.u0 + b.u1) : 0.5 * (b.v0 + b.v1);
+    *l = m;
+    *h = m;
+    boxes.push_back(hi);
+    if (found) std::push_heap(boxes.begin(), boxes.end(), later);
+    boxes.push_back(lo);
+    if (found) std::push_heap(boxes.begin(), boxes.end(), later);
+  }
+  if (!found) return r;
+  // the earliest time any open box or the contact box starts: a lower bound on the contact time
+  r.hit = true;
+  r.t = best.t0;
+  for (const Box& b : boxes) r.t = std::min(r.t, b.t0);
+  double u = 0.5 * (best.u0 + best.u1), v = 0.5 * (best.v0 + best.v1);
+  if (vf && u + v > 1) {
+    double s = u + v;
+    u /= s;
+    v /= s;
+  }
+  r.alpha = vf ? std::array<double, 4>{1, 1 - u - v, u, v} : std::array<double, 4>{1 - u, u, 1 - v, v};
+  r.normal = contact_normal(q, r.t, u, v, scale);
+  return r;
+}
+
+}  // namespace
+
+CcdResult vertex_face_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt) {
+  return ccd(x0, x1, opt, true);
+}
+CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt) {
+  return ccd(x0, x1, opt, false);
+}
+
+}  // namespace taut

@@ -1,0 +1,31 @@
+#pragma once
+// Continuous collision detection for vertex-face and edge-edge pairs moving linearly over a step:
+// x(t) = (1-t) x0 + t x1, t in [0,1]. Conservative: "no contact" is only answered when it is certain
+// (floating-point error included); a contact may be reported that is not there. See docs/collisions.md.
+#include <array>
+
+#include "engine/types.hpp"
+
+namespace taut {
+
+struct CcdOptions {
+  double thickness = 0;      // report when the distance gets within this (>= 0)
+  double tolerance = 1e-9;   // stop subdividing when a box's image is this small, relative to the query's size
+  double time_tolerance = 1e-6;  // the contact time is a lower bound within about this of the earliest contact box
+  long max_boxes = 100000;   // then report a contact (conservatively) at the earliest time still open
+};
+
+struct CcdResult {
+  bool hit = false;
+  double t = 1;                    // earliest contact time, a lower bound
+  std::array<double, 4> alpha{};   // VF: 1, a1, a2, a3 (q_i - sum a q_jkl); EE: a0, a1, a2, a3
+  Vec3 normal = Vec3::Zero();      // unit; n . (side 1 - side 2) >= 0 at t = 0
+  long boxes = 0;                  // boxes examined (cost)
+};
+
+// x0/x1: the four vertices at the start/end of the step, in the order
+// VF: p, t0, t1, t2 (the point, then the triangle's corners); EE: a0, a1, b0, b1.
+CcdResult vertex_face_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt = {});
+CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt = {});
+
+}  // namespace taut

@@ -31,18 +31,24 @@ struct Box {
 bool later(const Box& a, const Box& b) { return a.t0 != b.t0 ? a.t0 > b.t0 : a.depth < b.depth; }
 
 struct Query {
-  double x0[4][3], dx[4][3];
-  double err[3];  // bound on the rounding error of a computed F component
-  double d;       // thickness
+  // G_m(t) = g0[m] + t gd[m], g0 = x_a(0) - x_b(0), gd = (x_a(1) - x_a(0)) - (x_b(1) - x_b(0)); [m][axis]
+  double g0[3][3], gd[3][3];
+  // Rounding: G_m(t) as computed is off by at most eps (2|g0| + |dx_a| + |dx_b| + 3|gd|), and
+  // F = G0 + u G1 + v G2 by sum_m w_m (that + 3 eps (|g0| + |gd|)) with w = (1, u, v) (first order).
+  // W holds eps (5|g0| + |dx_a| + |dx_b| + 6|gd|); twice that covers the higher orders. Exact zeros (a
+  // vertex that does not move along an axis, equal coordinates) contribute nothing, which keeps the bound
+  // tight in the axis-aligned degenerate cases the benchmarks are full of.
+  double W[3][3];
+  void err(double u1, double v1, double out[3]) const {  // over a box with u <= u1, v <= v1
+    for (int k = 0; k < 3; ++k) out[k] = 2 * (W[0][k] + u1 * W[1][k] + v1 * W[2][k]) + 1e-300;  // + underflow
+  }
+  double d;  // thickness
   Pairs g;
   bool vf;
 
   void G(double t, double out[3][3]) const {  // out[m][k]
-    double x[4][3];
-    for (int j = 0; j < 4; ++j)
-      for (int k = 0; k < 3; ++k) x[j][k] = x0[j][k] + t * dx[j][k];
     for (int m = 0; m < 3; ++m)
-      for (int k = 0; k < 3; ++k) out[m][k] = x[g.a[m]][k] - x[g.b[m]][k];
+      for (int k = 0; k < 3; ++k) out[m][k] = g0[m][k] + t * gd[m][k];
   }
   Vec3 F(double t, double u, double v) const {
     double gg[3][3];
@@ -53,7 +59,7 @@ struct Query {
 };
 
 // true when the projections w . F of the corners are certainly all beyond the thickness on one side
-bool separates(const double w[3], const double F[8][3], const double fmax[3], const Query& q) {
+bool separates(const double w[3], const double F[8][3], const double fmax[3], const double err[3], const Query& q) {
   double lo = INFINITY, hi = -INFINITY;
   for (int c = 0; c < 8; ++c) {
     double g = w[0] * F[c][0] + w[1] * F[c][1] + w[2] * F[c][2];
@@ -62,7 +68,7 @@ bool separates(const double w[3], const double F[8][3], const double fmax[3], co
   }
   double bound = 0, w1 = 0;
   for (int k = 0; k < 3; ++k) {
-    bound += std::abs(w[k]) * (q.err[k] + 4 * kEps * fmax[k]);
+    bound += std::abs(w[k]) * (err[k] + 4 * kEps * fmax[k]);
     w1 += std::abs(w[k]);
   }
   double thr = (q.d * w1 + bound) * (1 + 8 * kEps);  // |w . F| <= |w|_2 |F| <= |w|_1 d
@@ -97,23 +103,27 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   int n1 = vf ? 1 : 2;
   double scale = 0;
   for (int k = 0; k < 3; ++k) {
-    double lo1 = INFINITY, hi1 = -INFINITY, lo2 = INFINITY, hi2 = -INFINITY, m = 0;
+    double lo1 = INFINITY, hi1 = -INFINITY, lo2 = INFINITY, hi2 = -INFINITY;
     for (int j = 0; j < 4; ++j) {
       double a = x0[j][k], b = x1[j][k];
       double& lo = j < n1 ? lo1 : lo2;
       double& hi = j < n1 ? hi1 : hi2;
       lo = std::min({lo, a, b});
       hi = std::max({hi, a, b});
-      m = std::max({m, std::abs(a), std::abs(b)});
-      q.x0[j][k] = a;
-      q.dx[j][k] = b - a;
     }
     double thr = q.d * (1 + 4 * kEps);
     if (lo1 - hi2 > thr || lo2 - hi1 > thr) return r;
-    q.err[k] = 128 * kEps * m + 1e-300;
     scale = std::max(scale, std::max(hi1, hi2) - std::min(lo1, lo2));
   }
-  double tol = std::max(opt.tolerance * scale, 16 * std::max({q.err[0], q.err[1], q.err[2]}));
+  for (int m = 0; m < 3; ++m)
+    for (int k = 0; k < 3; ++k) {
+      int ia = q.g.a[m], ib = q.g.b[m];
+      double dxa = x1[ia][k] - x0[ia][k], dxb = x1[ib][k] - x0[ib][k];
+      q.g0[m][k] = x0[ia][k] - x0[ib][k];
+      q.gd[m][k] = dxa - dxb;
+      q.W[m][k] = kEps * (5 * std::abs(q.g0[m][k]) + std::abs(dxa) + std::abs(dxb) + 6 * std::abs(q.gd[m][k]));
+    }
+  double tol = opt.tolerance * scale;
 
   // Phase 1 looks for a contact depth first (a stack, the earlier half on top). Once one is found, phase 2
   // (a heap, earliest start first) raises the lower bound on the contact time: it ends when every box still
@@ -147,8 +157,10 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
         for (int k = 0; k < 3; ++k) F[ti | (c << 1)][k] = gg[0][k] + u * gg[1][k] + v * gg[2][k];
       }
     }
+    double err[3];
+    q.err(b.u1, b.v1, err);
     bool excluded = false;
-    double extent = 0;
+    bool small = true;  // the image is within the tolerance, or within the rounding floor, on every axis
     for (int k = 0; k < 3; ++k) {
       flo[k] = INFINITY;
       fhi[k] = -INFINITY;
@@ -157,16 +169,16 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
         fhi[k] = std::max(fhi[k], F[c][k]);
       }
       fmax[k] = std::max(std::abs(flo[k]), std::abs(fhi[k]));
-      double thr = (q.d + q.err[k]) * (1 + 8 * kEps);
+      double thr = (q.d + err[k]) * (1 + 8 * kEps);
       if (flo[k] > thr || fhi[k] < -thr) excluded = true;
-      extent = std::max(extent, fhi[k] - flo[k]);
+      small = small && fhi[k] - flo[k] <= std::max(tol, 16 * err[k]);
     }
     if (excluded) continue;
-    if (separates(n, F, fmax, q)) continue;
+    if (separates(n, F, fmax, err, q)) continue;
     double mid[3] = {0, 0, 0};
     for (int c = 0; c < 8; ++c)
       for (int k = 0; k < 3; ++k) mid[k] += F[c][k];
-    if (separates(mid, F, fmax, q)) continue;
+    if (separates(mid, F, fmax, err, q)) continue;
 
     // split the dimension along which F changes most
     double sens[3] = {0, 0, 0};
@@ -179,7 +191,7 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
     int dim = -1;
     for (int i = 0; i < 3; ++i)
       if (width[i] > kMinWidth && (dim < 0 || sens[i] > sens[dim])) dim = i;
-    bool tiny = extent <= tol || dim < 0;
+    bool tiny = small || dim < 0;
     if (tiny || r.boxes >= opt.max_boxes) {  // a contact within the tolerance, or too much work
       if (!found || b.t0 < best.t0) best = b;
       if (!found) std::make_heap(boxes.begin(), boxes.end(), later);

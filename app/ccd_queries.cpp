@@ -86,12 +86,16 @@ void read_file(const std::filesystem::path& path, std::vector<Query>& out) {
 
 struct Tally {
   long queries = 0, positives = 0, false_negatives = 0, false_positives = 0;
+  long box_limit = 0;  // queries that gave up (a reported contact) at CcdOptions::max_boxes
+  double boxes = 0;
   std::vector<double> ns;
   void add(const Tally& o) {
     queries += o.queries;
     positives += o.positives;
     false_negatives += o.false_negatives;
     false_positives += o.false_positives;
+    box_limit += o.box_limit;
+    boxes += o.boxes;
     ns.insert(ns.end(), o.ns.begin(), o.ns.end());
   }
   double mean() const {
@@ -112,7 +116,8 @@ struct Tally {
   nlohmann::json json() {
     return {{"queries", queries},       {"positives", positives},       {"false_negatives", false_negatives},
             {"false_positives", false_positives}, {"false_positive_rate", fp_rate()},
-            {"ns_per_query", mean()},   {"median_ns_per_query", median()}};
+            {"ns_per_query", mean()},   {"median_ns_per_query", median()},
+            {"boxes_per_query", queries ? boxes / double(queries) : 0}, {"box_limit_hits", box_limit}};
   }
 };
 
@@ -158,6 +163,8 @@ int ccd_queries_command(const CcdQueriesOptions& opt) {
         if (pass > 0) continue;
         ++tally[k].queries;
         tally[k].positives += q.label;
+        tally[k].boxes += double(r.boxes);
+        tally[k].box_limit += r.boxes >= copt.max_boxes;
         if (q.label && !r.hit) {
           ++tally[k].false_negatives;
           std::fprintf(stderr, "false negative: %s query %d (%s)\n", q.file.c_str(), q.index, kinds[k]);

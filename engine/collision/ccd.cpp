@@ -15,13 +15,20 @@ namespace taut {
 namespace {
 
 constexpr double kEps = 0x1p-53;  // unit roundoff
-constexpr double kMinWidth = 0x1p-60;
+// u and v are split no finer than this, so box bounds are multiples of 2^-52 and 1 - u, 1 - u - v are exact
+constexpr double kMinUv = 0x1p-51;
+constexpr double kMinT = 0x1p-60;
 
 struct Pairs {  // G_m = x[a[m]] - x[b[m]]
   int a[3], b[3];
 };
-constexpr Pairs kVf{{0, 1, 1}, {1, 2, 3}};  // P - A, A - B, A - C: F = P - ((1-u-v) A + u B + v C)
-constexpr Pairs kEe{{0, 1, 2}, {2, 0, 3}};  // A0 - B0, A1 - A0, B0 - B1: F = A(u) - B(v)
+// F is written from the corner ("anchor") of the (u,v) domain nearest the box, F = G0 + al G1 + be G2, so that
+// near a corner the large terms are multiplied by small weights and the rounding bound stays small.
+// VF, F = P - ((1-u-v) A + u B + v C): anchor A (al, be) = (u, v); B: (1-u-v, v); C: (u, 1-u-v).
+constexpr Pairs kVf[3] = {{{0, 1, 1}, {1, 2, 3}}, {{0, 2, 2}, {2, 1, 3}}, {{0, 3, 3}, {3, 2, 1}}};
+// EE, F = A(u) - B(v), anchor (ua, vb): G0 = A_ua - B_vb, G1 = A_(1-ua) - A_ua, G2 = B_vb - B_(1-vb),
+// (al, be) = (ua ? 1-u : u, vb ? 1-v : v); index ua + 2 vb.
+constexpr Pairs kEe[4] = {{{0, 1, 2}, {2, 0, 3}}, {{1, 0, 2}, {2, 1, 3}}, {{0, 1, 3}, {3, 0, 2}}, {{1, 0, 3}, {3, 1, 2}}};
 
 struct Box {
   double t0, t1, u0, u1, v0, v1;
@@ -30,29 +37,60 @@ struct Box {
 // earliest start first, then deepest first (so ties along a contact region go straight down, not wide)
 bool later(const Box& a, const Box& b) { return a.t0 != b.t0 ? a.t0 > b.t0 : a.depth < b.depth; }
 
-struct Query {
+struct Anchor {
   // G_m(t) = g0[m] + t gd[m], g0 = x_a(0) - x_b(0), gd = (x_a(1) - x_a(0)) - (x_b(1) - x_b(0)); [m][axis]
   double g0[3][3], gd[3][3];
   // Rounding: G_m(t) as computed is off by at most eps (2|g0| + |dx_a| + |dx_b| + 3|gd|), and
-  // F = G0 + u G1 + v G2 by sum_m w_m (that + 3 eps (|g0| + |gd|)) with w = (1, u, v) (first order).
+  // F = G0 + al G1 + be G2 by sum_m w_m (that + 3 eps (|g0| + |gd|)) with w = (1, |al|, |be|) (first order).
   // W holds eps (5|g0| + |dx_a| + |dx_b| + 6|gd|); twice that covers the higher orders. Exact zeros (a
   // vertex that does not move along an axis, equal coordinates) contribute nothing, which keeps the bound
   // tight in the axis-aligned degenerate cases the benchmarks are full of.
   double W[3][3];
-  void err(double u1, double v1, double out[3]) const {  // over a box with u <= u1, v <= v1
-    for (int k = 0; k < 3; ++k) out[k] = 2 * (W[0][k] + u1 * W[1][k] + v1 * W[2][k]) + 1e-300;  // + underflow
-  }
-  double d;  // thickness
-  Pairs g;
-  bool vf;
 
+  void init(const Pairs& g, const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1) {
+    for (int m = 0; m < 3; ++m)
+      for (int k = 0; k < 3; ++k) {
+        int ia = g.a[m], ib = g.b[m];
+        double dxa = x1[ia][k] - x0[ia][k], dxb = x1[ib][k] - x0[ib][k];
+        g0[m][k] = x0[ia][k] - x0[ib][k];
+        gd[m][k] = dxa - dxb;
+        W[m][k] = kEps * (5 * std::abs(g0[m][k]) + std::abs(dxa) + std::abs(dxb) + 6 * std::abs(gd[m][k]));
+      }
+  }
+  void err(double al, double be, double out[3]) const {  // over a box with |al| <= al, |be| <= be
+    for (int k = 0; k < 3; ++k) out[k] = 2 * (W[0][k] + al * W[1][k] + be * W[2][k]) + 1e-300;  // + underflow
+  }
   void G(double t, double out[3][3]) const {  // out[m][k]
     for (int m = 0; m < 3; ++m)
       for (int k = 0; k < 3; ++k) out[m][k] = g0[m][k] + t * gd[m][k];
   }
-  Vec3 F(double t, double u, double v) const {
+};
+
+struct Query {
+  Anchor an[4];  // VF: A, B, C; EE: the four (ua, vb)
+  double d;      // thickness
+  bool vf;
+
+  // the anchor for a box, and the weights (al, be) of its corner (u, v), exact
+  int anchor(const double uc, const double vc) const {
+    if (vf) {
+      double w = 1 - uc - vc;
+      return w >= uc && w >= vc ? 0 : uc >= vc ? 1 : 2;
+    }
+    return (uc > 0.5) + 2 * (vc > 0.5);
+  }
+  void weights(int a, double u, double v, double& al, double& be) const {
+    if (vf) {
+      al = a == 1 ? 1 - u - v : u;
+      be = a == 2 ? 1 - u - v : v;
+    } else {
+      al = (a & 1) ? 1 - u : u;
+      be = (a & 2) ? 1 - v : v;
+    }
+  }
+  Vec3 F(double t, double u, double v) const {  // from anchor 0 (for the normal only)
     double gg[3][3];
-    G(t, gg);
+    an[0].G(t, gg);
     return {gg[0][0] + u * gg[1][0] + v * gg[2][0], gg[0][1] + u * gg[1][1] + v * gg[2][1],
             gg[0][2] + u * gg[1][2] + v * gg[2][2]};
   }
@@ -77,7 +115,7 @@ bool separates(const double w[3], const double F[8][3], const double fmax[3], co
 
 Vec3 contact_normal(const Query& q, double t, double u, double v, double scale) {
   double gg[3][3];
-  q.G(t, gg);
+  q.an[0].G(t, gg);
   Vec3 g1(gg[1][0], gg[1][1], gg[1][2]), g2(gg[2][0], gg[2][1], gg[2][2]);
   Vec3 n = g1.cross(g2);  // the triangle's normal, or the edges' cross product
   Vec3 f0 = q.F(0, u, v), motion = q.F(1, u, v) - f0;
@@ -97,7 +135,6 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   CcdResult r;
   Query q;
   q.vf = vf;
-  q.g = vf ? kVf : kEe;
   q.d = std::max(opt.thickness, 0.0);
   // swept bounding boxes of the two sides: exact comparisons, so this never drops a contact
   int n1 = vf ? 1 : 2;
@@ -115,14 +152,7 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
     if (lo1 - hi2 > thr || lo2 - hi1 > thr) return r;
     scale = std::max(scale, std::max(hi1, hi2) - std::min(lo1, lo2));
   }
-  for (int m = 0; m < 3; ++m)
-    for (int k = 0; k < 3; ++k) {
-      int ia = q.g.a[m], ib = q.g.b[m];
-      double dxa = x1[ia][k] - x0[ia][k], dxb = x1[ib][k] - x0[ib][k];
-      q.g0[m][k] = x0[ia][k] - x0[ib][k];
-      q.gd[m][k] = dxa - dxb;
-      q.W[m][k] = kEps * (5 * std::abs(q.g0[m][k]) + std::abs(dxa) + std::abs(dxb) + 6 * std::abs(q.gd[m][k]));
-    }
+  for (int a = 0; a < (vf ? 3 : 4); ++a) q.an[a].init(vf ? kVf[a] : kEe[a], x0, x1);
   double tol = opt.tolerance * scale;
 
   // Phase 1 looks for a contact depth first (a stack, the earlier half on top). Once one is found, phase 2
@@ -143,22 +173,27 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
     ++r.boxes;
     if (vf && b.u0 + b.v0 > 1) continue;  // outside the triangle (rounding only keeps more)
     double F[8][3], fmax[3] = {0, 0, 0}, flo[3], fhi[3];
-    double n[3];
+    double n[3], al[4], be[4], almax = 0, bemax = 0;
+    int ai = q.anchor(0.5 * (b.u0 + b.u1), 0.5 * (b.v0 + b.v1));
+    const Anchor& an = q.an[ai];
+    for (int c = 0; c < 4; ++c) {
+      q.weights(ai, (c & 1) ? b.u1 : b.u0, (c & 2) ? b.v1 : b.v0, al[c], be[c]);
+      almax = std::max(almax, std::abs(al[c]));
+      bemax = std::max(bemax, std::abs(be[c]));
+    }
     for (int ti = 0; ti < 2; ++ti) {
       double gg[3][3];
-      q.G(ti ? b.t1 : b.t0, gg);
-      if (ti == 0) {
+      an.G(ti ? b.t1 : b.t0, gg);
+      if (ti == 0) {  // the triangle's normal or the edges' cross product (any anchor: up to sign)
         n[0] = gg[1][1] * gg[2][2] - gg[1][2] * gg[2][1];
         n[1] = gg[1][2] * gg[2][0] - gg[1][0] * gg[2][2];
         n[2] = gg[1][0] * gg[2][1] - gg[1][1] * gg[2][0];
       }
-      for (int c = 0; c < 4; ++c) {
-        double u = (c & 1) ? b.u1 : b.u0, v = (c & 2) ? b.v1 : b.v0;
-        for (int k = 0; k < 3; ++k) F[ti | (c << 1)][k] = gg[0][k] + u * gg[1][k] + v * gg[2][k];
-      }
+      for (int c = 0; c < 4; ++c)
+        for (int k = 0; k < 3; ++k) F[ti | (c << 1)][k] = gg[0][k] + al[c] * gg[1][k] + be[c] * gg[2][k];
     }
     double err[3];
-    q.err(b.u1, b.v1, err);
+    an.err(almax, bemax, err);
     bool excluded = false;
     bool small = true;  // the image is within the tolerance, or within the rounding floor, on every axis
     for (int k = 0; k < 3; ++k) {
@@ -190,8 +225,10 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
     double width[3] = {b.t1 - b.t0, b.u1 - b.u0, b.v1 - b.v0};
     int dim = -1;
     for (int i = 0; i < 3; ++i)
-      if (width[i] > kMinWidth && (dim < 0 || sens[i] > sens[dim])) dim = i;
+      if (width[i] >= (i ? kMinUv : kMinT) && (dim < 0 || sens[i] > sens[dim])) dim = i;
     bool tiny = small || dim < 0;
+    // phase 2 only needs to raise the box's start: split the time (its lower half is often excluded at once)
+    if (found && !tiny && width[0] >= kMinT) dim = 0;
     if (tiny || r.boxes >= opt.max_boxes) {  // a contact within the tolerance, or too much work
       if (!found || b.t0 < best.t0) best = b;
       if (!found) std::make_heap(boxes.begin(), boxes.end(), later);

@@ -162,10 +162,11 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   boxes.clear();
   boxes.push_back({0, 1, 0, 1, 0, 1, 0});
   bool found = false;
-  Box best{};
+  Box best{};           // the earliest small box (the contact's weights come from it)
+  double lower = 1;     // phase 2: starts of boxes left open within the time tolerance
   while (!boxes.empty()) {
     if (found) {
-      if (boxes.front().t0 >= best.t0 - opt.time_tolerance) break;
+      if (boxes.front().t0 >= std::min(best.t0, lower) - opt.time_tolerance) break;
       std::pop_heap(boxes.begin(), boxes.end(), later);
     }
     Box b = boxes.back();
@@ -228,7 +229,15 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
       if (width[i] >= (i ? kMinUv : kMinT) && (dim < 0 || sens[i] > sens[dim])) dim = i;
     bool tiny = small || dim < 0;
     // phase 2 only needs to raise the box's start: split the time (its lower half is often excluded at once)
-    if (found && !tiny && width[0] >= kMinT) dim = 0;
+    // down to the time tolerance; then the box's start just joins the lower bound
+    if (found && !tiny) {
+      if (width[0] > opt.time_tolerance) {
+        dim = 0;
+      } else {
+        lower = std::min(lower, b.t0);
+        continue;
+      }
+    }
     if (tiny || r.boxes >= opt.max_boxes) {  // a contact within the tolerance, or too much work
       if (!found || b.t0 < best.t0) best = b;
       if (!found) std::make_heap(boxes.begin(), boxes.end(), later);
@@ -252,7 +261,7 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   if (!found) return r;
   // the earliest time any open box or the contact box starts: a lower bound on the contact time
   r.hit = true;
-  r.t = best.t0;
+  r.t = std::min(best.t0, lower);
   for (const Box& b : boxes) r.t = std::min(r.t, b.t0);
   double u = 0.5 * (best.u0 + best.u1), v = 0.5 * (best.v0 + best.v1);
   if (vf && u + v > 1) {

@@ -80,8 +80,9 @@ void read_file(const std::filesystem::path& path, std::vector<Query>& out) {
       row = 0;
     }
   }
-  if (row != 0) throw BadInput(path.string() + ":" + std::to_string(lineno) + ": a query of " + std::to_string(row) +
-                               " rows (queries have 8)");
+  if (row != 0)
+    throw BadInput(path.string() + ":" + std::to_string(lineno) + ": a query of " + std::to_string(row) +
+                   " rows (queries have 8)");
 }
 
 struct Tally {
@@ -114,10 +115,15 @@ struct Tally {
     return neg ? double(false_positives) / double(neg) : 0;
   }
   nlohmann::json json() {
-    return {{"queries", queries},       {"positives", positives},       {"false_negatives", false_negatives},
-            {"false_positives", false_positives}, {"false_positive_rate", fp_rate()},
-            {"ns_per_query", mean()},   {"median_ns_per_query", median()},
-            {"boxes_per_query", queries ? boxes / double(queries) : 0}, {"box_limit_hits", box_limit}};
+    return {{"queries", queries},
+            {"positives", positives},
+            {"false_negatives", false_negatives},
+            {"false_positives", false_positives},
+            {"false_positive_rate", fp_rate()},
+            {"ns_per_query", mean()},
+            {"median_ns_per_query", median()},
+            {"boxes_per_query", queries ? boxes / double(queries) : 0},
+            {"box_limit_hits", box_limit}};
   }
 };
 
@@ -172,8 +178,8 @@ int ccd_queries_command(const CcdQueriesOptions& opt) {
         if (!q.label && r.hit) {
           ++tally[k].false_positives;
           if (opt.verbose)
-            std::fprintf(stderr, "false positive: %s query %d (%s): t %.17g after %ld boxes\n", q.file.c_str(),
-                         q.index, kinds[k], r.t, r.boxes);
+            std::fprintf(stderr, "false positive: %s query %d (%s): t %.17g after %ld boxes\n", q.file.c_str(), q.index,
+                         kinds[k], r.t, r.boxes);
         }
       }
   }

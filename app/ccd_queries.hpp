@@ -9,10 +9,10 @@ namespace taut {
 struct CcdQueriesOptions {
   std::string dir;
   bool json = false;
-  int repeat = 1;          // passes over the data; times are per query and pass
+  int repeat = 1;  // passes over the data; times are per query and pass
   double thickness = 0;
   double tolerance = CcdOptions{}.tolerance;
-  bool verbose = false;    // name every false positive on stderr too
+  bool verbose = false;  // name every false positive on stderr too
 };
 
 // 0 no false negative, 1 some, 2 bad input (a malformed file, named with its line)

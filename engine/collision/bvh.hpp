@@ -17,7 +17,7 @@ inline bool overlap(const Aabb& a, const Aabb& b) {
 }
 
 using Edges = std::vector<std::array<int, 2>>;  // (a, b) with a < b
-Edges unique_edges(const Tris& tris);            // sorted
+Edges unique_edges(const Tris& tris);           // sorted
 
 struct VfPair {
   int vertex, face;

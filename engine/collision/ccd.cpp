@@ -28,7 +28,8 @@ struct Pairs {  // G_m = x[a[m]] - x[b[m]]
 constexpr Pairs kVf[3] = {{{0, 1, 1}, {1, 2, 3}}, {{0, 2, 2}, {2, 1, 3}}, {{0, 3, 3}, {3, 2, 1}}};
 // EE, F = A(u) - B(v), anchor (ua, vb): G0 = A_ua - B_vb, G1 = A_(1-ua) - A_ua, G2 = B_vb - B_(1-vb),
 // (al, be) = (ua ? 1-u : u, vb ? 1-v : v); index ua + 2 vb.
-constexpr Pairs kEe[4] = {{{0, 1, 2}, {2, 0, 3}}, {{1, 0, 2}, {2, 1, 3}}, {{0, 1, 3}, {3, 0, 2}}, {{1, 0, 3}, {3, 1, 2}}};
+constexpr Pairs kEe[4] = {
+    {{0, 1, 2}, {2, 0, 3}}, {{1, 0, 2}, {2, 1, 3}}, {{0, 1, 3}, {3, 0, 2}}, {{1, 0, 3}, {3, 1, 2}}};
 
 struct Box {
   double t0, t1, u0, u1, v0, v1;
@@ -120,10 +121,11 @@ Vec3 contact_normal(const Query& q, double t, double u, double v, double scale) 
   Vec3 n = g1.cross(g2);  // the triangle's normal, or the edges' cross product
   Vec3 f0 = q.F(0, u, v), motion = q.F(1, u, v) - f0;
   double tiny = 1e-12 * scale;
-  if (n.norm() <= tiny * scale) n = f0;         // degenerate triangle or parallel edges: the start offset
-  if (n.norm() <= tiny) n = -motion;             // ... or against the relative motion
-  if (n.norm() <= tiny && g1.norm() > tiny) n = g1.cross(Vec3::UnitX()).norm() > g1.cross(Vec3::UnitY()).norm()
-                                                    ? g1.cross(Vec3::UnitX()) : g1.cross(Vec3::UnitY());
+  if (n.norm() <= tiny * scale) n = f0;  // degenerate triangle or parallel edges: the start offset
+  if (n.norm() <= tiny) n = -motion;     // ... or against the relative motion
+  if (n.norm() <= tiny && g1.norm() > tiny)
+    n = g1.cross(Vec3::UnitX()).norm() > g1.cross(Vec3::UnitY()).norm() ? g1.cross(Vec3::UnitX())
+                                                                        : g1.cross(Vec3::UnitY());
   if (n.norm() <= tiny * tiny) n = Vec3::UnitZ();
   n.normalize();
   double s = n.dot(f0);
@@ -162,8 +164,8 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   boxes.clear();
   boxes.push_back({0, 1, 0, 1, 0, 1, 0});
   bool found = false;
-  Box best{};           // the earliest small box (the contact's weights come from it)
-  double lower = 1;     // phase 2: starts of boxes left open within the time tolerance
+  Box best{};        // the earliest small box (the contact's weights come from it)
+  double lower = 1;  // phase 2: starts of boxes left open within the time tolerance
   while (!boxes.empty()) {
     if (found) {
       if (boxes.front().t0 >= std::min(best.t0, lower) - opt.time_tolerance) break;

@@ -9,18 +9,18 @@
 namespace taut {
 
 struct CcdOptions {
-  double thickness = 0;      // report when the distance gets within this (>= 0)
-  double tolerance = 1e-9;   // stop subdividing when a box's image is this small, relative to the query's size
+  double thickness = 0;          // report when the distance gets within this (>= 0)
+  double tolerance = 1e-9;       // stop subdividing when a box's image is this small, relative to the query's size
   double time_tolerance = 1e-6;  // the contact time is a lower bound within about this of the earliest contact box
-  long max_boxes = 100000;   // then report a contact (conservatively) at the earliest time still open
+  long max_boxes = 100000;       // then report a contact (conservatively) at the earliest time still open
 };
 
 struct CcdResult {
   bool hit = false;
-  double t = 1;                    // earliest contact time, a lower bound
-  std::array<double, 4> alpha{};   // VF: 1, a1, a2, a3 (q_i - sum a q_jkl); EE: a0, a1, a2, a3
-  Vec3 normal = Vec3::Zero();      // unit; n . (side 1 - side 2) >= 0 at t = 0
-  long boxes = 0;                  // boxes examined (cost)
+  double t = 1;                   // earliest contact time, a lower bound
+  std::array<double, 4> alpha{};  // VF: 1, a1, a2, a3 (q_i - sum a q_jkl); EE: a0, a1, a2, a3
+  Vec3 normal = Vec3::Zero();     // unit; n . (side 1 - side 2) >= 0 at t = 0
+  long boxes = 0;                 // boxes examined (cost)
 };
 
 // x0/x1: the four vertices at the start/end of the step, in the order

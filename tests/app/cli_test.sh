@@ -135,5 +135,35 @@ assert b["scaling"]["exponent"] > 0
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
 
+# continuous collision detection against the shared labelled queries (a sibling checkout's shared/data)
+data="${TAUT_TEST_DATA:-$src/../shared/data}/ccd-queries"
+if [ -d "$data" ]; then
+  "$taut" ccd-queries "$data" --json >"$tmp/ccd.json" 2>"$tmp/err"; rc=$?
+  check "taut ccd-queries on the shared data exits 0" status_is $rc 0
+  /usr/bin/python3 - "$tmp/ccd.json" <<'PY' && r=0 || r=1
+import json, sys
+j = json.load(open(sys.argv[1]))
+for part in [j["total"]] + [j["by_kind"][k] for k in ("vertex-face", "edge-edge")]:
+    for k in ("queries", "positives", "false_negatives", "false_positives", "false_positive_rate", "ns_per_query",
+              "median_ns_per_query"):
+        assert k in part, k
+    assert part["queries"] > 0 and part["false_negatives"] == 0, part
+PY
+  check "... with no false negative, in the documented JSON" status_is $r 0
+  "$taut" ccd-queries "$data" >"$tmp/out" 2>&1
+  check "... and a readable table without --json" contains "$tmp/out" "vertex-face"
+else
+  echo "note: skipped the ccd-queries check: no $data (set TAUT_TEST_DATA to the folder holding ccd-queries/)"
+fi
+mkdir -p "$tmp/badq/s/edge-edge"
+printf '1,1,0,1,0,1,0\n1,1,0,x,0,1,0\n' >"$tmp/badq/s/edge-edge/q.csv"
+"$taut" ccd-queries "$tmp/badq" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a malformed query file exits 2" status_is $rc 2
+check "... naming file and line" contains "$tmp/err" "q.csv:2:"
+printf '0,1,0,1,0,1,1\n1,1,0,1,0,1,1\n0,1,1,1,0,1,1\n1,1,1,1,0,1,1\n0,1,0,1,0,1,1\n1,1,0,1,0,1,1\n0,1,-1,1,0,1,1\n1,1,-1,1,0,1,1\n' >"$tmp/badq/s/edge-edge/q.csv"
+"$taut" ccd-queries "$tmp/badq" --json >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a well-formed query file exits 0" status_is $rc 0
+check "... and counts the query" contains "$tmp/out" '"positives": 1'
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -37,7 +37,7 @@ TEST_CASE("ccd: a point through a triangle", "[ccd]") {
   CcdResult below = vf({0.2, 0.2, -1}, {0.2, 0.2, 1});
   REQUIRE(below.hit);
   CHECK(below.normal.isApprox(Vec3(0, 0, -1), 1e-9));
-  CHECK_FALSE(vf({2, 2, 1}, {2, 2, -1}).hit);        // passes beside it
+  CHECK_FALSE(vf({2, 2, 1}, {2, 2, -1}).hit);           // passes beside it
   CHECK_FALSE(vf({0.2, 0.2, 1}, {0.2, 0.2, 0.1}).hit);  // stops short
   // through an edge and through a corner exactly
   CHECK(vf({0.5, 0, 1}, {0.5, 0, -1}).hit);
@@ -85,7 +85,7 @@ TEST_CASE("ccd: coplanar sliding", "[ccd]") {
   REQUIRE(r.hit);
   CHECK(r.t <= 2.0 / 3);
   CHECK(r.t > 2.0 / 3 - 1e-6);
-  CHECK_FALSE(vf({-1, 2, 0}, {2, 2, 0}).hit);   // in the plane, beside the triangle
+  CHECK_FALSE(vf({-1, 2, 0}, {2, 2, 0}).hit);         // in the plane, beside the triangle
   CHECK_FALSE(vf({-1, 0.2, 0}, {-0.1, 0.2, 0}).hit);  // in the plane, stops short
   // coplanar edges sliding across each other
   Vec3 a0(0, 0, 0), a1(1, 0, 0);
@@ -97,13 +97,13 @@ TEST_CASE("ccd: contact at t = 0 and t = 1, no motion", "[ccd]") {
   CcdResult s = vf({0.2, 0.2, 0}, {0.2, 0.2, -1});  // on the triangle at the start, moving down
   REQUIRE(s.hit);
   CHECK(s.t == 0);
-  CHECK(s.normal.z() > 0.999);  // extrapolated backwards it was above
+  CHECK(s.normal.z() > 0.999);                     // extrapolated backwards it was above
   CcdResult e = vf({0.2, 0.2, 1}, {0.2, 0.2, 0});  // reaches it exactly at the end
   REQUIRE(e.hit);
   CHECK(e.t > 1 - 1e-6);
   CHECK(e.t <= 1);
-  CHECK(vf({0.2, 0.2, 0}, {0.2, 0.2, 0}).hit);      // resting on it
-  CHECK(vf({0.5, 0.5, 0}, {0.5, 0.5, 0}).hit);      // resting on its hypotenuse
+  CHECK(vf({0.2, 0.2, 0}, {0.2, 0.2, 0}).hit);              // resting on it
+  CHECK(vf({0.5, 0.5, 0}, {0.5, 0.5, 0}).hit);              // resting on its hypotenuse
   CHECK_FALSE(vf({0.2, 0.2, 1e-9}, {0.2, 0.2, 1e-9}).hit);  // resting just above
   CHECK_FALSE(vf({0.6, 0.6, 0}, {0.6, 0.6, 0}).hit);        // resting beside, in the plane
   Vec3 a0(0, 0, 0), a1(1, 0, 0);
@@ -120,12 +120,11 @@ TEST_CASE("ccd: thickness", "[ccd]") {
   CHECK(r.t <= 0.8 / 0.9);
   CHECK(r.t > 0.8 / 0.9 - 1e-3);
   CHECK_FALSE(vf({0.2, 0.2, 1}, {0.2, 0.2, 0.1}, 0.05).hit);
-  CHECK(vf({1.1, 0.2, 0}, {1.1, 0.2, 0}, 0.2).hit);          // beside the triangle, within d of its edge
+  CHECK(vf({1.1, 0.2, 0}, {1.1, 0.2, 0}, 0.2).hit);  // beside the triangle, within d of its edge
   CHECK_FALSE(vf({1.3, 0.2, 0}, {1.3, 0.2, 0}, 0.2).hit);
   Vec3 a0(0, 0, 0), a1(1, 0, 0);
   CHECK(edge_edge_ccd({a0, a1, {0.5, -1, 1}, {0.5, 1, 1}}, {a0, a1, {0.5, -1, 0.05}, {0.5, 1, 0.05}}, {0.1}).hit);
-  CHECK_FALSE(
-      edge_edge_ccd({a0, a1, {0.5, -1, 1}, {0.5, 1, 1}}, {a0, a1, {0.5, -1, 0.15}, {0.5, 1, 0.15}}, {0.1}).hit);
+  CHECK_FALSE(edge_edge_ccd({a0, a1, {0.5, -1, 1}, {0.5, 1, 1}}, {a0, a1, {0.5, -1, 0.15}, {0.5, 1, 0.15}}, {0.1}).hit);
 }
 
 TEST_CASE("ccd: random contacts are found no later than they happen", "[ccd]") {
@@ -188,7 +187,8 @@ TEST_CASE("ccd: no false negative on the shared labelled queries", "[ccd][data]"
       std::string f[7];
       for (auto& s : f) std::getline(ss, s, ',');
       Vec3 x;
-      for (int k = 0; k < 3; ++k) x[k] = std::strtod(f[2 * k].c_str(), nullptr) / std::strtod(f[2 * k + 1].c_str(), nullptr);
+      for (int k = 0; k < 3; ++k)
+        x[k] = std::strtod(f[2 * k].c_str(), nullptr) / std::strtod(f[2 * k + 1].c_str(), nullptr);
       rows.push_back(x);
       labels.push_back(std::atoi(f[6].c_str()));
     }
@@ -233,8 +233,10 @@ RandomMesh random_mesh(std::mt19937& rng, int nv, int nf, double offset) {
   m.tris.resize(nf, 3);
   for (int f = 0; f < nf; ++f) {
     int a = I(rng), b, c;
-    do b = I(rng); while (b == a);
-    do c = I(rng); while (c == a || c == b);
+    do b = I(rng);
+    while (b == a);
+    do c = I(rng);
+    while (c == a || c == b);
     m.tris.row(f) << a, b, c;
   }
   m.edges = unique_edges(m.tris);
@@ -277,7 +279,8 @@ TEST_CASE("bvh: the same candidates as brute force", "[bvh]") {
     }
 
     RandomMesh o = random_mesh(rng, 100, 150, 0.5);
-    Candidates ob = obstacle_candidates(m.swept(), o.swept(), d), obr = obstacle_candidates_brute(m.swept(), o.swept(), d);
+    Candidates ob = obstacle_candidates(m.swept(), o.swept(), d),
+               obr = obstacle_candidates_brute(m.swept(), o.swept(), d);
     CHECK(!obr.vf.empty());
     CHECK(!obr.fv.empty());
     CHECK(!obr.ee.empty());

@@ -17,13 +17,18 @@ int main(int argc, char** argv) {
   taut::RunOptions run;
   int threads = 0;
   double memory_mb = double(run.limits.memory_bytes >> 20);
-  CLI::App* cmd = app.add_subcommand("run", "Simulate a scene: writes OUT/report.json and OUT/frames/NNNN.png");
+  CLI::App* cmd = app.add_subcommand("run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/NNNN.obj|ply");
   cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
   cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
   cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);
   cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")->check(CLI::PositiveNumber);
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
   cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
+  cmd->add_option("--export", run.export_format,
+                  "Also write the simulated meshes at every frame (frame 0 = initial state, then every render.every "
+                  "steps, with or without --no-frames) as OUT/meshes/NNNN.obj or .ply, one file per frame holding "
+                  "all meshes (solids: their boundary)")
+      ->check(CLI::IsMember({"obj", "ply"}));
   cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--lua-instructions", run.limits.instructions,
                   "Instruction budget per call into the scene script")->check(CLI::PositiveNumber)->capture_default_str();

@@ -10,6 +10,7 @@
 
 #include "app/frame.hpp"
 #include "app/report.hpp"
+#include "engine/mesh/export.hpp"
 #include "engine/step/step.hpp"
 #include "render/headless.hpp"
 #include "render/renderer.hpp"
@@ -33,8 +34,7 @@ double median(std::vector<double> v) {
 }
 
 // Frames left by an earlier run in the same directory would mix with this run's.
-void remove_stale_frames(const fs::path& dir) {
-  static const std::regex frame(R"(\d{4,}\.png(\.part)?)");
+void remove_stale_frames(const fs::path& dir, const std::regex& frame = std::regex(R"(\d{4,}\.png(\.part)?)")) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec))
     if (e.is_regular_file(ec) && std::regex_match(e.path().filename().string(), frame)) fs::remove(e.path(), ec);
@@ -59,6 +59,34 @@ class Progress {
   std::chrono::steady_clock::time_point last_{};
 };
 
+struct ExportError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The simulated surfaces: a cloth's triangles, a solid's boundary faces, each with only the vertices
+// its faces use (a cloth keeps its own vertex order, so indices match the scene's).
+std::vector<ExportMesh> export_meshes(const Model& model, const State& state) {
+  std::vector<ExportMesh> out;
+  for (const MeshInfo& mesh : model.meshes) {
+    std::vector<int> local(mesh.num_vertices, -1);
+    for (Eigen::Index f = 0; f < mesh.surface.rows(); ++f)
+      for (int c = 0; c < 3; ++c) local[mesh.surface(f, c) - mesh.first_vertex] = 0;
+    int n = 0;
+    for (int& l : local)
+      if (l == 0) l = n++;
+    ExportMesh e;
+    e.name = mesh.name;
+    e.x.resize(n, 3);
+    for (int i = 0; i < mesh.num_vertices; ++i)
+      if (local[i] >= 0) e.x.row(local[i]) = state.x.row(mesh.first_vertex + i);
+    e.f.resize(mesh.surface.rows(), 3);
+    for (Eigen::Index f = 0; f < mesh.surface.rows(); ++f)
+      for (int c = 0; c < 3; ++c) e.f(f, c) = local[mesh.surface(f, c) - mesh.first_vertex];
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
 }  // namespace
 
 int run_command(const RunOptions& opt) {
@@ -76,14 +104,23 @@ int run_command(const RunOptions& opt) {
   const bool frames = opt.frames && scene.render.enabled;
   const bool frames_to_disk = frames && !opt.on_frame;
 
-  const fs::path out(opt.out), frames_dir = out / "frames";
+  const std::string& ext = opt.export_format;
+  if (!ext.empty() && ext != "obj" && ext != "ply") {
+    std::fprintf(stderr, "taut: --export: expected obj or ply, got '%s'\n", ext.c_str());
+    return 2;
+  }
+  const MeshFormat format = ext == "ply" ? MeshFormat::Ply : MeshFormat::Obj;
+
+  const fs::path out(opt.out), frames_dir = out / "frames", meshes_dir = out / "meshes";
   std::error_code ec;
   fs::create_directories(frames_to_disk ? frames_dir : out, ec);
+  if (!ec && !ext.empty()) fs::create_directories(meshes_dir, ec);
   if (ec || !fs::is_directory(out)) {
     std::fprintf(stderr, "taut: --out %s: cannot create directory: %s\n", opt.out.c_str(), ec.message().c_str());
     return 2;
   }
   if (frames_to_disk) remove_stale_frames(frames_dir);
+  if (!ext.empty()) remove_stale_frames(meshes_dir, std::regex(R"(\d{4,}\.(obj|ply)(\.part)?)"));
 
   const Model model = build_model(scene.sim);
   State state = initial_state(model);
@@ -102,7 +139,7 @@ int run_command(const RunOptions& opt) {
   std::unique_ptr<HeadlessContext> gl;
   std::unique_ptr<Renderer> renderer;
   FrameSpec spec;
-  int frame_count = 0;
+  int frame_count = 0, export_count = 0;
   std::vector<double> render_s, write_s, step_s;
   std::vector<std::vector<StageTime>> stage_s;
 
@@ -111,6 +148,7 @@ int run_command(const RunOptions& opt) {
                               {"steps", int(steps.size())},
                               {"simulated_s", state.t},
                               {"frames", frame_count}};
+    if (!ext.empty()) summary["meshes_exported"] = export_count;
     if (!error.empty()) summary["error"] = error;
     if (!step_s.empty()) {
       double sum = 0;
@@ -190,11 +228,25 @@ int run_command(const RunOptions& opt) {
       ++frame_count;
     };
 
+    // on the frame schedule, with or without images
+    auto export_frame = [&] {
+      if (ext.empty()) return;
+      char name[32];
+      std::snprintf(name, sizeof name, "%04d.%s", export_count, ext.c_str());
+      try {
+        write_meshes((meshes_dir / name).string(), export_meshes(model, state), format);
+      } catch (const std::runtime_error& e) {
+        throw ExportError(e.what());
+      }
+      ++export_count;
+    };
+
     stepper.measure(model, state, ov.strain);
     if (frames) {
       double t;
       render_frame(t);
     }
+    export_frame();
     Progress progress(scene.sim.steps, !opt.quiet);
     bool warned_cap = false;
     for (int i = 0; i < scene.sim.steps; ++i) {
@@ -228,6 +280,7 @@ int run_command(const RunOptions& opt) {
         sj["wall_s"]["render"] = t;
         sj["wall_s"]["write"] = write_s.back();
       }
+      if ((i + 1) % scene.render.every == 0) export_frame();
       steps.push_back(std::move(sj));
       double mean = 0;
       for (double s : step_s) mean += s;
@@ -237,6 +290,11 @@ int run_command(const RunOptions& opt) {
   } catch (const StepError& e) {
     std::fprintf(stderr, "taut: %s: %s\n", opt.scene.c_str(), e.what());
     try { finish("failed", e.what()); } catch (...) {}
+    return 1;
+  } catch (const ExportError& e) {
+    const std::string msg = "step " + std::to_string(state.step) + ", stage export: " + e.what();
+    std::fprintf(stderr, "taut: %s\n", msg.c_str());
+    try { finish("failed", msg); } catch (...) {}
     return 1;
   } catch (const RenderError& e) {
     const std::string msg = "step " + std::to_string(state.step) + ", stage render: " + e.what();
@@ -252,6 +310,9 @@ int run_command(const RunOptions& opt) {
     std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), int(steps.size()), state.t);
     std::printf("report: %s\n", report_path.string().c_str());
     if (frame_count > 0 && frames_to_disk) std::printf("frames: %s/0000.png .. %04d.png (%d)\n", frames_dir.string().c_str(), frame_count - 1, frame_count);
+    if (export_count > 0)
+      std::printf("meshes: %s/0000.%s .. %04d.%s (%d)\n", meshes_dir.string().c_str(), ext.c_str(), export_count - 1,
+                  ext.c_str(), export_count);
   }
   return 0;
 }

@@ -2,6 +2,8 @@ add_library(taut_engine STATIC
   sim.cpp
   blas.cpp
   mesh/generators.cpp
+  mesh/import.cpp
+  mesh/export.cpp
   dynamics/energies.cpp
   dynamics/backward_euler.cpp
   measure/strain.cpp
@@ -19,3 +21,4 @@ target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::Ope
 # ALGLIB stays inside the engine (engine/solvers/narain.cpp); its headers are not part of our API
 target_link_libraries(taut_engine PRIVATE taut::alglib)
 target_link_libraries(taut_engine PRIVATE taut::sdpa)  # its headers stay in solvers/sdpa.cpp
+target_link_libraries(taut_engine PRIVATE assimp::assimp)  # its headers stay in mesh/import.cpp

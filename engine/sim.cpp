@@ -4,12 +4,33 @@
 #include <cmath>
 #include <map>
 
+#include "engine/mesh/import.hpp"
 #include "engine/solvers/solver.hpp"
 
 namespace taut {
 
 int mesh_vertex_count(const MeshDef& m) {
-  return m.source == MeshSource::Grid ? grid_vertex_count(m.grid) : box_vertex_count(m.box);
+  switch (m.source) {
+    case MeshSource::Grid: return grid_vertex_count(m.grid);
+    case MeshSource::Box: return box_vertex_count(m.box);
+    case MeshSource::File: return int(m.file.mesh.x.rows());
+  }
+  return 0;
+}
+
+Points mesh_positions(const MeshDef& m) {
+  switch (m.source) {
+    case MeshSource::Grid: return make_grid(m.grid).x;
+    case MeshSource::Box: return make_box(m.box).x;
+    case MeshSource::File: return m.file.mesh.x;
+  }
+  return {};
+}
+
+void load_file_mesh(FileMeshDef& d) {
+  d.mesh = import_mesh(d.path);
+  d.mesh.x *= d.scale;
+  d.mesh.x.rowwise() += d.translate.transpose();
 }
 
 namespace {
@@ -83,14 +104,26 @@ Model build_model(const SimDef& def) {
     if (m.damping.stiffness > 0) model.stiffness_damping = true;
   }
 
+  // file meshes not yet imported (a definition built in code) are read here
+  std::vector<MeshDef> meshes = def.meshes;
+  for (auto& m : meshes)
+    if (m.source == MeshSource::File && m.file.mesh.f.rows() == 0) {
+      check(m.file.scale > 0 && std::isfinite(m.file.scale), "mesh '" + m.name + "': scale must be > 0");
+      try {
+        load_file_mesh(m.file);
+      } catch (const MeshImportError& e) {
+        throw DefinitionError("mesh '" + m.name + "': " + e.what());
+      }
+    }
+
   int total = 0;
-  for (const auto& m : def.meshes) total += mesh_vertex_count(m);
+  for (const auto& m : meshes) total += mesh_vertex_count(m);
   model.X.resize(total, 3);
   model.mass = Eigen::VectorXd::Zero(total);
 
   int offset = 0;
-  for (size_t mi = 0; mi < def.meshes.size(); ++mi) {
-    const MeshDef& md = def.meshes[mi];
+  for (size_t mi = 0; mi < meshes.size(); ++mi) {
+    const MeshDef& md = meshes[mi];
     const std::string at = "mesh '" + md.name + "': ";
     check(md.material >= 0 && md.material < int(def.materials.size()), at + "unknown material");
     const MaterialDef& mat = def.materials[md.material];
@@ -99,9 +132,12 @@ Model build_model(const SimDef& def) {
     info.kind = mat.kind;
     info.material = md.material;
     info.first_vertex = offset;
-    if (md.source == MeshSource::Grid) {
-      check(mat.kind == MaterialKind::Cloth, at + "a grid needs a cloth material");
-      TriMesh tm = make_grid(md.grid);
+    if (md.source == MeshSource::Grid || md.source == MeshSource::File) {
+      check(mat.kind == MaterialKind::Cloth, at + (md.source == MeshSource::Grid
+                                                       ? "a grid needs a cloth material"
+                                                       : "a file mesh is cloth (tetrahedral import is not supported): "
+                                                         "it needs a cloth material"));
+      TriMesh tm = md.source == MeshSource::Grid ? make_grid(md.grid) : md.file.mesh;
       info.num_vertices = int(tm.x.rows());
       model.X.middleRows(offset, tm.x.rows()) = tm.x;
       tm.f.array() += offset;

@@ -58,13 +58,24 @@ struct MaterialDef {
   StrainLimitingDef limiting;
 };
 
-enum class MeshSource { Grid, Box };
+enum class MeshSource { Grid, Box, File };
+
+// A cloth read from a mesh file (engine/mesh/import.hpp), placed by x * scale + translate.
+struct FileMeshDef {
+  std::string path;  // as given to the importer (the scene loader resolves it against the scene's directory)
+  double scale = 1.0;
+  Vec3 translate{0.0, 0.0, 0.0};  // m
+  // The imported mesh, already scaled and translated: whoever reads the definition fills it (so that
+  // the file is read once and its errors name the scene line); build_model imports it when empty.
+  TriMesh mesh;
+};
 
 struct MeshDef {
   std::string name;
   MeshSource source = MeshSource::Grid;
   GridDef grid;
   BoxDef box;
+  FileMeshDef file;
   int material = 0;  // index into SimDef::materials
 };
 
@@ -95,6 +106,10 @@ struct SimDef {
 };
 
 int mesh_vertex_count(const MeshDef& m);
+// Initial positions of a mesh's vertices, in its own vertex order.
+Points mesh_positions(const MeshDef& m);
+// Imports `d.path` into `d.mesh` (scaled, translated); throws MeshImportError.
+void load_file_mesh(FileMeshDef& d);
 
 struct MeshInfo {
   std::string name;

@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "engine/mesh/import.hpp"
 #include "scripting/scene.hpp"
 #include "scripting/source_map.hpp"
 
@@ -253,10 +254,12 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   }
 }
 
-void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, MeshDef& m) {
+// `dir`: the scene file's directory, against which a relative `file` is resolved
+void read_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, const SimDef& sim,
+               MeshDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a mesh table", -1);
-  r.keys(-1, path, {"name", "grid", "box", "material"});
+  r.keys(-1, path, {"name", "grid", "box", "file", "scale", "translate", "material"});
   if (!r.string(-1, "name", path, m.name)) r.fail(path, "missing key 'name'");
   std::string mat;
   if (!r.string(-1, "material", path, mat)) r.fail(path, "missing key 'material'");
@@ -270,9 +273,32 @@ void read_mesh(const Reader& r, const std::string& path, const SimDef& sim, Mesh
   if (grid) lua_pop(L, 1);
   const bool box = r.field(-1, "box");
   if (box) lua_pop(L, 1);
-  if (grid == box) r.fail(path, "expected exactly one of 'grid' (cloth) or 'box' (solid)");
+  const bool file = r.field(-1, "file");
+  if (file) lua_pop(L, 1);
+  if (int(grid) + int(box) + int(file) != 1)
+    r.fail(path, "expected exactly one of 'grid' (cloth), 'box' (solid) or 'file' (cloth from a mesh file)");
+  if (!file)
+    for (const char* k : {"scale", "translate"})
+      if (r.field(-1, k)) r.fail(Reader::join(path, k), "only a 'file' mesh takes scale and translate");
   const MaterialKind kind = it->kind;
-  if (grid) {
+  if (file) {
+    const std::string p = Reader::join(path, "file");
+    if (kind != MaterialKind::Cloth)
+      r.fail(p, "a file mesh is cloth (tetrahedral import is not supported): its material must have kind = \"cloth\"");
+    m.source = MeshSource::File;
+    std::string name;
+    r.string(-1, "file", path, name);
+    if (name.empty()) r.fail(p, "expected a mesh file name, got ''");
+    const std::filesystem::path fp(name);
+    m.file.path = (fp.is_absolute() ? fp : dir / fp).lexically_normal().string();
+    r.number(-1, "scale", path, m.file.scale, [](double v) { return v > 0; }, "a number > 0");
+    r.vec3(-1, "translate", path, m.file.translate, "a list of three numbers {x, y, z} (m)");
+    try {
+      load_file_mesh(m.file);
+    } catch (const MeshImportError& e) {
+      r.fail(p, e.what());
+    }
+  } else if (grid) {
     const std::string p = Reader::join(path, "grid");
     if (kind != MaterialKind::Cloth) r.fail(p, "a grid is cloth: its material must have kind = \"cloth\"");
     m.source = MeshSource::Grid;
@@ -366,7 +392,7 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
   if (r.field(-1, "where")) {
     const std::string p = Reader::join(path, "where");
     if (!lua_isfunction(L, -1)) r.expected(p, "a function(x, y, z) returning true for pinned vertices", -1);
-    const Points X = it->source == MeshSource::Grid ? make_grid(it->grid).x : make_box(it->box).x;
+    const Points X = mesh_positions(*it);
     for (int v = 0; v < count; ++v) {
       lua_pushvalue(L, -1);
       for (int c = 0; c < 3; ++c) lua_pushnumber(L, X(v, c));
@@ -495,7 +521,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
     lua_rawgeti(L, -1, i);
     MeshDef m;
-    read_mesh(r, Reader::at("meshes", int(i)), sim, m);
+    read_mesh(r, Reader::at("meshes", int(i)), std::filesystem::path(path).parent_path(), sim, m);
     for (const auto& o : sim.meshes)
       if (o.name == m.name) r.fail(Reader::at("meshes", int(i)) + ".name", "duplicate mesh name '" + m.name + "'");
     sim.meshes.push_back(m);

@@ -30,6 +30,6 @@ return {
 
   render = {
     every = 5,
-    camera = { eye = {1.3, 1.4, -1.5}, target = {0, 0.7, 0}, fov = 45 },
+    camera = { eye = {0.9, 1.1, -1.0}, target = {0, 0.65, 0}, fov = 45 },
   },
 }

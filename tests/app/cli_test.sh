@@ -21,7 +21,7 @@ check "taut --help exits 0" status_is $rc 0
 check "taut --help lists run" contains "$tmp/help" "run"
 "$taut" run --help >"$tmp/runhelp" 2>&1; rc=$?
 check "taut run --help exits 0" status_is $rc 0
-for flag in --out --steps --every --no-frames --quiet; do
+for flag in --out --steps --every --no-frames --quiet --export; do
   check "taut run --help documents $flag" contains "$tmp/runhelp" "$flag"
 done
 
@@ -44,6 +44,35 @@ printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = 
 check "a scene without images runs" status_is $rc 0
 check "... and writes a report" test -s "$tmp/tiny/report.json"
 check "... and no frames directory" test ! -e "$tmp/tiny/frames"
+
+# --export: meshes on the frame schedule (frame 0, then every render.every steps), even without images
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {4, 4} } } },\n  pins = { { name = "p", mesh = "s", vertices = {0, 4} } },\n  render = { every = 1 } }\n' >"$tmp/exp.lua"
+"$taut" run "$tmp/exp.lua" --out "$tmp/exp" --steps 2 --no-frames --export obj -q >"$tmp/err" 2>&1; rc=$?
+check "--export obj runs" status_is $rc 0
+check "... writes meshes 0000..0002 and no frames" test -s "$tmp/exp/meshes/0002.obj" -a ! -e "$tmp/exp/meshes/0003.obj" -a ! -e "$tmp/exp/frames"
+check "... 25 vertices and 32 triangles per file" test "$(grep -c '^v ' "$tmp/exp/meshes/0001.obj")" -eq 25 -a "$(grep -c '^f ' "$tmp/exp/meshes/0001.obj")" -eq 32
+check "... named after the mesh" contains "$tmp/exp/meshes/0000.obj" "^o s$"
+miny() { awk '$1 == "v" && (m == "" || $3 < m) { m = $3 } END { print m }' "$1"; }
+check "... the cloth falls between frames" awk -v a="$(miny "$tmp/exp/meshes/0000.obj")" -v b="$(miny "$tmp/exp/meshes/0002.obj")" 'BEGIN { exit !(b < a) }'
+check "... and the report counts them" contains "$tmp/exp/report.json" '"meshes_exported": 3'
+"$taut" run "$tmp/exp.lua" --out "$tmp/exp" --steps 0 --no-frames --export ply -q >"$tmp/err" 2>&1; rc=$?
+check "--export ply runs" status_is $rc 0
+check "... one PLY for zero steps, stale OBJs removed" test -s "$tmp/exp/meshes/0000.ply" -a ! -e "$tmp/exp/meshes/0001.obj"
+check "... with a PLY header" contains "$tmp/exp/meshes/0000.ply" "^element vertex 25$"
+"$taut" run "$tmp/exp.lua" --out "$tmp/exp" --export stl >"$tmp/err" 2>&1; rc=$?
+check "--export stl exits 2" status_is $rc 2
+
+# a file mesh (the export above read back), relative to the scene's directory
+mkdir -p "$tmp/fm/meshes" && cp "$tmp/exp/meshes/0000.ply" "$tmp/fm/meshes/sheet.ply"
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", file = "meshes/sheet.ply", translate = {0, 1, 0} } },\n  pins = { { name = "p", mesh = "s", where = function(x, y, z) return y > 1.49 end } },\n  render = false }\n' >"$tmp/fm/scene.lua"
+"$taut" run "$tmp/fm/scene.lua" --out "$tmp/fm/out" --steps 2 --export obj -q >"$tmp/err" 2>&1; rc=$?
+check "a file mesh scene runs" status_is $rc 0
+check "... and exports its 25 vertices" test "$(grep -c '^v ' "$tmp/fm/out/meshes/0002.obj")" -eq 25
+printf 'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n' >"$tmp/fm/meshes/sheet.ply.obj"
+sed 's|meshes/sheet.ply|meshes/sheet.ply.obj|' "$tmp/fm/scene.lua" >"$tmp/fm/quad.lua"
+"$taut" run "$tmp/fm/quad.lua" --out "$tmp/fm/out2" >"$tmp/err" 2>&1; rc=$?
+check "a non-triangle file mesh exits 2" status_is $rc 2
+check "... naming scene line, key and mesh file" contains "$tmp/err" "quad.lua:2: meshes\[1\].file: $tmp/fm/meshes/sheet.ply.obj: face 0 has 4 vertices"
 
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  on_step = function(t, step) while true do end end }\n' >"$tmp/loop.lua"
 start=$(date +%s)

@@ -1,5 +1,8 @@
 // Loading scenes: the shipped scenes load; bad ones fail with file:line, the key and what was expected.
 #include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include "scripting/scene.hpp"
 
@@ -70,7 +73,7 @@ TEST_CASE("a good scene loads into plain definitions", "[scene]") {
 }
 
 TEST_CASE("the shipped scenes load", "[scene]") {
-  for (const char* name : {"hanging_cloth", "drape_bar"}) {
+  for (const char* name : {"hanging_cloth", "drape_bar", "draped_disc"}) {
     INFO(name);
     const LoadedScene s = load_scene(std::string(TAUT_SOURCE_DIR) + "/assets/scenes/" + name + ".lua");
     CHECK(s.scene.name == name);
@@ -132,4 +135,94 @@ TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
   CHECK_THROWS_WITH(bad.script->on_step(0.01, 0), StartsWith("scene.lua: on_step at step 0: c: not a pin of this scene"));
   LoadedScene err = load_scene_source(edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
   CHECK_THROWS_WITH(err.script->on_step(0.01, 7), Contains("at 7") && Contains("on_step at step 7"));
+}
+
+namespace {
+
+// A scene file and its mesh files in a fresh directory, removed afterwards.
+struct SceneDir {
+  std::filesystem::path dir;
+  SceneDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "taut-scene-XXXXXX").string();
+    dir = mkdtemp(tmpl.data());
+    std::filesystem::create_directory(dir / "meshes");
+    // a unit square of two triangles, and a square with one quad
+    std::ofstream(dir / "meshes" / "sheet.obj") << "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nf 1 3 2\nf 1 4 3\n";
+    std::ofstream(dir / "meshes" / "quad.obj") << "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nf 1 4 3 2\n";
+  }
+  ~SceneDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  std::string path() const { return (dir / "scene.lua").string(); }
+};
+
+const std::string kFile = R"(return {
+  materials = {
+    cotton = { kind = "cloth" },
+    rubber = { kind = "solid" },
+  },
+  meshes = {
+    { name = "sheet", material = "cotton", file = "meshes/sheet.obj", scale = 2, translate = {0, 1, 0} },
+  },
+  pins = {
+    { name = "edge", mesh = "sheet", where = function(x, y, z) return z > 1.5 end },
+    { name = "corner", mesh = "sheet", vertices = {2} },
+  },
+  render = false,
+})";
+
+std::string file_scene(const std::string& from, const std::string& to) {
+  std::string s = kFile;
+  const size_t at = s.find(from);
+  REQUIRE(at != std::string::npos);
+  return s.replace(at, from.size(), to);
+}
+
+std::string file_error(const SceneDir& d, const std::string& source) {
+  try {
+    load_scene_source(source, d.path());
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST_CASE("a file mesh loads relative to the scene, scaled and translated; pins select on it", "[scene]") {
+  SceneDir d;
+  const LoadedScene s = load_scene_source(kFile, d.path());
+  REQUIRE(s.scene.sim.meshes.size() == 1);
+  const MeshDef& m = s.scene.sim.meshes[0];
+  CHECK(m.source == MeshSource::File);
+  CHECK(mesh_vertex_count(m) == 4);
+  // vertices in the order the faces first use them: file vertices 1, 3, 2, 4
+  CHECK(m.file.mesh.x.row(1).transpose().isApprox(Vec3(2, 1, 2)));
+  CHECK(m.file.mesh.x.row(2).transpose().isApprox(Vec3(2, 1, 0)));
+  REQUIRE(s.scene.sim.pins.size() == 2);
+  CHECK(s.scene.sim.pins[0].vertices == std::vector<int>{1, 3});  // z = 2 after scaling
+  CHECK(s.scene.sim.pins[1].vertices == std::vector<int>{2});
+  const Model model = build_model(s.scene.sim);
+  CHECK(model.tris.size() == 2);
+}
+
+TEST_CASE("file mesh errors name the scene line, the key and the mesh file's problem", "[scene]") {
+  SceneDir d;
+  const std::string at = d.path() + ":7: meshes[1].";
+  const std::string mesh_dir = (d.dir / "meshes").string();
+  CHECK_THAT(file_error(d, file_scene("meshes/sheet.obj", "meshes/none.obj")),
+             StartsWith(at + "file: " + mesh_dir + "/none.obj: no such file"));
+  CHECK_THAT(file_error(d, file_scene("meshes/sheet.obj", "meshes/quad.obj")),
+             StartsWith(at + "file: " + mesh_dir + "/quad.obj: face 0 has 4 vertices"));
+  CHECK_THAT(file_error(d, file_scene("material = \"cotton\"", "material = \"rubber\"")),
+             StartsWith(at + "file: a file mesh is cloth (tetrahedral import is not supported)"));
+  CHECK_THAT(file_error(d, file_scene("scale = 2", "scale = 0")), StartsWith(at + "scale: expected a number > 0, got 0"));
+  CHECK_THAT(file_error(d, file_scene("file = \"meshes/sheet.obj\"", "file = 3")),
+             StartsWith(at + "file: expected a string, got 3"));
+  CHECK_THAT(file_error(d, file_scene("file = \"meshes/sheet.obj\"", "grid = {}")),
+             StartsWith(at + "scale: only a 'file' mesh takes scale and translate"));
+  CHECK_THAT(file_error(d, file_scene("file =", "grid = {}, file =")), StartsWith(d.path() + ":7: meshes[1]: expected exactly one of"));
+  CHECK_THAT(file_error(d, file_scene("vertices = {2}", "vertices = {4}")),
+             StartsWith(d.path() + ":11: pins[2].vertices[1]: expected a vertex index in [0, 3] of mesh 'sheet', got 4"));
 }

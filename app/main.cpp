@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
   taut::RunOptions run;
   int threads = 0;
   double memory_mb = double(run.limits.memory_bytes >> 20);
-  CLI::App* cmd = app.add_subcommand("run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/NNNN.obj|ply");
+  CLI::App* cmd = app.add_subcommand(
+      "run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/NNNN.obj|ply");
   cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
   cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
   cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);

@@ -17,7 +17,7 @@ struct RunOptions {
   std::optional<int> every;   // overrides render.every
   bool frames = true;         // false: no images (and no GL context)
   bool quiet = false;
-  std::string export_format;  // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
+  std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
   SandboxLimits limits;
   // When set, each frame goes here (frame number, image) instead of OUT/frames/NNNN.png; `taut

@@ -11,18 +11,24 @@ namespace taut {
 
 int mesh_vertex_count(const MeshDef& m) {
   switch (m.source) {
-    case MeshSource::Grid: return grid_vertex_count(m.grid);
-    case MeshSource::Box: return box_vertex_count(m.box);
-    case MeshSource::File: return int(m.file.mesh.x.rows());
+    case MeshSource::Grid:
+      return grid_vertex_count(m.grid);
+    case MeshSource::Box:
+      return box_vertex_count(m.box);
+    case MeshSource::File:
+      return int(m.file.mesh.x.rows());
   }
   return 0;
 }
 
 Points mesh_positions(const MeshDef& m) {
   switch (m.source) {
-    case MeshSource::Grid: return make_grid(m.grid).x;
-    case MeshSource::Box: return make_box(m.box).x;
-    case MeshSource::File: return m.file.mesh.x;
+    case MeshSource::Grid:
+      return make_grid(m.grid).x;
+    case MeshSource::Box:
+      return make_box(m.box).x;
+    case MeshSource::File:
+      return m.file.mesh.x;
   }
   return {};
 }
@@ -133,10 +139,10 @@ Model build_model(const SimDef& def) {
     info.material = md.material;
     info.first_vertex = offset;
     if (md.source == MeshSource::Grid || md.source == MeshSource::File) {
-      check(mat.kind == MaterialKind::Cloth, at + (md.source == MeshSource::Grid
-                                                       ? "a grid needs a cloth material"
-                                                       : "a file mesh is cloth (tetrahedral import is not supported): "
-                                                         "it needs a cloth material"));
+      check(mat.kind == MaterialKind::Cloth,
+            at + (md.source == MeshSource::Grid ? "a grid needs a cloth material"
+                                                : "a file mesh is cloth (tetrahedral import is not supported): "
+                                                  "it needs a cloth material"));
       TriMesh tm = md.source == MeshSource::Grid ? make_grid(md.grid) : md.file.mesh;
       info.num_vertices = int(tm.x.rows());
       model.X.middleRows(offset, tm.x.rows()) = tm.x;

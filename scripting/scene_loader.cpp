@@ -291,7 +291,8 @@ void read_mesh(const Reader& r, const std::string& path, const std::filesystem::
     if (name.empty()) r.fail(p, "expected a mesh file name, got ''");
     const std::filesystem::path fp(name);
     m.file.path = (fp.is_absolute() ? fp : dir / fp).lexically_normal().string();
-    r.number(-1, "scale", path, m.file.scale, [](double v) { return v > 0; }, "a number > 0");
+    r.number(
+        -1, "scale", path, m.file.scale, [](double v) { return v > 0; }, "a number > 0");
     r.vec3(-1, "translate", path, m.file.translate, "a list of three numbers {x, y, z} (m)");
     try {
       load_file_mesh(m.file);

@@ -91,12 +91,12 @@ TEST_CASE("import: PLY, ASCII STL (vertices joined) and glTF", "[import]") {
 
   // glTF 2.0 with the buffer inline: positions (4 x vec3 float) and indices (6 x ushort)
   // bytes: 48 of positions {0,0,0, 1,0,0, 1,1,0, 0,1,0}, then indices {0,1,2, 0,2,3}
-  const std::string b64 =
-      "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAACAPwAAgD8AAAAAAAAAAAAAgD8AAAAAAAABAAIAAAACAAMA";
+  const std::string b64 = "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAACAPwAAgD8AAAAAAAAAAAAAgD8AAAAAAAABAAIAAAACAAMA";
   const std::string gltf = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
     "nodes":[{"mesh":0,"translation":[0,0,5]}],
     "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1,"mode":4}]}],
-    "buffers":[{"byteLength":60,"uri":"data:application/octet-stream;base64,)" + b64 + R"("}],
+    "buffers":[{"byteLength":60,"uri":"data:application/octet-stream;base64,)" +
+                           b64 + R"("}],
     "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12}],
     "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
                  {"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"}]})";
@@ -149,7 +149,8 @@ TEST_CASE("import: errors name the file and the problem", "[import]") {
 
   // the second triangle flipped: both traverse 1 -> 3
   const std::string flip2 = tmp.write("flip2.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 4 3 1\n");
-  has(import_error(flip2), flip2 + ": inconsistently oriented: triangles 0 and 1 traverse edge (2, 0) in the same direction");
+  has(import_error(flip2),
+      flip2 + ": inconsistently oriented: triangles 0 and 1 traverse edge (2, 0) in the same direction");
 
   const std::string flat = tmp.write("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 4 2\n");
   has(import_error(flat), flat + ": degenerate triangle 0 (zero area)");

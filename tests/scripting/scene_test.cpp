@@ -217,12 +217,15 @@ TEST_CASE("file mesh errors name the scene line, the key and the mesh file's pro
              StartsWith(at + "file: " + mesh_dir + "/quad.obj: face 0 has 4 vertices"));
   CHECK_THAT(file_error(d, file_scene("material = \"cotton\"", "material = \"rubber\"")),
              StartsWith(at + "file: a file mesh is cloth (tetrahedral import is not supported)"));
-  CHECK_THAT(file_error(d, file_scene("scale = 2", "scale = 0")), StartsWith(at + "scale: expected a number > 0, got 0"));
+  CHECK_THAT(file_error(d, file_scene("scale = 2", "scale = 0")),
+             StartsWith(at + "scale: expected a number > 0, got 0"));
   CHECK_THAT(file_error(d, file_scene("file = \"meshes/sheet.obj\"", "file = 3")),
              StartsWith(at + "file: expected a string, got 3"));
   CHECK_THAT(file_error(d, file_scene("file = \"meshes/sheet.obj\"", "grid = {}")),
              StartsWith(at + "scale: only a 'file' mesh takes scale and translate"));
-  CHECK_THAT(file_error(d, file_scene("file =", "grid = {}, file =")), StartsWith(d.path() + ":7: meshes[1]: expected exactly one of"));
-  CHECK_THAT(file_error(d, file_scene("vertices = {2}", "vertices = {4}")),
-             StartsWith(d.path() + ":11: pins[2].vertices[1]: expected a vertex index in [0, 3] of mesh 'sheet', got 4"));
+  CHECK_THAT(file_error(d, file_scene("file =", "grid = {}, file =")),
+             StartsWith(d.path() + ":7: meshes[1]: expected exactly one of"));
+  CHECK_THAT(
+      file_error(d, file_scene("vertices = {2}", "vertices = {4}")),
+      StartsWith(d.path() + ":11: pins[2].vertices[1]: expected a vertex index in [0, 3] of mesh 'sheet', got 4"));
 }

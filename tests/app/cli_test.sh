@@ -62,6 +62,10 @@ check "... with a PLY header" contains "$tmp/exp/meshes/0000.ply" "^element vert
 "$taut" run "$tmp/exp.lua" --out "$tmp/exp" --export stl >"$tmp/err" 2>&1; rc=$?
 check "--export stl exits 2" status_is $rc 2
 
+"$taut" run "$src/assets/scenes/drape_bar.lua" --out "$tmp/bar" --steps 0 --no-frames --export obj -q >"$tmp/err" 2>&1; rc=$?
+check "a solid exports its boundary" status_is $rc 0
+check "... 354 of its 525 vertices, 704 faces" test "$(grep -c '^v ' "$tmp/bar/meshes/0000.obj")" -eq 354 -a "$(grep -c '^f ' "$tmp/bar/meshes/0000.obj")" -eq 704
+
 # a file mesh (the export above read back), relative to the scene's directory
 mkdir -p "$tmp/fm/meshes" && cp "$tmp/exp/meshes/0000.ply" "$tmp/fm/meshes/sheet.ply"
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", file = "meshes/sheet.ply", translate = {0, 1, 0} } },\n  pins = { { name = "p", mesh = "s", where = function(x, y, z) return y > 1.49 end } },\n  render = false }\n' >"$tmp/fm/scene.lua"

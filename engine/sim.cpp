@@ -203,6 +203,21 @@ Model build_model(const SimDef& def) {
     for (size_t i = 0; i < g.vertices.size(); ++i) g.rest.row(i) = model.X.row(g.vertices[i]);
     model.pins.push_back(std::move(g));
   }
+  for (size_t k = 0; k < def.glue.size(); ++k) {
+    GlueDef g = def.glue[k];
+    const std::string at = "glue " + std::to_string(k + 1) + ": ";
+    check(g.mesh >= 0 && g.mesh < int(model.meshes.size()), at + "unknown mesh");
+    const MeshInfo& mesh = model.meshes[g.mesh];
+    check(g.a >= 0 && g.a < mesh.num_vertices && g.b >= 0 && g.b < mesh.num_vertices && g.a != g.b,
+          at + "needs two different vertices of mesh '" + mesh.name + "' (0.." + std::to_string(mesh.num_vertices - 1) + ")");
+    check(g.normal.allFinite() && g.normal.norm() > 0, at + "normal must be a non-zero vector");
+    check(std::isfinite(g.d_min) && std::isfinite(g.d_max) && g.d_min <= g.d_max, at + "range must be {d_min, d_max} with d_min <= d_max");
+    const MaterialDef& mat = model.materials[mesh.material];
+    check(mat.strain_limits && mat.limiting.enabled,
+          at + "glue is enforced by the strain projection: mesh '" + mesh.name + "' needs strain_limits (and strain_limiting not false)");
+    g.normal.normalize();
+    model.glue.push_back(g);
+  }
   return model;
 }
 

@@ -85,6 +85,15 @@ struct PinDef {
   std::vector<int> vertices;  // indices local to the mesh
 };
 
+// Glue (the paper's Eq. 13): d_min <= n . (x_a - x_b) <= d_max for two vertices of one mesh,
+// enforced by the strain projection (so the mesh's material needs strain limits).
+struct GlueDef {
+  int mesh = 0;
+  int a = 0, b = 0;  // vertex indices local to the mesh
+  Vec3 normal = Vec3::UnitZ();
+  double d_min = 0, d_max = 0;  // m
+};
+
 struct NewtonSettings {
   int max_iterations = 50;
   // m/s: converged when the largest Newton update / dt is below this (IPC, Li et al. 2020, uses
@@ -103,6 +112,7 @@ struct SimDef {
   std::vector<MaterialDef> materials;
   std::vector<MeshDef> meshes;
   std::vector<PinDef> pins;
+  std::vector<GlueDef> glue;
 };
 
 int mesh_vertex_count(const MeshDef& m);
@@ -156,6 +166,7 @@ struct Model {
   std::vector<Hinge> hinges;
   std::vector<PinGroup> pins;
   std::vector<char> pinned;  // per vertex
+  std::vector<GlueDef> glue; // vertex indices local to their mesh, unit normals
   bool stiffness_damping = false;
 
   int num_vertices() const { return int(X.rows()); }

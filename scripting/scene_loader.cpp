@@ -469,7 +469,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   Reader r(L, path, &map);
   if (!lua_istable(L, -1)) r.expected("scene", "the script to return a scene table", -1);
   const int top = lua_gettop(L);
-  r.keys(top, "", {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "render", "on_step"});
+  r.keys(top, "", {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "render", "on_step"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -548,6 +548,54 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
           r.fail(path_i, "vertex " + std::to_string(v) + " of mesh '" + sim.meshes[p.mesh].name + "' is already pinned");
       pin_names.push_back(p.name);
       sim.pins.push_back(std::move(p));
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+
+  if (r.field(top, "glue")) {
+    if (!lua_istable(L, -1)) r.expected("glue", "a list of glue pairs", -1);
+    for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
+      lua_rawgeti(L, -1, i);
+      const std::string path = Reader::at("glue", int(i));
+      if (!lua_istable(L, -1)) r.expected(path, "a table {mesh = ..., vertices = {a, b}, normal = {x, y, z}, range = {d_min, d_max}}", -1);
+      r.keys(-1, path, {"mesh", "vertices", "normal", "range"});
+      GlueDef g;
+      std::string mesh;
+      if (!r.string(-1, "mesh", path, mesh)) r.fail(path, "missing key 'mesh'");
+      auto it = std::find_if(sim.meshes.begin(), sim.meshes.end(), [&](const MeshDef& d) { return d.name == mesh; });
+      if (it == sim.meshes.end()) {
+        rawfield(L, -1, "mesh");
+        r.expected(Reader::join(path, "mesh"), "the name of a mesh in 'meshes'", -1);
+      }
+      g.mesh = int(it - sim.meshes.begin());
+      const int count = mesh_vertex_count(*it);
+      if (!r.field(-1, "vertices")) r.fail(path, "missing key 'vertices' (two vertex indices)");
+      const std::string vp = Reader::join(path, "vertices");
+      const std::string what = "two different vertex indices in [0, " + std::to_string(count - 1) + "] of mesh '" + mesh + "'";
+      const auto v = r.numbers<2>(vp, what);
+      for (double x : v)
+        if (x != std::floor(x) || x < 0 || x >= count) r.expected(vp, what, -1);
+      if (v[0] == v[1]) r.expected(vp, what, -1);
+      g.a = int(v[0]);
+      g.b = int(v[1]);
+      lua_pop(L, 1);
+      if (!r.vec3(-1, "normal", path, g.normal)) r.fail(path, "missing key 'normal'");
+      if (!(g.normal.norm() > 0)) {
+        rawfield(L, -1, "normal");
+        r.expected(Reader::join(path, "normal"), "a non-zero vector {x, y, z}", -1);
+      }
+      if (!r.field(-1, "range")) r.fail(path, "missing key 'range' ({d_min, d_max}, m)");
+      const std::string rp = Reader::join(path, "range");
+      const auto d = r.numbers<2>(rp, "{d_min, d_max} with d_min <= d_max (m)");
+      if (d[0] > d[1]) r.expected(rp, "{d_min, d_max} with d_min <= d_max (m)", -1);
+      g.d_min = d[0];
+      g.d_max = d[1];
+      lua_pop(L, 1);
+      const MaterialDef& mat = sim.materials[it->material];
+      if (!mat.strain_limits || !mat.limiting.enabled)
+        r.fail(path, "glue is enforced by the strain projection: mesh '" + mesh + "' needs strain_limits on its material");
+      sim.glue.push_back(g);
       lua_pop(L, 1);
     }
     lua_pop(L, 1);

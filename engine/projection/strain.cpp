@@ -73,6 +73,13 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     e.source = int(t);
     p.elements.push_back(e);
   }
+  for (size_t k = 0; k < model.glue.size(); ++k) {
+    const GlueDef& g = model.glue[k];
+    if (g.mesh != mesh) continue;
+    LinearRow r = glue_row(g.a, g.b, g.normal, g.d_min, g.d_max);
+    r.label = "glue " + std::to_string(k + 1);
+    p.rows.push_back(r);
+  }
   return p;
 }
 

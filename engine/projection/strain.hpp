@@ -20,6 +20,7 @@ ProjElement tet_element(const std::array<int, 4>& v, const Mat3& Dm_inv, double 
 // vertices in order (local index = global - first_vertex), then one auxiliary point per triangle.
 // x_start: positions at the start of the step (the triangles' reference normals); candidate: x*.
 // aux_mass: each auxiliary point's mass as a fraction of its triangle's mass / 3.
+// The model's glue on this mesh becomes linear rows.
 ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_start, const Points& candidate,
                                  double aux_mass);
 

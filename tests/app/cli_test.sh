@@ -141,6 +141,14 @@ check "pins beyond the strain limits exit 1" status_is $rc 1
 check "... naming the step, the stage and infeasibility" contains "$tmp/err" "step 1, stage strain: mesh 's': ipm infeasible"
 check "... with a report that says so" contains "$tmp/tear/report.json" '"status": "failed"'
 
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  glue = { { mesh = "s", vertices = {0, 8}, normal = {1, 0, 0}, range = {-1, -0.9} } }, render = false }\n' >"$tmp/glue_nolimits.lua"
+"$taut" run "$tmp/glue_nolimits.lua" --out "$tmp/gl" --steps 1 >"$tmp/err" 2>&1; rc=$?
+check "glue without strain limits exits 2" status_is $rc 2
+check "... saying why, with file and line" contains "$tmp/err" "glue_nolimits.lua:3: glue\[1\]: glue is enforced by the strain projection"
+sed 's/kind = "cloth" }/kind = "cloth", strain_limits = {0.9, 1.1} }/' "$tmp/glue_nolimits.lua" >"$tmp/glue.lua"
+"$taut" run "$tmp/glue.lua" --out "$tmp/gl" --steps 3 -q >"$tmp/err" 2>&1; rc=$?
+check "a glued strain-limited sheet runs" status_is $rc 0
+
 # the strain benchmark's pipeline on small meshes
 "$taut" bench strain --out "$tmp/bench" --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "taut bench strain --quick exits 0" status_is $rc 0

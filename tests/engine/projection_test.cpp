@@ -287,3 +287,48 @@ TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at
   }
   CHECK(projected > 0);  // the limits were active, not trivially met
 }
+
+TEST_CASE("projection: glue holds two vertices of a strain-limited cloth apart at every step", "[projection][step]") {
+  // the free bottom corners of a cloth hanging by its top corners, glued so that their x
+  // separation stays in [0.95, 0.97] m: they start 1.0 apart, so the glue pulls them in at once
+  SimDef d;
+  MaterialDef m;
+  m.name = "cotton";
+  m.cloth.stretch = 50.0;
+  m.damping.mass = 0.1;
+  m.strain_limits = std::array<double, 2>{0.9, 1.1};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "cloth";
+  md.grid.resolution = {8, 8};
+  md.grid.plane = Plane::XZ;
+  md.grid.center = Vec3(0, 1, 0);
+  d.meshes.push_back(md);
+  PinDef pin;
+  pin.name = "top";
+  pin.vertices = {72, 80};
+  d.pins.push_back(pin);
+  GlueDef g;
+  g.a = 8;
+  g.b = 0;
+  g.normal = Vec3::UnitX();
+  g.d_min = 0.95;
+  g.d_max = 0.97;
+  d.glue.push_back(g);
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  int active = 0;
+  for (int k = 0; k < 30; ++k) {
+    const StepReport r = stepper.step(model, st);
+    REQUIRE(r.limiting.status == SolveStatus::Optimal);
+    const double sep = st.x(8, 0) - st.x(0, 0);
+    CHECK(sep >= 0.95 - 1e-6);  // the solver's tolerance is 1e-8 relative
+    CHECK(sep <= 0.97 + 1e-6);
+    active += sep > 0.97 - 1e-4 ? 1 : 0;
+  }
+  CHECK(active > 0);  // the upper bound was reached: the glue did work
+  // glue on a mesh whose material enforces no limits is a definition error
+  d.materials[0].strain_limits.reset();
+  CHECK_THROWS_AS(build_model(d), DefinitionError);
+}

@@ -26,6 +26,9 @@ int main(int argc, char** argv) {
   cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")->check(CLI::PositiveNumber);
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
   cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
+  cmd->add_flag("--contact-sheet", run.contact_sheet,
+                "Also write OUT/contact_sheet.png: the frames about 320 pixels wide, tiled row by row (at most 64, "
+                "evenly spaced; the report's summary.contact_sheet lists which)");
   cmd->add_option("--export", run.export_format,
                   "Also write the simulated meshes at every frame (frame 0 = initial state, then every render.every "
                   "steps, with or without --no-frames) as OUT/meshes/NNNN.obj or .ply, one file per frame holding "

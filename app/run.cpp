@@ -143,12 +143,14 @@ int run_command(const RunOptions& opt) {
   std::vector<double> render_s, write_s, step_s;
   std::vector<std::vector<StageTime>> stage_s;
 
+  nlohmann::json contact;  // the contact sheet's summary, once written
   auto finish = [&](const std::string& status, const std::string& error) {
     nlohmann::json summary = {{"status", status},
                               {"steps", int(steps.size())},
                               {"simulated_s", state.t},
                               {"frames", frame_count}};
     if (!ext.empty()) summary["meshes_exported"] = export_count;
+    if (!contact.is_null()) summary["contact_sheet"] = contact;
     if (!error.empty()) summary["error"] = error;
     if (!step_s.empty()) {
       double sum = 0;
@@ -207,6 +209,7 @@ int run_command(const RunOptions& opt) {
       spec = frame_spec(scene, model);
     }
     OverlayStats ov;
+    std::vector<Image> thumbs;  // contact sheet: every frame at about 320 pixels wide
     auto render_frame = [&](double& render_time) {
       const auto t0 = std::chrono::steady_clock::now();
       ov.frame = frame_count;
@@ -225,6 +228,7 @@ int run_command(const RunOptions& opt) {
       }
       write_s.push_back(seconds_since(t1));
       render_s.push_back(render_time);
+      if (opt.contact_sheet) thumbs.push_back(downscale(img, std::max(1, (img.width + 319) / 320)));
       ++frame_count;
     };
 
@@ -285,6 +289,20 @@ int run_command(const RunOptions& opt) {
       double mean = 0;
       for (double s : step_s) mean += s;
       progress.update(i + 1, mean / step_s.size());
+    }
+    if (opt.contact_sheet && !thumbs.empty()) {
+      // at most 64 tiles, evenly spaced over the run with the first and last frames, said in the report
+      const int n = int(thumbs.size()), shown = std::min(n, 64);
+      std::vector<Image> tiles;
+      nlohmann::json which = nlohmann::json::array();
+      for (int k = 0; k < shown; ++k) {
+        const int f = shown == 1 ? 0 : int(std::lround(double(k) * (n - 1) / (shown - 1)));
+        tiles.push_back(std::move(thumbs[f]));
+        which.push_back(f);
+      }
+      const int columns = int(std::ceil(std::sqrt(double(shown))));
+      write_png((out / "contact_sheet.png").string(), tile_images(tiles, columns));
+      contact = {{"file", "contact_sheet.png"}, {"columns", columns}, {"frames", which}};
     }
     finish("ok", "");
   } catch (const StepError& e) {

@@ -18,6 +18,7 @@ struct RunOptions {
   bool frames = true;         // false: no images (and no GL context)
   bool quiet = false;
   std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
+  bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
   SandboxLimits limits;
   // When set, each frame goes here (frame number, image) instead of OUT/frames/NNNN.png; `taut

@@ -4,6 +4,7 @@
 #include <stb_image_write.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <filesystem>
 
 #include "render/headless.hpp"
@@ -38,6 +39,42 @@ Image read_png(const std::string& path) {
   Image img{w, h, std::vector<std::uint8_t>(data, data + size_t(w) * h * 4)};
   stbi_image_free(data);
   return img;
+}
+
+Image downscale(const Image& img, int factor) {
+  if (factor <= 1) return img;
+  Image out{img.width / factor, img.height / factor, {}};
+  out.rgba.assign(size_t(out.width) * out.height * 4, 0);
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x)
+      for (int c = 0; c < 4; ++c) {
+        int sum = 0;
+        for (int dy = 0; dy < factor; ++dy)
+          for (int dx = 0; dx < factor; ++dx)
+            sum += img.rgba[(size_t(y * factor + dy) * img.width + (x * factor + dx)) * 4 + c];
+        out.rgba[(size_t(y) * out.width + x) * 4 + c] = std::uint8_t((sum + factor * factor / 2) / (factor * factor));
+      }
+  return out;
+}
+
+Image tile_images(const std::vector<Image>& images, int columns) {
+  if (images.empty() || columns < 1) return {};
+  const int w = images[0].width, h = images[0].height, gap = 4;
+  const int rows = (int(images.size()) + columns - 1) / columns;
+  Image out{columns * w + (columns + 1) * gap, rows * h + (rows + 1) * gap, {}};
+  out.rgba.assign(size_t(out.width) * out.height * 4, 0);
+  for (size_t p = 0; p < out.rgba.size(); p += 4) {
+    out.rgba[p] = out.rgba[p + 1] = out.rgba[p + 2] = 24;
+    out.rgba[p + 3] = 255;
+  }
+  for (size_t k = 0; k < images.size(); ++k) {
+    const Image& im = images[k];
+    if (im.width != w || im.height != h) throw RenderError("tile_images: images of different sizes");
+    const int x0 = gap + int(k % columns) * (w + gap), y0 = gap + int(k / columns) * (h + gap);
+    for (int y = 0; y < h; ++y)
+      std::copy_n(im.rgba.begin() + size_t(y) * w * 4, size_t(w) * 4, out.rgba.begin() + (size_t(y0 + y) * out.width + x0) * 4);
+  }
+  return out;
 }
 
 }  // namespace taut

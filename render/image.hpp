@@ -11,6 +11,13 @@ struct Image {
   std::vector<std::uint8_t> rgba;  // rows from the top
 };
 
+// The image shrunk by an integer factor (box filter over factor x factor pixels).
+Image downscale(const Image& img, int factor);
+
+// Frames tiled row by row into one image, `columns` wide, on a dark background with a 4-pixel gap.
+// All images must have the size of the first.
+Image tile_images(const std::vector<Image>& images, int columns);
+
 // Writes through a temporary file renamed into place, so a reader never sees half a PNG.
 // Throws RenderError naming the path.
 void write_png(const std::string& path, const Image& image);

@@ -119,6 +119,19 @@ assert r["summary"]["status"] == "ok" and r["summary"]["frames"] == 3
 PY
 check "... and a report of the documented form" status_is $r 0
 
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/sheet" --steps 8 --every 4 --contact-sheet -q >/dev/null 2>&1; rc=$?
+check "--contact-sheet runs" status_is $rc 0
+python3 - "$tmp/sheet" <<'PY' && r=0 || r=1
+import json, os, struct, sys
+d = sys.argv[1]
+cs = json.load(open(os.path.join(d, "report.json")))["summary"]["contact_sheet"]
+assert cs["file"] == "contact_sheet.png" and cs["frames"] == [0, 1, 2] and cs["columns"] == 2, cs
+png = open(os.path.join(d, "contact_sheet.png"), "rb").read(24)
+w, h = struct.unpack(">II", png[16:24])
+assert png[:8] == b"\x89PNG\r\n\x1a\n" and w == 2 * 320 + 3 * 4 and h == 2 * 180 + 3 * 4, (w, h)
+PY
+check "... writes a 2x2 sheet of frames 0..2, listed in the report" status_is $r 0
+
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 2 --no-frames -q >/dev/null 2>&1
 check "a rerun without frames removes nothing it did not write" test -e "$out/frames/0000.png"
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 4 --every 4 -q >/dev/null 2>&1

@@ -9,9 +9,42 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <new>
+
+#include <sys/mman.h>
 
 namespace taut {
 namespace {
+
+// Allocator for the per-element arrays (tens of MB at 10k elements). On a VM a first-touch page
+// fault costs microseconds, and 4 KiB pages made allocating them 0.2 s of a 1.3 s solve at 9,600
+// triangles; 2 MiB pages (transparent huge pages on request) take that to a few ms.
+template <typename T>
+struct BigAlloc {
+  using value_type = T;
+  static constexpr size_t kHuge = size_t(2) << 20;
+  static constexpr std::align_val_t kAlign{alignof(T) < 64 ? 64 : alignof(T)};
+  BigAlloc() = default;
+  template <typename U>
+  BigAlloc(const BigAlloc<U>&) {}
+  T* allocate(size_t n) {
+    const size_t bytes = n * sizeof(T);
+    if (bytes < 4 * kHuge) return static_cast<T*>(::operator new(bytes, kAlign));
+    const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+    void* p = std::aligned_alloc(kHuge, rounded);
+    if (!p) throw std::bad_alloc();
+    madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP this is plain memory
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, size_t n) {
+    if (n * sizeof(T) < 4 * kHuge) ::operator delete(p, kAlign);
+    else std::free(p);
+  }
+  template <typename U>
+  bool operator==(const BigAlloc<U>&) const { return true; }
+};
+template <typename T>
+using BigVector = std::vector<T, BigAlloc<T>>;
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
@@ -180,14 +213,14 @@ class IpmSolver final : public ProjectionSolver {
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
   // iterate
-  std::vector<Cone<6>> up_;
-  std::vector<Cone<3>> lo_;
+  BigVector<Cone<6>> up_;
+  BigVector<Cone<3>> lo_;
   std::vector<RowSide> sides_;
   Eigen::VectorXd rx_;  // per free unknown
   // per element: condensed system pieces
-  std::vector<MatS> Nc_, Nps_;
-  std::vector<Eigen::LLT<MatS>> Ppv_;
-  std::vector<Mat3> gF_;
+  BigVector<MatS> Nc_, Nps_;
+  BigVector<Eigen::LLT<MatS>> Ppv_;
+  BigVector<Mat3> gF_;
  public:
   double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
   ~IpmSolver() override {

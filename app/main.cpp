@@ -6,6 +6,7 @@
 
 #include "app/bench.hpp"
 #include "app/ccd_queries.hpp"
+#include "app/repl.hpp"
 #include "app/run.hpp"
 #include "app/snapshot.hpp"
 
@@ -61,6 +62,24 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)->capture_default_str();
   snap_cmd->footer("Exit status: 0 every frame matches (or --update wrote the references), 1 a frame differs, a\n"
                    "reference is missing or extra, or the run failed; 2 bad input. See docs/snapshots.md.");
+  taut::ReplOptions repl;
+  double repl_memory_mb = memory_mb;
+  CLI::App* repl_cmd = app.add_subcommand(
+      "repl", "Drive a scene from stdin without a display: one Lua command a line, one reply line each\n"
+              "('ok', 'error: ...' or what the command prints); snapshots go to OUT/NAME.png");
+  repl_cmd->add_option("scene", repl.scene, "Scene script (Lua)")->required();
+  repl_cmd->add_option("--out,-o", repl.out, "Directory of the snapshots (created if missing)")->required();
+  repl_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  repl_cmd->add_option("--lua-instructions", repl.limits.instructions, "Instruction budget per command (and for the scene)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  repl_cmd->add_option("--lua-memory-mb", repl_memory_mb, "Memory limit of each command's Lua state, MiB")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  repl_cmd->add_option("--lua-seconds", repl.limits.seconds, "Wall-time limit per command (checked while its Lua code runs), s")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  repl_cmd->footer("Commands: step(n), snapshot(name), set(key, value), click(label), stats(), quit().\n"
+                   "set keys: strain_limits {lo, hi}, solver ipm|sdpa|narain, mode global|local, wireframe,\n"
+                   "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
+                   "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks that write error-against-time reports");
   bench_cmd->require_subcommand(1);
@@ -122,6 +141,10 @@ int main(int argc, char** argv) {
   if (snap_cmd->parsed()) {
     snap.run.limits.memory_bytes = std::size_t(snap_memory_mb * (1 << 20));
     return taut::snapshot_command(snap);
+  }
+  if (repl_cmd->parsed()) {
+    repl.limits.memory_bytes = std::size_t(repl_memory_mb * (1 << 20));
+    return taut::repl_command(repl);
   }
   if (bstrain->parsed()) return taut::bench_strain(bench);
   if (brender_cmd->parsed()) return taut::bench_render(brender);

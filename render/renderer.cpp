@@ -3,6 +3,9 @@
 #define GL_GLEXT_PROTOTYPES
 #include <GL/glcorearb.h>
 #include <imgui.h>
+
+#include <cfloat>
+#include <deque>
 #include <imgui_impl_opengl3.h>
 
 #include <Eigen/Geometry>
@@ -167,6 +170,13 @@ struct Renderer::Impl {
   int w = 0, h = 0;
   ImGuiContext* imgui = nullptr;
   std::vector<float> buffer;
+  // mouse state for coming ImGui frames, one per frame (ImGui 1.86 has no input event queue)
+  struct MouseFrame {
+    ImVec2 pos;
+    bool down;
+  };
+  std::deque<MouseFrame> mouse;
+  std::vector<ControlRect> rects;
 
   void resize(int width, int height) {
     if (width == w && height == h) return;
@@ -261,6 +271,36 @@ Renderer::~Renderer() {
 
 namespace {
 
+void record(std::vector<ControlRect>& rects, const char* label) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  rects.push_back({label, a.x, a.y, b.x, b.y});
+}
+
+void draw_panel(OverlayPanel& p, const FrameSpec& spec, std::vector<ControlRect>& rects) {
+  rects.clear();
+  ImGui::SetNextWindowPos(ImVec2(12, float(spec.height) - 12), 0, ImVec2(0, 1));
+  ImGui::SetNextWindowBgAlpha(0.72f);
+  ImGui::Begin("##controls", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_NoFocusOnAppearing | ImGuiWindowFlags_NoNav | ImGuiWindowFlags_NoMove);
+  ImGui::Checkbox("Pause", &p.paused);
+  record(rects, "Pause");
+  ImGui::SameLine();
+  if (ImGui::Button("Step")) ++p.step_presses;
+  record(rects, "Step");
+  ImGui::Checkbox("Wireframe", &p.wireframe);
+  record(rects, "Wireframe");
+  ImGui::SameLine();
+  ImGui::Checkbox("Ground", &p.ground);
+  record(rects, "Ground");
+  for (size_t i = 0; i < p.solvers.size(); ++i) {
+    if (i > 0) ImGui::SameLine();
+    ImGui::RadioButton(p.solvers[i].c_str(), &p.solver, int(i));
+    record(rects, p.solvers[i].c_str());
+  }
+  ImGui::End();
+}
+
 void draw_overlay(const Overlay& o, const FrameSpec& spec) {
   ImGui::SetNextWindowPos(ImVec2(12, 12));
   ImGui::SetNextWindowBgAlpha(0.72f);
@@ -311,6 +351,14 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
 }
 
 }  // namespace
+
+void Renderer::queue_click(float x, float y) {
+  impl_->mouse.push_back({ImVec2(x, y), true});
+  impl_->mouse.push_back({ImVec2(x, y), false});
+  impl_->mouse.push_back({ImVec2(-FLT_MAX, -FLT_MAX), false});  // away, so nothing stays hovered
+}
+
+const std::vector<ControlRect>& Renderer::control_rects() const { return impl_->rects; }
 
 Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spec, const Overlay* overlay) {
   Impl& r = *impl_;
@@ -422,10 +470,17 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
     io.DisplaySize = ImVec2(float(spec.width), float(spec.height));
     io.DeltaTime = 1.0f / 60.0f;
     ImGui_ImplOpenGL3_NewFrame();
-    // auto-sized windows take their size from the previous frame: lay out once, then draw
-    for (int pass = 0; pass < 2; ++pass) {
+    // auto-sized windows take their size from the previous frame: lay out once, then draw; a
+    // queued click needs one frame per mouse state
+    for (int pass = 0; pass < 2 || (overlay->panel && !r.mouse.empty()); ++pass) {
+      if (overlay->panel && !r.mouse.empty()) {
+        io.MousePos = r.mouse.front().pos;
+        io.MouseDown[0] = r.mouse.front().down;
+        r.mouse.pop_front();
+      }
       ImGui::NewFrame();
       draw_overlay(*overlay, spec);
+      if (overlay->panel) draw_panel(*overlay->panel, spec, r.rects);
       ImGui::Render();
     }
     ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());

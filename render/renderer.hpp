@@ -34,10 +34,26 @@ struct FrameSpec {
   bool wireframe = false;
 };
 
+// Controls drawn under the statistics (taut repl clicks them). The panel edits these in place
+// when a click lands on one; the caller applies the change.
+struct OverlayPanel {
+  bool paused = false, wireframe = false, ground = true;
+  int solver = 0;  // index into solvers (radio buttons)
+  std::vector<std::string> solvers{"ipm", "sdpa", "narain"};
+  int step_presses = 0;  // "Step" presses the caller has not handled yet
+};
+
 struct Overlay {
   std::string title;
   std::vector<std::pair<std::string, std::string>> rows;  // label, value
   bool colour_bar = true;
+  OverlayPanel* panel = nullptr;  // none: no controls
+};
+
+// Where a control of the panel was drawn in the last frame, in pixels from the top left.
+struct ControlRect {
+  std::string label;
+  float x0, y0, x1, y1;
 };
 
 // The heatmap's colour for a strain value (sRGB, 0..1).
@@ -54,6 +70,12 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   Image render(const std::vector<DrawMesh>& meshes, const FrameSpec& spec, const Overlay* overlay);
+
+  // A left click at (x, y), as a mouse would make it: pressed over the point in one ImGui frame,
+  // released in the next, then the pointer leaves. The next render() with an overlay processes it.
+  void queue_click(float x, float y);
+  // The panel's controls as the last render() with a panel drew them.
+  const std::vector<ControlRect>& control_rects() const;
 
  private:
   struct Impl;

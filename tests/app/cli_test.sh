@@ -15,6 +15,7 @@ check() {  # check NAME CONDITION...
 }
 status_is() { [ "$1" -eq "$2" ]; }
 contains() { grep -q -- "$2" "$1"; }
+not_same() { ! cmp -s "$1" "$2"; }
 
 "$taut" --help >"$tmp/help" 2>&1; rc=$?
 check "taut --help exits 0" status_is $rc 0
@@ -250,6 +251,51 @@ printf '0,1,0,1,0,1,1\n1,1,0,1,0,1,1\n0,1,1,1,0,1,1\n1,1,1,1,0,1,1\n0,1,0,1,0,1,
 "$taut" ccd-queries "$tmp/badq" --json >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "a well-formed query file exits 0" status_is $rc 0
 check "... and counts the query" contains "$tmp/out" '"positives": 1'
+
+# taut repl: commands on stdin, one reply line each
+"$taut" repl --help >"$tmp/replhelp" 2>&1; rc=$?
+check "taut repl --help exits 0" status_is $rc 0
+check "... and lists the commands" contains "$tmp/replhelp" "click(label)"
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth", strain_limits = {0.95, 1.05} } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {4, 4} } } },\n  pins = { { name = "p", mesh = "s", vertices = {0, 4} } },\n  render = { width = 320, height = 240 } }\n' >"$tmp/repl.lua"
+"$taut" repl "$tmp/repl.lua" --out "$tmp/repl" >"$tmp/out" 2>"$tmp/err" <<'LUA'
+step(3)
+stats()
+snapshot("a")
+click("Wireframe")
+snapshot("b")
+step(1 +
+set("strain_limits", {0.9, 1.1})
+step(1)
+set("nope", 1)
+click("Nope")
+click("sdpa")
+step(1)
+stats()
+quit()
+step(1)
+LUA
+rc=$?
+check "taut repl exits 0 after quit()" status_is $rc 0
+reply() { sed -n "${1}p" "$tmp/out"; }
+check "... one reply per line, none after quit()" test "$(wc -l <"$tmp/out")" -eq 14
+/usr/bin/python3 -c 'import json, sys; j = json.loads(sys.argv[1]); assert j["step"] == 3 and j["t"] > 0 and "max_sigma" in j, j' "$(reply 2)"; r=$?
+check "... stats() after step(3) is JSON with step 3" status_is $r 0
+check "... step, snapshot, click and snapshot say ok" test "$(reply 1)$(reply 3)$(reply 4)$(reply 5)" = "okokokok"
+check "... the snapshots exist" test -s "$tmp/repl/a.png" -a -s "$tmp/repl/b.png"
+check "... and differ (the click turned the wireframe on)" not_same "$tmp/repl/a.png" "$tmp/repl/b.png"
+check "... a syntax error is one error line" grep -q "^error: stdin:6: .*near <eof>" <(reply 6)
+check "... and the session goes on: set strain_limits, step" test "$(reply 7)$(reply 8)" = "okok"
+check "... an unknown key is named" grep -q "^error: set: unknown key 'nope'; expected one of strain_limits" <(reply 9)
+check "... an unknown label lists the labels" grep -q "^error: click: no control 'Nope'; the controls are: Pause, Step, Wireframe, Ground, ipm, sdpa, narain$" <(reply 10)
+/usr/bin/python3 -c 'import json, sys; j = json.loads(sys.argv[1]); assert j["step"] == 5 and j["strain_limiting"]["solver"] == "sdpa", j' "$(reply 13)"; r=$?
+check "... clicking the sdpa radio button switches the solver" status_is $r 0
+printf 'step(1)\nstep(2)\nset("paused", true)\nstep(1)\nclick("Step")\nstats()\n' | "$taut" repl "$tmp/tear.lua" --out "$tmp/repl2" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a failing step keeps the session, end of input exits 0" status_is $rc 0
+check "... naming the step and stage" grep -q "^error: step 1, stage strain: mesh 's': ipm infeasible" <(reply 2)
+check "... paused, step() is refused" grep -q "^error: step: paused" <(reply 4)
+check "... the state stays that before the failed step" grep -q '"step":1,' <(reply 6)
+"$taut" repl "$tmp/missing.lua" --out "$tmp/repl3" </dev/null >"$tmp/out" 2>&1; rc=$?
+check "taut repl of a missing scene exits 2" status_is $rc 2
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -294,6 +294,11 @@ check "a failing step keeps the session, end of input exits 0" status_is $rc 0
 check "... naming the step and stage" grep -q "^error: step 1, stage strain: mesh 's': ipm infeasible" <(reply 2)
 check "... paused, step() is refused" grep -q "^error: step: paused" <(reply 4)
 check "... the state stays that before the failed step" grep -q '"step":1,' <(reply 6)
+# no EGL vendor at all: stepping needs no GL context, a snapshot fails as one error line
+printf 'step(2)\nstats()\nsnapshot("x")\nstep(1)\n' | __EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json "$taut" repl "$tmp/repl.lua" --out "$tmp/repl4" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "taut repl without EGL steps and exits 0" status_is $rc 0
+check "... no GL context until the first snapshot" grep -q '"step":2,' <(reply 2)
+check "... whose failure is one error line, then the session goes on" test "$(reply 3 | cut -c1-7)$(reply 4)" = "error: ok"
 "$taut" repl "$tmp/missing.lua" --out "$tmp/repl3" </dev/null >"$tmp/out" 2>&1; rc=$?
 check "taut repl of a missing scene exits 2" status_is $rc 2
 

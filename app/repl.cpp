@@ -122,7 +122,8 @@ Image render(Session& s) {
   overlay.panel = &s.panel;
   // every frame: set() may have changed the wireframe, the ground or the heatmap's limits
   const FrameSpec spec = frame_spec(sc, *s.model);
-  Image img = s.renderer->render(draw_meshes(*s.model, s.state, *s.stepper), spec, sc.render.overlay ? &overlay : nullptr);
+  Image img =
+      s.renderer->render(draw_meshes(*s.model, s.state, *s.stepper), spec, sc.render.overlay ? &overlay : nullptr);
   ++s.frames;
   apply_panel(s);
   return img;
@@ -155,8 +156,11 @@ void print_stats(Session& s) {
                       {"paused", s.paused}};
   const LimitReport& l = s.ov.limiting;
   if (s.state.step > 0 && l.active)
-    j["strain_limiting"] = {{"solver", l.solver}, {"mode", l.mode}, {"status", to_string(l.status)},
-                            {"iterations", l.iterations}, {"rounds", l.rounds}};
+    j["strain_limiting"] = {{"solver", l.solver},
+                            {"mode", l.mode},
+                            {"status", to_string(l.status)},
+                            {"iterations", l.iterations},
+                            {"rounds", l.rounds}};
   else
     j["strain_limiting"] = nullptr;
   std::printf("%s\n", j.dump().c_str());
@@ -197,8 +201,9 @@ int lua_step(lua_State* L) {
   Session& s = session(L);
   return guarded(L, [&] {
     if (s.paused)
-      throw std::runtime_error("step: paused; set(\"paused\", false) or click(\"Pause\") first (click(\"Step\") "
-                               "advances one step while paused)");
+      throw std::runtime_error(
+          "step: paused; set(\"paused\", false) or click(\"Pause\") first (click(\"Step\") "
+          "advances one step while paused)");
     for (lua_Integer i = 0; i < n; ++i) step_once(s);
   });
 }
@@ -242,7 +247,10 @@ int lua_set(lua_State* L) {
   if (k == "wireframe" || k == "ground" || k == "overlay" || k == "paused") {
     if (!lua_isboolean(L, 2)) return fail(L, "set: %s: expected true or false, got %s", key, luaL_typename(L, 2));
     const bool v = lua_toboolean(L, 2);
-    (k == "wireframe" ? sc.render.wireframe : k == "ground" ? sc.render.ground : k == "overlay" ? sc.render.overlay : s.paused) = v;
+    (k == "wireframe" ? sc.render.wireframe
+     : k == "ground"  ? sc.render.ground
+     : k == "overlay" ? sc.render.overlay
+                      : s.paused) = v;
     return 0;
   }
   if (k == "solver" || k == "mode") {
@@ -276,8 +284,8 @@ int lua_set(lua_State* L) {
       rebuild_or_explain(s, def, "strain_limits");
     });
   }
-  return fail(L, "set: unknown key '%s'; expected one of strain_limits, solver, mode, wireframe, ground, overlay, paused",
-                    key);
+  return fail(
+      L, "set: unknown key '%s'; expected one of strain_limits, solver, mode, wireframe, ground, overlay, paused", key);
 }
 
 void open_commands(lua_State* L, Session& s) {

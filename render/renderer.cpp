@@ -316,6 +316,13 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
     ImGui::SameLine(label_w + 24);
     ImGui::TextUnformatted(v.c_str());
   }
+  if (!o.plot.empty()) {
+    ImGui::Separator();
+    ImGui::TextUnformatted(o.plot_label.c_str());
+    float lo = o.plot[0], hi = o.plot[0];
+    for (float v : o.plot) lo = std::min(lo, v), hi = std::max(hi, v);
+    ImGui::PlotLines("##solve", o.plot.data(), int(o.plot.size()), 0, nullptr, lo - 0.5f, hi + 0.5f, ImVec2(220, 56));
+  }
   ImGui::End();
 
   if (!o.colour_bar) return;

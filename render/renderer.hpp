@@ -48,6 +48,9 @@ struct Overlay {
   std::vector<std::pair<std::string, std::string>> rows;  // label, value
   bool colour_bar = true;
   OverlayPanel* panel = nullptr;  // none: no controls
+  // optional: a small plot of the last solve's error against time (values in the order of the trace)
+  std::vector<float> plot;
+  std::string plot_label;
 };
 
 // Where a control of the panel was drawn in the last frame, in pixels from the top left.

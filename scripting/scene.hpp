@@ -29,6 +29,7 @@ struct RenderDef {
   bool ground = true;
   std::optional<double> ground_height;  // m; default: below the initial state by its extent
   bool wireframe = false;
+  bool solver_plot = false;  // overlay: the last strain solve's violation (log10) against its iterations
   std::optional<std::array<double, 2>> strain_range;  // heatmap range; default: the strain limits
   CameraDef camera;
 };

@@ -415,7 +415,8 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     return;
   }
   if (!lua_istable(L, -1)) r.expected(path, "a table, or false for no images", -1);
-  r.keys(-1, path, {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "strain_range", "camera"});
+  r.keys(-1, path, {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "solver_plot",
+                    "strain_range", "camera"});
   r.boolean(-1, "enabled", path, d.enabled);
   r.integer(-1, "every", path, d.every, [](int v) { return v >= 1; }, "an integer >= 1 (steps per frame)");
   r.integer(-1, "width", path, d.width, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
@@ -423,6 +424,7 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
   r.boolean(-1, "overlay", path, d.overlay);
   r.boolean(-1, "ground", path, d.ground);
   r.boolean(-1, "wireframe", path, d.wireframe);
+  r.boolean(-1, "solver_plot", path, d.solver_plot);
   double gh = 0;
   if (r.field(-1, "ground_height")) {
     lua_pop(L, 1);

@@ -97,6 +97,7 @@ void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
     r.max_violation = std::max(r.max_violation, sr.max_violation);
     r.flipped += sr.flipped;
     r.objective += sr.objective;
+    r.trace = std::move(sr.trace);
   }
 }
 

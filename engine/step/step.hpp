@@ -48,6 +48,7 @@ struct LimitReport {
   int flipped = 0;
   double objective = 0;      // sum m |x - x*|^2 moved by the projection
   std::string message;
+  std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
 };
 
 struct StepReport {

@@ -163,6 +163,12 @@ sed 's/kind = "cloth" }/kind = "cloth", strain_limits = {0.9, 1.1} }/' "$tmp/glu
 "$taut" run "$tmp/glue.lua" --out "$tmp/gl" --steps 3 -q >"$tmp/err" 2>&1; rc=$?
 check "a glued strain-limited sheet runs" status_is $rc 0
 
+sed 's/    every = 4,/    every = 4, solver_plot = true,/' "$src/assets/scenes/hanging_cloth.lua" >"$tmp/hc_plot.lua"
+"$taut" run "$tmp/hc_plot.lua" --out "$tmp/hcp" --steps 16 --every 16 -q >/dev/null 2>&1; rc=$?
+check "render.solver_plot runs" status_is $rc 0
+"$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/hcn" --steps 16 --every 16 -q >/dev/null 2>&1
+check "... and draws something the default overlay does not" test -s "$tmp/hcp/frames/0001.png" -a -n "$(cmp "$tmp/hcp/frames/0001.png" "$tmp/hcn/frames/0001.png")"
+
 # the strain benchmark's pipeline on small meshes
 "$taut" bench strain --out "$tmp/bench" --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "taut bench strain --quick exits 0" status_is $rc 0

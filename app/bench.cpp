@@ -153,7 +153,8 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     Case c;
     c.name = "three_solvers";
     c.description = "Fig. 4's set-up on a sheet of " + std::to_string(2 * n * n) +
-                    " triangles, limits [0.99, 1.01], all three solvers (ipm and sdpa with one frame round: the same convex problem)";
+                    " triangles, limits [0.99, 1.01], all three solvers (ipm and sdpa with one frame round: the same "
+                    "convex problem)";
     c.limits = {0.99, 1.01};
     c.build = [=] { return sheet_problem(n, n, 1.0, 1.0, 2.0, 0.5, 0.99, 1.01); };
     c.runs = {ipm_run(1), sdpa_run(), narain_arcsim(), narain_long(longit)};
@@ -164,7 +165,8 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
   for (int n : sizes) {
     Case c;
     c.name = "scale_" + std::to_string(2 * n * n);
-    c.description = "scaling: Fig. 4's set-up at [0.99, 1.01] on " + std::to_string(2 * n * n) + " triangles, ipm, one frame round";
+    c.description =
+        "scaling: Fig. 4's set-up at [0.99, 1.01] on " + std::to_string(2 * n * n) + " triangles, ipm, one frame round";
     c.limits = {0.99, 1.01};
     c.build = [=] { return sheet_problem(n, n, 1.0, 1.0, 2.0, 0.5, 0.99, 1.01); };
     c.runs = {ipm_run(1)};
@@ -305,7 +307,8 @@ int bench_strain(const BenchOptions& opt) {
                                {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
                                {"trace_csv", csv}});
     }
-    if (c.name.rfind("scale_", 0) == 0 && !done.empty()) scaling.emplace_back(double(base.elements.size()), done[0].rep.wall_s);
+    if (c.name.rfind("scale_", 0) == 0 && !done.empty())
+      scaling.emplace_back(double(base.elements.size()), done[0].rep.wall_s);
     out["cases"].push_back(jc);
   }
   if (scaling.size() >= 2) {
@@ -317,7 +320,10 @@ int bench_strain(const BenchOptions& opt) {
     }
     const double k = double(scaling.size());
     const double slope = (k * sxy - sx * sy) / (k * sxx - sx * sx);
-    nlohmann::json js = {{"solver", "ipm"}, {"exponent", slope}, {"elements", nlohmann::json::array()}, {"wall_s", nlohmann::json::array()}};
+    nlohmann::json js = {{"solver", "ipm"},
+                         {"exponent", slope},
+                         {"elements", nlohmann::json::array()},
+                         {"wall_s", nlohmann::json::array()}};
     for (auto [n, t] : scaling) {
       js["elements"].push_back(n);
       js["wall_s"].push_back(t);

@@ -12,7 +12,7 @@ struct BenchOptions {
   std::vector<std::string> cases;  // empty: all
   bool quick = false;              // small meshes only (a smoke test of the whole pipeline)
   bool plots = true;
-  bool sdpa_everywhere = false;    // also run sdpa on the large cases (slow: about a minute each)
+  bool sdpa_everywhere = false;  // also run sdpa on the large cases (slow: about a minute each)
 };
 
 // Exit status: 0 done, 1 a solver failed where it must not (ipm or sdpa not optimal), 2 bad input.
@@ -20,9 +20,9 @@ int bench_strain(const BenchOptions& opt);
 
 struct BenchRenderOptions {
   std::string out;
-  int frames = 30;                 // timed frames (after one untimed warm-up)
+  int frames = 30;  // timed frames (after one untimed warm-up)
   int width = 1280, height = 720;
-  int triangles = 10000;           // about: a square grid of that many
+  int triangles = 10000;  // about: a square grid of that many
 };
 
 // `taut bench render`: render time (drawing and reading back, no PNG) of a heatmap frame with the

@@ -71,12 +71,8 @@ int bench_render(const BenchRenderOptions& opt) {
                         "strain solver", "integrate", "strain", "finish", "measure"})
     overlay.rows.emplace_back(k, "12.3456");
 
-  nlohmann::json out = {{"bench", "render"},
-                        {"machine", machine_description()},
-                        {"width", opt.width},
-                        {"height", opt.height},
-                        {"triangles", meshes[0].tris.size() / 3},
-                        {"frames", opt.frames}};
+  nlohmann::json out = {{"bench", "render"},    {"machine", machine_description()},       {"width", opt.width},
+                        {"height", opt.height}, {"triangles", meshes[0].tris.size() / 3}, {"frames", opt.frames}};
   try {
     const auto t_ctx = std::chrono::steady_clock::now();
     auto gl = HeadlessContext::create();

@@ -94,7 +94,8 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.step > 0 && s.limiting.active)
     row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), s.limiting.mode.c_str(), s.limiting.iterations,
         to_string(s.limiting.status));
-  if (scene.render.solver_plot && s.step > 0 && s.limiting.active && s.limiting.iterations > 0 && !s.limiting.trace.empty()) {
+  if (scene.render.solver_plot && s.step > 0 && s.limiting.active && s.limiting.iterations > 0 &&
+      !s.limiting.trace.empty()) {
     for (const auto& t : s.limiting.trace) o.plot.push_back(float(std::log10(std::max(t.max_violation, 1e-16))));
     char lab[96];
     std::snprintf(lab, sizeof lab, "log10 violation, %d iterations, %.1f ms", s.limiting.iterations,

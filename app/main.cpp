@@ -11,8 +11,9 @@
 #include "app/snapshot.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
-               "results are a JSON report and headless-rendered frames with strain heatmaps."};
+  CLI::App app{
+      "taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
+      "results are a JSON report and headless-rendered frames with strain heatmaps."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "taut 0.1.0");
 
@@ -23,8 +24,10 @@ int main(int argc, char** argv) {
       "run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/NNNN.obj|ply");
   cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
   cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
-  cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
   cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
   cmd->add_flag("--contact-sheet", run.contact_sheet,
@@ -36,13 +39,18 @@ int main(int argc, char** argv) {
                   "all meshes (solids: their boundary)")
       ->check(CLI::IsMember({"obj", "ply"}));
   cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--lua-instructions", run.limits.instructions,
-                  "Instruction budget per call into the scene script")->check(CLI::PositiveNumber)->capture_default_str();
-  cmd->add_option("--lua-memory-mb", memory_mb, "Memory limit of the scene script, MiB")->check(CLI::PositiveNumber)->capture_default_str();
+  cmd->add_option("--lua-instructions", run.limits.instructions, "Instruction budget per call into the scene script")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--lua-memory-mb", memory_mb, "Memory limit of the scene script, MiB")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_option("--lua-seconds", run.limits.seconds, "Wall-time limit per call into the scene script, s")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  cmd->footer("Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
-              "Scene format: docs/scenes.md. Report format: docs/report.md.");
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->footer(
+      "Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
+      "Scene format: docs/scenes.md. Report format: docs/report.md.");
   taut::SnapshotOptions snap;
   double snap_memory_mb = memory_mb;
   CLI::App* snap_cmd = app.add_subcommand(
@@ -53,77 +61,107 @@ int main(int argc, char** argv) {
   snap_cmd->add_option("--out,-o", snap.run.out,
                        "Where a failing frame's actual image NNNN.png and NNNN_diff.png go, and report.json "
                        "(default: TMPDIR/taut-snapshot/SCENE)");
-  snap_cmd->add_option("--steps", snap.run.steps, "Number of steps (overrides the scene's 'steps')")->check(CLI::NonNegativeNumber);
-  snap_cmd->add_option("--every", snap.run.every, "Steps between frames (overrides render.every)")->check(CLI::PositiveNumber);
+  snap_cmd->add_option("--steps", snap.run.steps, "Number of steps (overrides the scene's 'steps')")
+      ->check(CLI::NonNegativeNumber);
+  snap_cmd->add_option("--every", snap.run.every, "Steps between frames (overrides render.every)")
+      ->check(CLI::PositiveNumber);
   snap_cmd->add_option("--tolerance", snap.tolerance, "Largest fraction of a frame's pixels that may differ")
-      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  snap_cmd->add_option("--threshold", snap.threshold,
-                       "A pixel differs when some channel differs by more than this (0..255)")
-      ->check(CLI::Range(0, 255))->capture_default_str();
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  snap_cmd
+      ->add_option("--threshold", snap.threshold,
+                   "A pixel differs when some channel differs by more than this (0..255)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
   snap_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
   snap_cmd->add_option("--lua-memory-mb", snap_memory_mb, "Memory limit of the scene script, MiB")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  snap_cmd->footer("Exit status: 0 every frame matches (or --update wrote the references), 1 a frame differs, a\n"
-                   "reference is missing or extra, or the run failed; 2 bad input. See docs/snapshots.md.");
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  snap_cmd->footer(
+      "Exit status: 0 every frame matches (or --update wrote the references), 1 a frame differs, a\n"
+      "reference is missing or extra, or the run failed; 2 bad input. See docs/snapshots.md.");
   taut::ReplOptions repl;
   double repl_memory_mb = memory_mb;
-  CLI::App* repl_cmd = app.add_subcommand(
-      "repl", "Drive a scene from stdin without a display: one Lua command a line, one reply line each\n"
-              "('ok', 'error: ...' or what the command prints); snapshots go to OUT/NAME.png");
+  CLI::App* repl_cmd =
+      app.add_subcommand("repl",
+                         "Drive a scene from stdin without a display: one Lua command a line, one reply line each\n"
+                         "('ok', 'error: ...' or what the command prints); snapshots go to OUT/NAME.png");
   repl_cmd->add_option("scene", repl.scene, "Scene script (Lua)")->required();
   repl_cmd->add_option("--out,-o", repl.out, "Directory of the snapshots (created if missing)")->required();
   repl_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
-  repl_cmd->add_option("--lua-instructions", repl.limits.instructions, "Instruction budget per command (and for the scene)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+  repl_cmd
+      ->add_option("--lua-instructions", repl.limits.instructions, "Instruction budget per command (and for the scene)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   repl_cmd->add_option("--lua-memory-mb", repl_memory_mb, "Memory limit of each command's Lua state, MiB")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  repl_cmd->add_option("--lua-seconds", repl.limits.seconds, "Wall-time limit per command (checked while its Lua code runs), s")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  repl_cmd->footer("Commands: step(n), snapshot(name), set(key, value), click(label), stats(), quit().\n"
-                   "set keys: strain_limits {lo, hi}, solver ipm|sdpa|narain, mode global|local, wireframe,\n"
-                   "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
-                   "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  repl_cmd
+      ->add_option("--lua-seconds", repl.limits.seconds,
+                   "Wall-time limit per command (checked while its Lua code runs), s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  repl_cmd->footer(
+      "Commands: step(n), snapshot(name), set(key, value), click(label), stats(), quit().\n"
+      "set keys: strain_limits {lo, hi}, solver ipm|sdpa|narain, mode global|local, wireframe,\n"
+      "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
+      "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks that write error-against-time reports");
   bench_cmd->require_subcommand(1);
   CLI::App* bstrain = bench_cmd->add_subcommand(
-      "strain", "Strain limiting: the paper's Figs. 2, 4 and 6, ipm against sdpa and narain, ipm's scaling.\n"
-                "Writes OUT/bench.json, OUT/traces/CASE_SOLVER.csv and OUT/plots/CASE.png");
+      "strain",
+      "Strain limiting: the paper's Figs. 2, 4 and 6, ipm against sdpa and narain, ipm's scaling.\n"
+      "Writes OUT/bench.json, OUT/traces/CASE_SOLVER.csv and OUT/plots/CASE.png");
   bstrain->add_option("--out,-o", bench.out, "Output directory (created if missing)")->required();
   bstrain->add_option("--case", bench.cases,
                       "Run only these cases (fig4_099, fig4_090, fig2, fig6, three_solvers, scale_N)");
   bstrain->add_flag("--quick", bench.quick, "Small meshes only: checks the pipeline in seconds, not the figures");
   bstrain->add_flag("!--no-plots", bench.plots, "Write no plots (no python3 needed)");
-  bstrain->add_flag("--sdpa-everywhere", bench.sdpa_everywhere, "Also run sdpa on the large cases (about a minute each)");
+  bstrain->add_flag("--sdpa-everywhere", bench.sdpa_everywhere,
+                    "Also run sdpa on the large cases (about a minute each)");
   bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
-  bstrain->footer("Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
-                  "See docs/solvers.md for what each case measures.");
+  bstrain->footer(
+      "Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
+      "See docs/solvers.md for what each case measures.");
   taut::BenchRenderOptions brender;
   CLI::App* brender_cmd = bench_cmd->add_subcommand(
-      "render", "Render time of a heatmap frame with the overlay (drawing and read-back, no PNG), median over\n"
-                "FRAMES frames. Writes OUT/bench.json and OUT/frame.png");
+      "render",
+      "Render time of a heatmap frame with the overlay (drawing and read-back, no PNG), median over\n"
+      "FRAMES frames. Writes OUT/bench.json and OUT/frame.png");
   brender_cmd->add_option("--out,-o", brender.out, "Output directory (created if missing)")->required();
-  brender_cmd->add_option("--frames", brender.frames, "Timed frames")->check(CLI::PositiveNumber)->capture_default_str();
+  brender_cmd->add_option("--frames", brender.frames, "Timed frames")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   brender_cmd->add_option("--triangles", brender.triangles, "Triangles of the sheet (about)")
-      ->check(CLI::Range(2, 2000000))->capture_default_str();
+      ->check(CLI::Range(2, 2000000))
+      ->capture_default_str();
   brender_cmd->add_option("--width", brender.width, "Frame width")->check(CLI::Range(16, 8192))->capture_default_str();
-  brender_cmd->add_option("--height", brender.height, "Frame height")->check(CLI::Range(16, 8192))->capture_default_str();
+  brender_cmd->add_option("--height", brender.height, "Frame height")
+      ->check(CLI::Range(16, 8192))
+      ->capture_default_str();
   brender_cmd->footer("Exit status: 0 done, 1 rendering failed, 2 bad input. See docs/snapshots.md.");
   taut::CcdQueriesOptions ccdq;
-  CLI::App* ccd_cmd = app.add_subcommand(
-      "ccd-queries", "Score the continuous collision detection on labelled queries (DIR/<scene>/<kind>/*.csv,\n"
-                     "kind vertex-face or edge-edge): false negatives, false positives, time per query");
+  CLI::App* ccd_cmd =
+      app.add_subcommand("ccd-queries",
+                         "Score the continuous collision detection on labelled queries (DIR/<scene>/<kind>/*.csv,\n"
+                         "kind vertex-face or edge-edge): false negatives, false positives, time per query");
   ccd_cmd->add_option("dir", ccdq.dir, "Query folder, e.g. ../shared/data/ccd-queries")->required();
   ccd_cmd->add_flag("--json", ccdq.json, "Print the figures as JSON");
   ccd_cmd->add_flag("--verbose,-v", ccdq.verbose, "Also name every false positive on stderr");
   ccd_cmd->add_option("--repeat", ccdq.repeat, "Passes over the data (timings cover all passes)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   ccd_cmd->add_option("--thickness", ccdq.thickness, "Minimum separation d (labels are for d = 0)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
-  ccd_cmd->add_option("--tolerance", ccdq.tolerance, "Size, relative to the query, below which a box counts as a contact")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
-  ccd_cmd->footer("Exit status: 0 no false negative, 1 some false negative (each is named on stderr),\n"
-                  "2 bad input (a malformed file, named with its line). Method and figures: docs/collisions.md.");
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  ccd_cmd
+      ->add_option("--tolerance", ccdq.tolerance, "Size, relative to the query, below which a box counts as a contact")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  ccd_cmd->footer(
+      "Exit status: 0 no false negative, 1 some false negative (each is named on stderr),\n"
+      "2 bad input (a malformed file, named with its line). Method and figures: docs/collisions.md.");
   app.footer("Run 'taut run --help' for the options of a command.");
 
   try {

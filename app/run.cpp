@@ -145,10 +145,8 @@ int run_command(const RunOptions& opt) {
 
   nlohmann::json contact;  // the contact sheet's summary, once written
   auto finish = [&](const std::string& status, const std::string& error) {
-    nlohmann::json summary = {{"status", status},
-                              {"steps", int(steps.size())},
-                              {"simulated_s", state.t},
-                              {"frames", frame_count}};
+    nlohmann::json summary = {
+        {"status", status}, {"steps", int(steps.size())}, {"simulated_s", state.t}, {"frames", frame_count}};
     if (!ext.empty()) summary["meshes_exported"] = export_count;
     if (!contact.is_null()) summary["contact_sheet"] = contact;
     if (!error.empty()) summary["error"] = error;
@@ -161,21 +159,27 @@ int run_command(const RunOptions& opt) {
         for (const auto& st : stage_s) v.push_back(st[k].seconds);
         per_stage[stage_s.front()[k].name] = median(v);
       }
-      summary["wall_s"] = {{"steps_total", sum}, {"step_mean", sum / step_s.size()}, {"step_median", median(step_s)},
+      summary["wall_s"] = {{"steps_total", sum},
+                           {"step_mean", sum / step_s.size()},
+                           {"step_median", median(step_s)},
                            {"stage_median", per_stage}};
       double max_sigma = -1e300, min_sigma = 1e300;
       int max_flipped = 0, newton_total = 0, capped = 0;
       std::optional<double> violation;
       for (const auto& s : steps) {
-        max_sigma = std::max(max_sigma, s["strain"]["max_sigma"].is_number() ? s["strain"]["max_sigma"].get<double>() : 0);
-        min_sigma = std::min(min_sigma, s["strain"]["min_sigma"].is_number() ? s["strain"]["min_sigma"].get<double>() : 0);
+        max_sigma =
+            std::max(max_sigma, s["strain"]["max_sigma"].is_number() ? s["strain"]["max_sigma"].get<double>() : 0);
+        min_sigma =
+            std::min(min_sigma, s["strain"]["min_sigma"].is_number() ? s["strain"]["min_sigma"].get<double>() : 0);
         max_flipped = std::max(max_flipped, s["strain"]["flipped"].get<int>());
         newton_total += s["newton"]["iterations"].get<int>();
         capped += s["newton"]["capped"].get<bool>();
         if (s["strain"]["max_violation"].is_number())
           violation = std::max(violation.value_or(0), s["strain"]["max_violation"].get<double>());
       }
-      summary["strain"] = {{"max_sigma", max_sigma}, {"min_sigma", min_sigma}, {"max_flipped", max_flipped},
+      summary["strain"] = {{"max_sigma", max_sigma},
+                           {"min_sigma", min_sigma},
+                           {"max_flipped", max_flipped},
                            {"max_violation", violation ? nlohmann::json(*violation) : nlohmann::json(nullptr)}};
       summary["newton_iterations_mean"] = double(newton_total) / steps.size();
       summary["newton_capped_steps"] = capped;
@@ -193,8 +197,7 @@ int run_command(const RunOptions& opt) {
                                       {"steps_not_optimal", not_optimal}};
       }
     }
-    if (frame_count > 0)
-      summary["frame_s"] = {{"render_median", median(render_s)}, {"write_median", median(write_s)}};
+    if (frame_count > 0) summary["frame_s"] = {{"render_median", median(render_s)}, {"write_median", median(write_s)}};
     if (gl) summary["renderer"] = gl->description();
     report["steps"] = steps;
     report["summary"] = summary;
@@ -216,7 +219,8 @@ int run_command(const RunOptions& opt) {
       ov.step = state.step;
       ov.t = state.t;
       const Overlay overlay = make_overlay(scene, ov);
-      const Image img = renderer->render(draw_meshes(model, state, stepper), spec, scene.render.overlay ? &overlay : nullptr);
+      const Image img =
+          renderer->render(draw_meshes(model, state, stepper), spec, scene.render.overlay ? &overlay : nullptr);
       render_time = seconds_since(t0);
       const auto t1 = std::chrono::steady_clock::now();
       if (opt.on_frame) {
@@ -260,14 +264,18 @@ int run_command(const RunOptions& opt) {
             set_pin_transform(model, state, group, tf);
         } catch (const SceneError& e) {
           std::fprintf(stderr, "taut: %s\n", e.what());
-          try { finish("failed", e.what()); } catch (...) {}
+          try {
+            finish("failed", e.what());
+          } catch (...) {
+          }
           return 2;
         }
       }
       StepReport r = stepper.step(model, state);
       if (r.newton.capped && !warned_cap) {
         warned_cap = true;
-        std::fprintf(stderr, "taut: warning: step %d: Newton stopped at newton.max_iterations = %d (last update %.3g m/s, "
+        std::fprintf(stderr,
+                     "taut: warning: step %d: Newton stopped at newton.max_iterations = %d (last update %.3g m/s, "
                      "tolerance %.3g m/s); the step is kept, see newton.capped in the report\n",
                      r.step, model.newton.max_iterations, r.newton.update, model.newton.tolerance);
       }
@@ -307,17 +315,26 @@ int run_command(const RunOptions& opt) {
     finish("ok", "");
   } catch (const StepError& e) {
     std::fprintf(stderr, "taut: %s: %s\n", opt.scene.c_str(), e.what());
-    try { finish("failed", e.what()); } catch (...) {}
+    try {
+      finish("failed", e.what());
+    } catch (...) {
+    }
     return 1;
   } catch (const ExportError& e) {
     const std::string msg = "step " + std::to_string(state.step) + ", stage export: " + e.what();
     std::fprintf(stderr, "taut: %s\n", msg.c_str());
-    try { finish("failed", msg); } catch (...) {}
+    try {
+      finish("failed", msg);
+    } catch (...) {
+    }
     return 1;
   } catch (const RenderError& e) {
     const std::string msg = "step " + std::to_string(state.step) + ", stage render: " + e.what();
     std::fprintf(stderr, "taut: %s\n", msg.c_str());
-    try { finish("failed", msg); } catch (...) {}
+    try {
+      finish("failed", msg);
+    } catch (...) {
+    }
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taut: step %d: %s\n", state.step, e.what());
@@ -327,7 +344,8 @@ int run_command(const RunOptions& opt) {
   if (!opt.quiet) {
     std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), int(steps.size()), state.t);
     std::printf("report: %s\n", report_path.string().c_str());
-    if (frame_count > 0 && frames_to_disk) std::printf("frames: %s/0000.png .. %04d.png (%d)\n", frames_dir.string().c_str(), frame_count - 1, frame_count);
+    if (frame_count > 0 && frames_to_disk)
+      std::printf("frames: %s/0000.png .. %04d.png (%d)\n", frames_dir.string().c_str(), frame_count - 1, frame_count);
     if (export_count > 0)
       std::printf("meshes: %s/0000.%s .. %04d.%s (%d)\n", meshes_dir.string().c_str(), ext.c_str(), export_count - 1,
                   ext.c_str(), export_count);

@@ -13,9 +13,9 @@ namespace taut {
 struct RunOptions {
   std::string scene;
   std::string out;
-  std::optional<int> steps;   // overrides the scene's step count
-  std::optional<int> every;   // overrides render.every
-  bool frames = true;         // false: no images (and no GL context)
+  std::optional<int> steps;  // overrides the scene's step count
+  std::optional<int> every;  // overrides render.every
+  bool frames = true;        // false: no images (and no GL context)
   bool quiet = false;
   std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
   bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)

@@ -62,7 +62,8 @@ void check_material(const MaterialDef& m) {
   }
   const StrainLimitingDef& l = m.limiting;
   const auto names = solver_names();
-  check(std::find(names.begin(), names.end(), l.solver) != names.end(), at + "unknown strain solver '" + l.solver + "'");
+  check(std::find(names.begin(), names.end(), l.solver) != names.end(),
+        at + "unknown strain solver '" + l.solver + "'");
   check(l.aux_mass > 0 && std::isfinite(l.aux_mass), at + "strain aux_mass must be > 0");
   check(l.tolerance > 0 && l.tolerance < 1, at + "strain tolerance must be in (0, 1)");
   check(l.max_iterations >= 1 && l.max_rounds >= 1, at + "strain max_iterations and max_rounds must be >= 1");
@@ -209,12 +210,15 @@ Model build_model(const SimDef& def) {
     check(g.mesh >= 0 && g.mesh < int(model.meshes.size()), at + "unknown mesh");
     const MeshInfo& mesh = model.meshes[g.mesh];
     check(g.a >= 0 && g.a < mesh.num_vertices && g.b >= 0 && g.b < mesh.num_vertices && g.a != g.b,
-          at + "needs two different vertices of mesh '" + mesh.name + "' (0.." + std::to_string(mesh.num_vertices - 1) + ")");
+          at + "needs two different vertices of mesh '" + mesh.name + "' (0.." + std::to_string(mesh.num_vertices - 1) +
+              ")");
     check(g.normal.allFinite() && g.normal.norm() > 0, at + "normal must be a non-zero vector");
-    check(std::isfinite(g.d_min) && std::isfinite(g.d_max) && g.d_min <= g.d_max, at + "range must be {d_min, d_max} with d_min <= d_max");
+    check(std::isfinite(g.d_min) && std::isfinite(g.d_max) && g.d_min <= g.d_max,
+          at + "range must be {d_min, d_max} with d_min <= d_max");
     const MaterialDef& mat = model.materials[mesh.material];
-    check(mat.strain_limits && mat.limiting.enabled,
-          at + "glue is enforced by the strain projection: mesh '" + mesh.name + "' needs strain_limits (and strain_limiting not false)");
+    check(mat.strain_limits && mat.limiting.enabled, at + "glue is enforced by the strain projection: mesh '" +
+                                                         mesh.name +
+                                                         "' needs strain_limits (and strain_limiting not false)");
     g.normal.normalize();
     model.glue.push_back(g);
   }

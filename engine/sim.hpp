@@ -16,10 +16,10 @@ namespace taut {
 enum class MaterialKind { Cloth, Solid };
 
 struct ClothParams {
-  double density = 0.1;   // kg/m^2 (cotton is about 0.1 to 0.3)
-  double stretch = 500.0; // N/m, Green-strain modulus along the two material axes
-  double shear = 50.0;    // N/m
-  double bend = 1e-5;     // N m
+  double density = 0.1;    // kg/m^2 (cotton is about 0.1 to 0.3)
+  double stretch = 500.0;  // N/m, Green-strain modulus along the two material axes
+  double shear = 50.0;     // N/m
+  double bend = 1e-5;      // N m
 };
 
 struct SolidParams {
@@ -40,10 +40,10 @@ struct StrainLimitingDef {
   bool enabled = true;         // false: the limits are only measured
   std::string solver = "ipm";  // ipm, sdpa or narain
   StrainMode mode = StrainMode::Global;
-  double aux_mass = 0.01;      // a triangle's auxiliary vertex: this fraction of its mass / 3
-  double tolerance = 1e-8;     // solver tolerance (ipm, sdpa: relative residuals and gap)
-  int max_iterations = 100;    // per solve (narain: CG iterations in all)
-  int max_rounds = 10;         // Kovalsky frame rounds
+  double aux_mass = 0.01;    // a triangle's auxiliary vertex: this fraction of its mass / 3
+  double tolerance = 1e-8;   // solver tolerance (ipm, sdpa: relative residuals and gap)
+  int max_iterations = 100;  // per solve (narain: CG iterations in all)
+  int max_rounds = 10;       // Kovalsky frame rounds
 };
 
 struct MaterialDef {
@@ -126,8 +126,8 @@ struct MeshInfo {
   MaterialKind kind;
   int material;
   int first_vertex, num_vertices;
-  Tris surface;                  // global vertex indices: the cloth, or a solid's boundary
-  std::vector<int> face_element; // per surface face: index into Model::tris or Model::tets
+  Tris surface;                   // global vertex indices: the cloth, or a solid's boundary
+  std::vector<int> face_element;  // per surface face: index into Model::tris or Model::tets
 };
 
 struct TriElement {
@@ -156,17 +156,17 @@ struct Model {
   Vec3 gravity;
   NewtonSettings newton;
   std::vector<MaterialDef> materials;
-  std::vector<MembraneParams> membrane;  // per material (cloth)
-  std::vector<NeoHookeanParams> elastic; // per material (solid)
-  Points X;                              // initial positions
-  Eigen::VectorXd mass;                  // kg per vertex, lumped
+  std::vector<MembraneParams> membrane;   // per material (cloth)
+  std::vector<NeoHookeanParams> elastic;  // per material (solid)
+  Points X;                               // initial positions
+  Eigen::VectorXd mass;                   // kg per vertex, lumped
   std::vector<MeshInfo> meshes;
   std::vector<TriElement> tris;
   std::vector<TetElement> tets;
   std::vector<Hinge> hinges;
   std::vector<PinGroup> pins;
-  std::vector<char> pinned;  // per vertex
-  std::vector<GlueDef> glue; // vertex indices local to their mesh, unit normals
+  std::vector<char> pinned;   // per vertex
+  std::vector<GlueDef> glue;  // vertex indices local to their mesh, unit normals
   bool stiffness_damping = false;
 
   int num_vertices() const { return int(X.rows()); }

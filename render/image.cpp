@@ -3,8 +3,8 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 #include "render/headless.hpp"
@@ -72,7 +72,8 @@ Image tile_images(const std::vector<Image>& images, int columns) {
     if (im.width != w || im.height != h) throw RenderError("tile_images: images of different sizes");
     const int x0 = gap + int(k % columns) * (w + gap), y0 = gap + int(k / columns) * (h + gap);
     for (int y = 0; y < h; ++y)
-      std::copy_n(im.rgba.begin() + size_t(y) * w * 4, size_t(w) * 4, out.rgba.begin() + (size_t(y0 + y) * out.width + x0) * 4);
+      std::copy_n(im.rgba.begin() + size_t(y) * w * 4, size_t(w) * 4,
+                  out.rgba.begin() + (size_t(y0 + y) * out.width + x0) * 4);
   }
   return out;
 }

@@ -4,9 +4,9 @@
 #include <GL/glcorearb.h>
 #include <imgui.h>
 
+#include <imgui_impl_opengl3.h>
 #include <cfloat>
 #include <deque>
-#include <imgui_impl_opengl3.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -208,7 +208,8 @@ struct Renderer::Impl {
     glGenFramebuffers(1, &fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) throw RenderError("framebuffer incomplete");
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw RenderError("framebuffer incomplete");
   }
 };
 
@@ -410,8 +411,10 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
     for (auto& n : vn) n = n.norm() > 0 ? n.normalized() : Vec3f::UnitY();
     for (size_t t = 0; t < nt; ++t) {
       const bool flipped = !m.flipped.empty() && m.flipped[t];
-      const auto col = flipped ? kFlippedColour : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
-      const Vec3f fn = (P(m.tris[3 * t + 1]) - P(m.tris[3 * t])).cross(P(m.tris[3 * t + 2]) - P(m.tris[3 * t])).normalized();
+      const auto col = flipped ? kFlippedColour
+                               : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
+      const Vec3f fn =
+          (P(m.tris[3 * t + 1]) - P(m.tris[3 * t])).cross(P(m.tris[3 * t + 2]) - P(m.tris[3 * t])).normalized();
       for (int k = 0; k < 3; ++k) {
         const int v = m.tris[3 * t + k];
         const Vec3f p = P(v);
@@ -420,8 +423,8 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
         buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
         if (flipped) {
           const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
-          flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f,
-                                                     q.x(), q.y(), q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
+          flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f, q.x(), q.y(),
+                                                     q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
         }
       }
     }

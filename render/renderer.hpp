@@ -13,9 +13,9 @@
 namespace taut {
 
 struct DrawMesh {
-  std::vector<float> xyz;          // 3 per vertex
-  std::vector<int> tris;           // 3 per triangle
-  std::vector<float> strain;       // per triangle: the value the heatmap shows (1 = rest)
+  std::vector<float> xyz;             // 3 per vertex
+  std::vector<int> tris;              // 3 per triangle
+  std::vector<float> strain;          // per triangle: the value the heatmap shows (1 = rest)
   std::vector<std::uint8_t> flipped;  // per triangle; may be empty
 };
 
@@ -29,8 +29,8 @@ struct FrameSpec {
   Camera camera;
   float strain_lo = 0.9f, strain_hi = 1.1f;  // heatmap: lo blue, 1 white, hi red
   bool ground = true;
-  float ground_height = 0.0f;  // m
-  float ground_extent = 10.0f; // m, half the side of the ground square
+  float ground_height = 0.0f;   // m
+  float ground_extent = 10.0f;  // m, half the side of the ground square
   bool wireframe = false;
 };
 

@@ -18,12 +18,12 @@ namespace taut {
 struct CameraDef {
   std::optional<Vec3> eye, target;  // m; absent: framed automatically
   Vec3 up{0.0, 1.0, 0.0};
-  double fov = 40.0;                // degrees, vertical
+  double fov = 40.0;  // degrees, vertical
 };
 
 struct RenderDef {
   bool enabled = true;
-  int every = 1;                // steps between frames (frame 0 is the initial state)
+  int every = 1;  // steps between frames (frame 0 is the initial state)
   int width = 1280, height = 720;
   bool overlay = true;
   bool ground = true;

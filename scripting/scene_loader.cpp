@@ -39,15 +39,19 @@ class Reader {
 
   std::string describe(int idx) const {
     switch (lua_type(L, idx)) {
-      case LUA_TNIL: return "nothing";
+      case LUA_TNIL:
+        return "nothing";
       case LUA_TNUMBER: {
         std::ostringstream s;
         s << lua_tonumber(L, idx);
         return s.str();
       }
-      case LUA_TSTRING: return "'" + std::string(lua_tostring(L, idx)) + "'";
-      case LUA_TBOOLEAN: return lua_toboolean(L, idx) ? "true" : "false";
-      default: return std::string("a ") + luaL_typename(L, idx);
+      case LUA_TSTRING:
+        return "'" + std::string(lua_tostring(L, idx)) + "'";
+      case LUA_TBOOLEAN:
+        return lua_toboolean(L, idx) ? "true" : "false";
+      default:
+        return std::string("a ") + luaL_typename(L, idx);
     }
   }
 
@@ -111,7 +115,8 @@ class Reader {
   void integer(int t, const char* key, const std::string& path, int& out, Ok ok, const std::string& what) const {
     if (!field(t, key)) return;
     const std::string p = join(path, key);
-    if (!lua_isinteger(L, -1) && !(lua_type(L, -1) == LUA_TNUMBER && std::floor(lua_tonumber(L, -1)) == lua_tonumber(L, -1)))
+    if (!lua_isinteger(L, -1) &&
+        !(lua_type(L, -1) == LUA_TNUMBER && std::floor(lua_tonumber(L, -1)) == lua_tonumber(L, -1)))
       expected(p, what, -1);
     const double v = lua_tonumber(L, -1);
     if (v < -1e9 || v > 1e9 || !ok(int(v))) expected(p, what, -1);
@@ -147,7 +152,8 @@ class Reader {
     return a;
   }
 
-  bool vec3(int t, const char* key, const std::string& path, Vec3& out, const std::string& what = "a list of three numbers {x, y, z}") const {
+  bool vec3(int t, const char* key, const std::string& path, Vec3& out,
+            const std::string& what = "a list of three numbers {x, y, z}") const {
     if (!field(t, key)) return false;
     const auto a = numbers<3>(join(path, key), what);
     out = Vec3(a[0], a[1], a[2]);
@@ -165,7 +171,8 @@ class Reader {
 
 std::string read_file(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw std::runtime_error(path + ": is a directory, expected a scene file");
+  if (std::filesystem::is_directory(path, ec))
+    throw std::runtime_error(path + ": is a directory, expected a scene file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open scene file");
   std::ostringstream s;
@@ -176,12 +183,15 @@ std::string read_file(const std::string& path) {
 void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a material table", -1);
-  r.keys(-1, path, {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits",
-                    "strain_limiting"});
+  r.keys(-1, path,
+         {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits",
+          "strain_limiting"});
   std::string kind;
   if (!r.string(-1, "kind", path, kind)) r.fail(path, "missing key 'kind' (expected \"cloth\" or \"solid\")");
-  if (kind == "cloth") m.kind = MaterialKind::Cloth;
-  else if (kind == "solid") m.kind = MaterialKind::Solid;
+  if (kind == "cloth")
+    m.kind = MaterialKind::Cloth;
+  else if (kind == "solid")
+    m.kind = MaterialKind::Solid;
   else {
     rawfield(L, -1, "kind");
     r.expected(Reader::join(path, "kind"), "\"cloth\" or \"solid\"", -1);
@@ -200,8 +210,8 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
       if (r.field(-1, k)) r.fail(Reader::join(path, k), "not a solid parameter (solids take young, poisson)");
     r.number(-1, "density", path, m.solid.density, positive, "a number > 0 (kg/m^3)");
     r.number(-1, "young", path, m.solid.young, positive, "a number > 0 (Pa)");
-    r.number(-1, "poisson", path, m.solid.poisson, [](double v) { return v >= 0 && v < 0.5; },
-             "a number in [0, 0.5)");
+    r.number(
+        -1, "poisson", path, m.solid.poisson, [](double v) { return v >= 0 && v < 0.5; }, "a number in [0, 0.5)");
   }
   if (r.field(-1, "damping")) {
     const std::string p = Reader::join(path, "damping");
@@ -221,7 +231,8 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   }
   if (r.field(-1, "strain_limiting")) {
     const std::string p = Reader::join(path, "strain_limiting");
-    const std::string what = "false, or a table {solver = \"ipm\" | \"sdpa\" | \"narain\", mode = \"global\" | \"local\", ...}";
+    const std::string what =
+        "false, or a table {solver = \"ipm\" | \"sdpa\" | \"narain\", mode = \"global\" | \"local\", ...}";
     if (lua_isboolean(L, -1)) {
       m.limiting.enabled = lua_toboolean(L, -1);
     } else {
@@ -238,17 +249,22 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
       }
       std::string mode;
       if (r.string(-1, "mode", p, mode)) {
-        if (mode == "global") m.limiting.mode = StrainMode::Global;
-        else if (mode == "local") m.limiting.mode = StrainMode::Local;
+        if (mode == "global")
+          m.limiting.mode = StrainMode::Global;
+        else if (mode == "local")
+          m.limiting.mode = StrainMode::Local;
         else {
           rawfield(L, -1, "mode");
           r.expected(Reader::join(p, "mode"), "\"global\" or \"local\"", -1);
         }
       }
       r.number(-1, "aux_mass", p, m.limiting.aux_mass, positive, "a number > 0 (fraction of the triangle's mass / 3)");
-      r.number(-1, "tolerance", p, m.limiting.tolerance, [](double v) { return v > 0 && v < 1; }, "a number in (0, 1)");
-      r.integer(-1, "max_iterations", p, m.limiting.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
-      r.integer(-1, "max_rounds", p, m.limiting.max_rounds, [](int v) { return v >= 1; }, "an integer >= 1");
+      r.number(
+          -1, "tolerance", p, m.limiting.tolerance, [](double v) { return v > 0 && v < 1; }, "a number in (0, 1)");
+      r.integer(
+          -1, "max_iterations", p, m.limiting.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
+      r.integer(
+          -1, "max_rounds", p, m.limiting.max_rounds, [](int v) { return v >= 1; }, "an integer >= 1");
     }
     lua_pop(L, 1);
   }
@@ -263,7 +279,8 @@ void read_mesh(const Reader& r, const std::string& path, const std::filesystem::
   if (!r.string(-1, "name", path, m.name)) r.fail(path, "missing key 'name'");
   std::string mat;
   if (!r.string(-1, "material", path, mat)) r.fail(path, "missing key 'material'");
-  auto it = std::find_if(sim.materials.begin(), sim.materials.end(), [&](const MaterialDef& d) { return d.name == mat; });
+  auto it =
+      std::find_if(sim.materials.begin(), sim.materials.end(), [&](const MaterialDef& d) { return d.name == mat; });
   if (it == sim.materials.end()) {
     rawfield(L, -1, "material");
     r.expected(Reader::join(path, "material"), "the name of a material in 'materials'", -1);
@@ -324,9 +341,12 @@ void read_mesh(const Reader& r, const std::string& path, const std::filesystem::
     r.vec3(-1, "center", p, m.grid.center);
     std::string plane;
     if (r.string(-1, "plane", p, plane)) {
-      if (plane == "xy") m.grid.plane = Plane::XY;
-      else if (plane == "xz") m.grid.plane = Plane::XZ;
-      else if (plane == "yz") m.grid.plane = Plane::YZ;
+      if (plane == "xy")
+        m.grid.plane = Plane::XY;
+      else if (plane == "xz")
+        m.grid.plane = Plane::XZ;
+      else if (plane == "yz")
+        m.grid.plane = Plane::YZ;
       else {
         rawfield(L, -1, "plane");
         r.expected(Reader::join(p, "plane"), "\"xy\", \"xz\" or \"yz\"", -1);
@@ -415,12 +435,16 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     return;
   }
   if (!lua_istable(L, -1)) r.expected(path, "a table, or false for no images", -1);
-  r.keys(-1, path, {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "solver_plot",
-                    "strain_range", "camera"});
+  r.keys(-1, path,
+         {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "solver_plot",
+          "strain_range", "camera"});
   r.boolean(-1, "enabled", path, d.enabled);
-  r.integer(-1, "every", path, d.every, [](int v) { return v >= 1; }, "an integer >= 1 (steps per frame)");
-  r.integer(-1, "width", path, d.width, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
-  r.integer(-1, "height", path, d.height, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
+  r.integer(
+      -1, "every", path, d.every, [](int v) { return v >= 1; }, "an integer >= 1 (steps per frame)");
+  r.integer(
+      -1, "width", path, d.width, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
+  r.integer(
+      -1, "height", path, d.height, [](int v) { return v >= 16 && v <= 8192; }, "an integer in [16, 8192] (pixels)");
   r.boolean(-1, "overlay", path, d.overlay);
   r.boolean(-1, "ground", path, d.ground);
   r.boolean(-1, "wireframe", path, d.wireframe);
@@ -428,7 +452,8 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
   double gh = 0;
   if (r.field(-1, "ground_height")) {
     lua_pop(L, 1);
-    r.number(-1, "ground_height", path, gh, [](double) { return true; }, "a number (m)");
+    r.number(
+        -1, "ground_height", path, gh, [](double) { return true; }, "a number (m)");
     d.ground_height = gh;
   }
   if (r.field(-1, "strain_range")) {
@@ -448,7 +473,8 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     if (r.vec3(-1, "target", p, v)) d.camera.target = v;
     r.vec3(-1, "up", p, d.camera.up);
     if (d.camera.up.norm() == 0) r.fail(Reader::join(p, "up"), "expected a non-zero vector");
-    r.number(-1, "fov", p, d.camera.fov, [](double f) { return f > 1 && f < 179; }, "a number in (1, 179) (degrees)");
+    r.number(
+        -1, "fov", p, d.camera.fov, [](double f) { return f > 1 && f < 179; }, "a number in (1, 179) (degrees)");
     if (d.camera.eye && d.camera.target && (*d.camera.eye - *d.camera.target).norm() == 0)
       r.fail(p, "eye and target coincide");
     lua_pop(L, 1);
@@ -471,7 +497,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   Reader r(L, path, &map);
   if (!lua_istable(L, -1)) r.expected("scene", "the script to return a scene table", -1);
   const int top = lua_gettop(L);
-  r.keys(top, "", {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "render", "on_step"});
+  r.keys(top, "",
+         {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "render", "on_step"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -479,17 +506,22 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   scene.path = path;
   scene.name = std::filesystem::path(path).stem().string();
   r.string(top, "name", "", scene.name);
-  r.number(top, "dt", "", sim.dt, [](double v) { return v > 0 && v <= 1; }, "a number in (0, 1] (s)");
-  r.integer(top, "steps", "", sim.steps, [](int v) { return v >= 0; }, "an integer >= 0");
+  r.number(
+      top, "dt", "", sim.dt, [](double v) { return v > 0 && v <= 1; }, "a number in (0, 1] (s)");
+  r.integer(
+      top, "steps", "", sim.steps, [](int v) { return v >= 0; }, "an integer >= 0");
   r.vec3(top, "gravity", "", sim.gravity, "a list of three numbers {x, y, z} (m/s^2)");
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
     r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance"});
-    r.integer(-1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
-              "an integer in [1, 10000]");
-    r.number(-1, "tolerance", "newton", sim.newton.tolerance, [](double v) { return v > 0; }, "a number > 0 (m/s)");
-    r.number(-1, "decrease_tolerance", "newton", sim.newton.decrease_tolerance, [](double v) { return v >= 0 && v < 1; },
-             "a number in [0, 1) (fraction of the incremental potential)");
+    r.integer(
+        -1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
+        "an integer in [1, 10000]");
+    r.number(
+        -1, "tolerance", "newton", sim.newton.tolerance, [](double v) { return v > 0; }, "a number > 0 (m/s)");
+    r.number(
+        -1, "decrease_tolerance", "newton", sim.newton.decrease_tolerance, [](double v) { return v >= 0 && v < 1; },
+        "a number in [0, 1) (fraction of the incremental potential)");
     lua_pop(L, 1);
   }
 
@@ -547,7 +579,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
       for (int k = 0; k < p.mesh; ++k) offset += mesh_vertex_count(sim.meshes[k]);
       for (int v : p.vertices)
         if (!used.insert(offset + v).second)
-          r.fail(path_i, "vertex " + std::to_string(v) + " of mesh '" + sim.meshes[p.mesh].name + "' is already pinned");
+          r.fail(path_i,
+                 "vertex " + std::to_string(v) + " of mesh '" + sim.meshes[p.mesh].name + "' is already pinned");
       pin_names.push_back(p.name);
       sim.pins.push_back(std::move(p));
       lua_pop(L, 1);
@@ -560,7 +593,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
       lua_rawgeti(L, -1, i);
       const std::string path = Reader::at("glue", int(i));
-      if (!lua_istable(L, -1)) r.expected(path, "a table {mesh = ..., vertices = {a, b}, normal = {x, y, z}, range = {d_min, d_max}}", -1);
+      if (!lua_istable(L, -1))
+        r.expected(path, "a table {mesh = ..., vertices = {a, b}, normal = {x, y, z}, range = {d_min, d_max}}", -1);
       r.keys(-1, path, {"mesh", "vertices", "normal", "range"});
       GlueDef g;
       std::string mesh;
@@ -574,7 +608,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
       const int count = mesh_vertex_count(*it);
       if (!r.field(-1, "vertices")) r.fail(path, "missing key 'vertices' (two vertex indices)");
       const std::string vp = Reader::join(path, "vertices");
-      const std::string what = "two different vertex indices in [0, " + std::to_string(count - 1) + "] of mesh '" + mesh + "'";
+      const std::string what =
+          "two different vertex indices in [0, " + std::to_string(count - 1) + "] of mesh '" + mesh + "'";
       const auto v = r.numbers<2>(vp, what);
       for (double x : v)
         if (x != std::floor(x) || x < 0 || x >= count) r.expected(vp, what, -1);
@@ -596,7 +631,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
       lua_pop(L, 1);
       const MaterialDef& mat = sim.materials[it->material];
       if (!mat.strain_limits || !mat.limiting.enabled)
-        r.fail(path, "glue is enforced by the strain projection: mesh '" + mesh + "' needs strain_limits on its material");
+        r.fail(path,
+               "glue is enforced by the strain projection: mesh '" + mesh + "' needs strain_limits on its material");
       sim.glue.push_back(g);
       lua_pop(L, 1);
     }
@@ -638,7 +674,8 @@ std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int ste
   lua_pushinteger(L, step);
   std::string err;
   const std::string where = "on_step at step " + std::to_string(step);
-  if (!lua_->call(2, 1, err)) throw SceneError(err.rfind(file_, 0) == 0 ? err + " (" + where + ")" : file_ + ": " + where + ": " + err);
+  if (!lua_->call(2, 1, err))
+    throw SceneError(err.rfind(file_, 0) == 0 ? err + " (" + where + ")" : file_ + ": " + where + ": " + err);
   Reader r(L, file_, nullptr, where);
   if (lua_isnil(L, -1)) {
     lua_pop(L, 1);
@@ -661,7 +698,8 @@ std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int ste
       r.keys(-1, p, {"axis", "angle", "center"});
       r.vec3(-1, "axis", p, tf.axis);
       if (tf.axis.norm() == 0) r.fail(p + ".axis", "expected a non-zero vector");
-      r.number(-1, "angle", p, tf.angle, [](double) { return true; }, "a number (rad)");
+      r.number(
+          -1, "angle", p, tf.angle, [](double) { return true; }, "a number (rad)");
       r.vec3(-1, "center", p, tf.center, "a list of three numbers (m)");
       lua_pop(L, 1);
     }

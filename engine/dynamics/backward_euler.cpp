@@ -110,8 +110,8 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     grad_.setZero(ndof_);
     for (int i = 0; i < model.num_vertices(); ++i)
       if (dof_[i] >= 0)
-        grad_.segment<3>(dof_[i]) += model.mass[i] * ((x.row(i) - xhat_.row(i)) / (h * h) +
-                                                      alpha_[i] / h * (x.row(i) - x0_.row(i))).transpose();
+        grad_.segment<3>(dof_[i]) +=
+            model.mass[i] * ((x.row(i) - xhat_.row(i)) / (h * h) + alpha_[i] / h * (x.row(i) - x0_.row(i))).transpose();
     auto scatter = [&](const auto& v, const auto& g) {
       for (size_t a = 0; a < v.size(); ++a)
         if (dof_[v[a]] >= 0) grad_.segment<3>(dof_[v[a]]) += g.template segment<3>(3 * a);
@@ -128,13 +128,17 @@ void BackwardEuler::assemble(const Model& model) {
   // array; later calls add straight into those slots, in the same order. Every block is added even
   // when zero, so the pattern (and CHOLMOD's analysis) never changes.
   const bool first = slot_.empty();
-  if (first) triplets_.clear();
-  else std::fill(H_.valuePtr(), H_.valuePtr() + H_.nonZeros(), 0.0);
+  if (first)
+    triplets_.clear();
+  else
+    std::fill(H_.valuePtr(), H_.valuePtr() + H_.nonZeros(), 0.0);
   size_t k = 0;
   double* values = H_.valuePtr();
   auto emit = [&](int r, int c, double v) {
-    if (first) triplets_.emplace_back(r, c, v);
-    else values[slot_[k++]] += v;
+    if (first)
+      triplets_.emplace_back(r, c, v);
+    else
+      values[slot_[k++]] += v;
   };
   const double h = h_;
   for (int i = 0; i < model.num_vertices(); ++i)

@@ -66,8 +66,10 @@ void validate(const ProjectionProblem& p) {
     const auto& e = p.elements[k];
     for (int a : e.v)
       if (a < 0 || a >= n) fail("element " + std::to_string(k) + " names point " + std::to_string(a));
-    if (e.upper && !(e.s_max > 0.0 && std::isfinite(e.s_max))) fail("element " + std::to_string(k) + ": s_max must be positive");
-    if (e.lower && !(e.s_min >= 0.0 && std::isfinite(e.s_min))) fail("element " + std::to_string(k) + ": s_min must be >= 0");
+    if (e.upper && !(e.s_max > 0.0 && std::isfinite(e.s_max)))
+      fail("element " + std::to_string(k) + ": s_max must be positive");
+    if (e.lower && !(e.s_min >= 0.0 && std::isfinite(e.s_min)))
+      fail("element " + std::to_string(k) + ": s_min must be >= 0");
     if (e.upper && e.lower && e.s_min > e.s_max) fail("element " + std::to_string(k) + ": s_min > s_max");
   }
   for (size_t k = 0; k < p.rows.size(); ++k) {

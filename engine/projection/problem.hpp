@@ -21,8 +21,8 @@ namespace taut {
 using Mat43 = Eigen::Matrix<double, 4, 3>;
 
 struct ProjElement {
-  std::array<int, 4> v{};  // point indices
-  Mat43 G = Mat43::Zero(); // F = sum_a x_{v[a]} * G.row(a)
+  std::array<int, 4> v{};   // point indices
+  Mat43 G = Mat43::Zero();  // F = sum_a x_{v[a]} * G.row(a)
   double s_min = 0, s_max = std::numeric_limits<double>::infinity();
   bool upper = true, lower = true;  // which LMIs the element imposes
   Mat3 frame = Mat3::Identity();    // R of the lower LMI (a rotation)

@@ -57,7 +57,8 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     const Vec3 a = x_start.row(te.v[0]), b = x_start.row(te.v[1]), c = x_start.row(te.v[2]);
     Vec3 n0 = (b - a).cross(c - a);
     n0 = n0.norm() > 0 ? Vec3(n0.normalized()) : Vec3::UnitZ();
-    ProjElement e = triangle_element(te.v[0] - first, te.v[1] - first, te.v[2] - first, aux, te.rest.Dm_inv, n0, lo, hi);
+    ProjElement e =
+        triangle_element(te.v[0] - first, te.v[1] - first, te.v[2] - first, aux, te.rest.Dm_inv, n0, lo, hi);
     e.source = int(t);
     // the triangle's own mass (its vertices' lumped masses also carry their other triangles)
     const double m = model.materials[te.material].cloth.density * te.rest.area;
@@ -69,7 +70,8 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
   for (size_t t = 0; t < model.tets.size(); ++t) {
     const TetElement& te = model.tets[t];
     if (te.mesh != mesh) continue;
-    ProjElement e = tet_element({te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first}, te.rest.Dm_inv, lo, hi);
+    ProjElement e =
+        tet_element({te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first}, te.rest.Dm_inv, lo, hi);
     e.source = int(t);
     p.elements.push_back(e);
   }

@@ -37,11 +37,15 @@ struct BigAlloc {
     return static_cast<T*>(p);
   }
   void deallocate(T* p, size_t n) {
-    if (n * sizeof(T) < 4 * kHuge) ::operator delete(p, kAlign);
-    else std::free(p);
+    if (n * sizeof(T) < 4 * kHuge)
+      ::operator delete(p, kAlign);
+    else
+      std::free(p);
   }
   template <typename U>
-  bool operator==(const BigAlloc<U>&) const { return true; }
+  bool operator==(const BigAlloc<U>&) const {
+    return true;
+  }
 };
 template <typename T>
 using BigVector = std::vector<T, BigAlloc<T>>;
@@ -203,7 +207,7 @@ class IpmSolver final : public ProjectionSolver {
   struct ElemLocal {
     std::array<int, 4> sh{}, pv{};  // local indices (0..3) of shared and private points
     int nsh = 0, npv = 0;
-    std::array<int, 48> slot{};     // per (i, j) of shared points, i, j < 4, column c: first value slot
+    std::array<int, 48> slot{};  // per (i, j) of shared points, i, j < 4, column c: first value slot
   };
   std::vector<ElemLocal> local_;
   std::vector<std::vector<int>> row_slot_;  // per row: 3 slots per (i, j) term pair
@@ -221,13 +225,17 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<MatS> Nc_, Nps_;
   BigVector<Eigen::LLT<MatS>> Ppv_;
   BigVector<Mat3> gF_;
+
  public:
   double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
   ~IpmSolver() override {
     if (settings_.verbose)
-      std::fprintf(stderr, "ipm time: setup %.3f residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f (solves %.3f, factor %.3f)\n",
+      std::fprintf(stderr,
+                   "ipm time: setup %.3f residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f "
+                   "(solves %.3f, factor %.3f)\n",
                    prof_[7], prof_[0], prof_[1], prof_[2], prof_[3], prof_[4], prof_[5], prof_[6]);
   }
+
  private:  // per element: F-space gradient, gathered in parallel, scattered serially
 };
 
@@ -287,8 +295,10 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
     for (int a = 0; a < 4; ++a) {
       const int v = e.v[a];
       if (free_[v] < 0) continue;
-      if (shared_[v] >= 0) L.sh[L.nsh++] = a;
-      else L.pv[L.npv++] = a;
+      if (shared_[v] >= 0)
+        L.sh[L.nsh++] = a;
+      else
+        L.pv[L.npv++] = a;
     }
     for (int i = 0; i < L.nsh; ++i)
       for (int j = 0; j <= i; ++j) block(shared_[e.v[L.sh[i]]], shared_[e.v[L.sh[j]]]);
@@ -564,7 +574,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   double mass_free = 0;
   for (int i = 0; i < p.num_points(); ++i)
     if (!p.fixed[i]) mass_free += p.mass[i];
-  // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
+      // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
 #pragma omp parallel for schedule(static) if (ne > 2000)
   for (long k = 0; k < long(ne); ++k) {
     const auto& e = p.elements[k];
@@ -708,7 +718,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           std::vector<std::pair<double, int>> w;
           double zmax = 0;
           for (size_t k = 0; k < ne; ++k) {
-            const double zk = (p.elements[k].upper ? up_[k].z.norm() : 0.0) + (p.elements[k].lower ? lo_[k].z.norm() : 0.0);
+            const double zk =
+                (p.elements[k].upper ? up_[k].z.norm() : 0.0) + (p.elements[k].lower ? lo_[k].z.norm() : 0.0);
             zmax = std::max(zmax, zk);
             w.push_back({zk, int(k)});
           }
@@ -720,7 +731,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         }
       }
     }
-    if (it >= maxit) return finish(SolveStatus::IterationLimit, "no convergence in " + std::to_string(maxit) + " iterations");
+    if (it >= maxit)
+      return finish(SolveStatus::IterationLimit, "no convergence in " + std::to_string(maxit) + " iterations");
 
     // scaling and normal equations
     tA = std::chrono::steady_clock::now();
@@ -735,7 +747,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     ok = ok && assemble_and_factor();
     prof_[3] += seconds_since(tA);
     if (!ok)
-      return finish(SolveStatus::NumericalFailure, "scaling or factorisation failed at iteration " + std::to_string(it));
+      return finish(SolveStatus::NumericalFailure,
+                    "scaling or factorisation failed at iteration " + std::to_string(it));
     const double mu = gap / std::max(degree, 1);
 
     const double cap = 1.0 / 0.99;  // a step of 0.99 of this is a full step
@@ -817,7 +830,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     const double alpha = std::min(1.0, 0.99 * solve_with_D());
     prof_[4] += seconds_since(tA);
     if (settings_.verbose) std::fprintf(stderr, "      alpha_a %.3f sigma %.2e alpha %.3f\n", alpha_a, sigma, alpha);
-    if (!dx.allFinite()) return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));
+    if (!dx.allFinite())
+      return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) x.row(i) += alpha * dx.segment<3>(3 * free_[i]).transpose();
 #pragma omp parallel for schedule(static) if (ne > 2000)

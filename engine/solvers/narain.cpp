@@ -7,9 +7,9 @@
 #include <stdexcept>
 #include <string>
 
+#include <optimization.h>  // ALGLIB
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
-#include <optimization.h>  // ALGLIB
 
 namespace taut {
 namespace narain {
@@ -399,7 +399,8 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
     if (violation(c) <= tol) return finish(SolveStatus::Optimal, "");
     for (int e = 0; e < int(p.elements.size()); ++e)
       if (check_element(p.elements[e], x).violation > tol) rep.offending.push_back(e);
-    return finish(SolveStatus::Infeasible, "narain: no free point, and the fixed ones violate the limits: " + describe(c, p));
+    return finish(SolveStatus::Infeasible,
+                  "narain: no free point, and the fixed ones violate the limits: " + describe(c, p));
   }
 
   Run run{al.get(), start, &rep.trace, {}, {}, {}, true};
@@ -430,8 +431,8 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
       const double* ux = ua.getcontent();
       if (termination < 0 || !run.finite || !std::all_of(ux, ux + n, [](double v) { return std::isfinite(v); })) {
         rep.iterations = total + last_count;
-        return fail("non-finite iterate after " + std::to_string(total + last_count) + " CG iterations (ALGLIB termination " +
-                    std::to_string(termination) + "); returned the targets");
+        return fail("non-finite iterate after " + std::to_string(total + last_count) +
+                    " CG iterations (ALGLIB termination " + std::to_string(termination) + "); returned the targets");
       }
       total += last_count;
       rep.iterations = total;
@@ -454,20 +455,22 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
   rep.iterations = total;
   c = check_problem(p, x);
   if (violation(c) <= tol)
-    return finish(SolveStatus::Optimal, c.flipped > 0 ? "narain: within the limits, but " + std::to_string(c.flipped) +
-                                                            " elements flipped"
-                                                      : "");
+    return finish(
+        SolveStatus::Optimal,
+        c.flipped > 0 ? "narain: within the limits, but " + std::to_string(c.flipped) + " elements flipped" : "");
   if (last_count == 0 && total < budget)
     return finish(SolveStatus::IterationLimit,
                   "narain: the CG stopped moving after " + std::to_string(total) + " of " + std::to_string(budget) +
-                      " CG iterations (a sub-solve made no iteration, ALGLIB termination " + std::to_string(termination) +
-                      "; ARCSim's exit), short of the tolerance: " + describe(c, p));
+                      " CG iterations (a sub-solve made no iteration, ALGLIB termination " +
+                      std::to_string(termination) + "; ARCSim's exit), short of the tolerance: " + describe(c, p));
   return finish(SolveStatus::IterationLimit, "narain: CG budget of " + std::to_string(budget) + " iterations spent (" +
                                                  std::to_string(sub) + " sub-solves): " + describe(c, p));
 }
 
 }  // namespace
 
-std::unique_ptr<ProjectionSolver> make_narain_solver(const SolverSettings& s) { return std::make_unique<NarainSolver>(s); }
+std::unique_ptr<ProjectionSolver> make_narain_solver(const SolverSettings& s) {
+  return std::make_unique<NarainSolver>(s);
+}
 
 }  // namespace taut

@@ -113,9 +113,9 @@ class AugmentedLagrangian {
   const ProjectionProblem& p_;
   double mu_;
   double mbar_ = 1;
-  std::vector<int> vars_;       // free point of each unknown triple
-  std::vector<int> var_of_;     // per point: its index in vars_, or -1
-  Eigen::VectorXd weight_;      // per free point: mbar m_i
+  std::vector<int> vars_;             // free point of each unknown triple
+  std::vector<int> var_of_;           // per point: its index in vars_, or -1
+  Eigen::VectorXd weight_;            // per free point: mbar m_i
   std::vector<double> sqrt_measure_;  // per element: sqrt(area) or sqrt(volume)
   std::vector<int> con_begin_;        // per element (+1): its range in cons_
   std::vector<ElementCon> cons_;

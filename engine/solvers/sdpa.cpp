@@ -74,8 +74,7 @@ struct Block {
       else
         merged.push_back(e);
     }
-    merged.erase(std::remove_if(merged.begin(), merged.end(), [](const Entry& e) { return e.v == 0.0; }),
-                 merged.end());
+    merged.erase(std::remove_if(merged.begin(), merged.end(), [](const Entry& e) { return e.v == 0.0; }), merged.end());
     entries = std::move(merged);
   }
 };
@@ -107,16 +106,26 @@ double row_violation(const LinearRow& r, double value) { return std::max({0.0, r
 
 const char* phase_name(SDPA::PhaseType ph) {
   switch (ph) {
-    case SDPA::noINFO: return "noINFO";
-    case SDPA::pFEAS: return "pFEAS";
-    case SDPA::dFEAS: return "dFEAS";
-    case SDPA::pdFEAS: return "pdFEAS";
-    case SDPA::pdINF: return "pdINF";
-    case SDPA::pFEAS_dINF: return "pFEAS_dINF";
-    case SDPA::pINF_dFEAS: return "pINF_dFEAS";
-    case SDPA::pdOPT: return "pdOPT";
-    case SDPA::pUNBD: return "pUNBD";
-    case SDPA::dUNBD: return "dUNBD";
+    case SDPA::noINFO:
+      return "noINFO";
+    case SDPA::pFEAS:
+      return "pFEAS";
+    case SDPA::dFEAS:
+      return "dFEAS";
+    case SDPA::pdFEAS:
+      return "pdFEAS";
+    case SDPA::pdINF:
+      return "pdINF";
+    case SDPA::pFEAS_dINF:
+      return "pFEAS_dINF";
+    case SDPA::pINF_dFEAS:
+      return "pINF_dFEAS";
+    case SDPA::pdOPT:
+      return "pdOPT";
+    case SDPA::pUNBD:
+      return "pUNBD";
+    case SDPA::dUNBD:
+      return "dUNBD";
   }
   return "unknown";
 }

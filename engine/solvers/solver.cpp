@@ -12,10 +12,14 @@ namespace taut {
 
 const char* to_string(SolveStatus s) {
   switch (s) {
-    case SolveStatus::Optimal: return "optimal";
-    case SolveStatus::Infeasible: return "infeasible";
-    case SolveStatus::IterationLimit: return "iteration_limit";
-    case SolveStatus::NumericalFailure: return "numerical_failure";
+    case SolveStatus::Optimal:
+      return "optimal";
+    case SolveStatus::Infeasible:
+      return "infeasible";
+    case SolveStatus::IterationLimit:
+      return "iteration_limit";
+    case SolveStatus::NumericalFailure:
+      return "numerical_failure";
   }
   return "unknown";
 }

@@ -16,8 +16,8 @@ struct TracePoint {
   double wall_s;         // since the solve (or the whole projection) started
   double max_violation;  // over elements, of the current positions
   int flipped;
-  double objective;           // sum m_i |x_i - x*_i|^2 of the current positions
-  double primal_residual = 0; // solver's own measures where it has them (ipm: scaled residuals, gap)
+  double objective;            // sum m_i |x_i - x*_i|^2 of the current positions
+  double primal_residual = 0;  // solver's own measures where it has them (ipm: scaled residuals, gap)
   double dual_residual = 0;
   double gap = 0;
   int round = 0;  // Kovalsky round (frames), from 0
@@ -38,10 +38,10 @@ struct SolveReport {
 };
 
 struct SolverSettings {
-  double tolerance = 1e-8;     // ipm/sdpa: relative residuals and gap
-  int max_iterations = 100;    // per solve (narain: total inner CG iterations)
-  int narain_inner = 10;       // narain: CG iterations per sub-solve (ARCSim's 10)
-  double narain_mu = 1e3;      // narain: fixed penalty
+  double tolerance = 1e-8;        // ipm/sdpa: relative residuals and gap
+  int max_iterations = 100;       // per solve (narain: total inner CG iterations)
+  int narain_inner = 10;          // narain: CG iterations per sub-solve (ARCSim's 10)
+  double narain_mu = 1e3;         // narain: fixed penalty
   int max_rounds = 10;            // Kovalsky frame rounds
   double round_tolerance = 1e-3;  // stop rounds when the objective falls by less than this, relatively
   bool verbose = false;

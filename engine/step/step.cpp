@@ -67,8 +67,10 @@ void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
     Points x;
     SolveReport sr;
     int zones = 0;
-    if (def.mode == StrainMode::Local) sr = project_local(p, *l.solver, l.settings, LocalSettings{}, x, &zones);
-    else sr = project(p, *l.solver, l.settings, x);
+    if (def.mode == StrainMode::Local)
+      sr = project_local(p, *l.solver, l.settings, LocalSettings{}, x, &zones);
+    else
+      sr = project(p, *l.solver, l.settings, x);
     // ipm and sdpa must meet the limits; narain is the baseline that may not, and says so
     const bool must_meet = l.solver->uses_frames();
     if (sr.status != SolveStatus::Optimal && must_meet) {
@@ -83,7 +85,8 @@ void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
       }
       throw StepError(state.step, "strain", msg);
     }
-    if (!x.topRows(mi.num_vertices).allFinite()) throw StepError(state.step, "strain", "mesh '" + mi.name + "': positions are not finite");
+    if (!x.topRows(mi.num_vertices).allFinite())
+      throw StepError(state.step, "strain", "mesh '" + mi.name + "': positions are not finite");
     candidate_.middleRows(mi.first_vertex, mi.num_vertices) = x.topRows(mi.num_vertices);
     r.solver = l.solver->name();
     r.mode = def.mode == StrainMode::Local ? "local" : "global";

@@ -15,10 +15,10 @@
 namespace taut {
 
 struct State {
-  Points x, v;     // positions (m) and velocities (m/s)
-  Points target;   // end-of-step positions of pinned vertices (other rows unused)
-  double t = 0;    // s
-  int step = 0;    // steps taken
+  Points x, v;    // positions (m) and velocities (m/s)
+  Points target;  // end-of-step positions of pinned vertices (other rows unused)
+  double t = 0;   // s
+  int step = 0;   // steps taken
 };
 
 State initial_state(const Model& model);
@@ -46,14 +46,14 @@ struct LimitReport {
   int iterations = 0, rounds = 0, zones = 0;
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
-  double objective = 0;      // sum m |x - x*|^2 moved by the projection
+  double objective = 0;  // sum m |x - x*|^2 moved by the projection
   std::string message;
   std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
 };
 
 struct StepReport {
-  int step = 0;   // index of this step, from 0
-  double t = 0;   // s, at the end of the step
+  int step = 0;  // index of this step, from 0
+  double t = 0;  // s, at the end of the step
   std::vector<StageTime> wall;
   double total = 0;  // s
   NewtonReport newton;
@@ -65,7 +65,8 @@ struct StepReport {
 struct StepError : std::runtime_error {
   StepError(int step, std::string stage, const std::string& what)
       : std::runtime_error("step " + std::to_string(step) + ", stage " + stage + ": " + what),
-        step(step), stage(std::move(stage)) {}
+        step(step),
+        stage(std::move(stage)) {}
   int step;
   std::string stage;
 };

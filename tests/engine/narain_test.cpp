@@ -80,10 +80,14 @@ ProjectionProblem sheet(int n, double s_min, double s_max, Deform deform) {
 
 const char* status_name(SolveStatus s) {
   switch (s) {
-    case SolveStatus::Optimal: return "optimal";
-    case SolveStatus::Infeasible: return "infeasible";
-    case SolveStatus::IterationLimit: return "iteration limit";
-    case SolveStatus::NumericalFailure: return "numerical failure";
+    case SolveStatus::Optimal:
+      return "optimal";
+    case SolveStatus::Infeasible:
+      return "infeasible";
+    case SolveStatus::IterationLimit:
+      return "iteration limit";
+    case SolveStatus::NumericalFailure:
+      return "numerical failure";
   }
   return "?";
 }
@@ -110,7 +114,8 @@ TEST_CASE("narain: the test's triangle element is the triangle's own gradient an
 
 TEST_CASE("narain: augmented Lagrangian gradient against finite differences", "[narain]") {
   // a stretched, sheared sheet with a fixed corner, a glue row and a tetrahedron on top
-  ProjectionProblem p = sheet(4, 0.9, 1.1, [](const Vec3& X) { return Vec3(1.4 * X.x() + 0.2 * X.y(), 0.8 * X.y(), 0.1 * X.x() * X.y()); });
+  ProjectionProblem p = sheet(
+      4, 0.9, 1.1, [](const Vec3& X) { return Vec3(1.4 * X.x() + 0.2 * X.y(), 0.8 * X.y(), 0.1 * X.x() * X.y()); });
   p.fixed[0] = 1;
   const int apex = p.num_points();
   p.target.conservativeResize(apex + 1, 3);
@@ -118,7 +123,8 @@ TEST_CASE("narain: augmented Lagrangian gradient against finite differences", "[
   p.mass.conservativeResize(apex + 1);
   p.mass[apex] = 0.1;
   p.fixed.push_back(0);
-  p.elements.push_back(tet_element({0, 1, 4, apex}, {Vec3(0, 0, 0), Vec3(1.0 / 3, 0, 0), Vec3(0, 1.0 / 3, 0), Vec3(0, 0, 0.25)}, 0.8, 1.2));
+  p.elements.push_back(tet_element(
+      {0, 1, 4, apex}, {Vec3(0, 0, 0), Vec3(1.0 / 3, 0, 0), Vec3(0, 1.0 / 3, 0), Vec3(0, 0, 0.25)}, 0.8, 1.2));
   LinearRow row;
   row.terms = {{5, Vec3(0, 0, 1)}, {10, Vec3(0, 0, -1)}};
   row.lo = 0.05;
@@ -213,7 +219,8 @@ TEST_CASE("narain: one triangle stretched 1.5x converges to its projection", "[n
 
 TEST_CASE("narain: a sheet within its limits is left as it is", "[narain]") {
   const Mat3 R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
-  const ProjectionProblem p = sheet(8, 0.9, 1.1, [&](const Vec3& X) { return Vec3(R * Vec3(1.05 * X.x(), 0.95 * X.y(), 0) + Vec3(3, -1, 2)); });
+  const ProjectionProblem p =
+      sheet(8, 0.9, 1.1, [&](const Vec3& X) { return Vec3(R * Vec3(1.05 * X.x(), 0.95 * X.y(), 0) + Vec3(3, -1, 2)); });
   Points x;
   const SolveReport r = make_narain_solver(SolverSettings{})->solve(p, x, false);
   CHECK(r.status == SolveStatus::Optimal);
@@ -227,13 +234,14 @@ TEST_CASE("narain: a sheet within its limits is left as it is", "[narain]") {
 
 TEST_CASE("narain: ARCSim's caps on an 8x8 sheet stretched 2x", "[narain]") {
   ProjectionProblem p = sheet(8, 0.9, 1.1, [](const Vec3& X) { return Vec3(2.0 * X.x(), X.y(), 0); });
-  p.fixed[0] = 1;  // a corner held (two would make it infeasible: 2 apart, at most 1.1 allowed)
+  p.fixed[0] = 1;    // a corner held (two would make it infeasible: 2 apart, at most 1.1 allowed)
   SolverSettings s;  // max_iterations 100, narain_inner 10, mu 1e3: ARCSim's
   REQUIRE(s.max_iterations == 100);
   REQUIRE(s.narain_inner == 10);
   Points x;
   const SolveReport r = make_narain_solver(s)->solve(p, x, false);
-  INFO(status_name(r.status) << ": " << r.message << "; " << r.iterations << " CG iterations, violation " << r.max_violation);
+  INFO(status_name(r.status) << ": " << r.message << "; " << r.iterations << " CG iterations, violation "
+                             << r.max_violation);
   CHECK(r.iterations > 0);
   CHECK(r.iterations <= 100);
   REQUIRE(x.rows() == p.num_points());

@@ -27,8 +27,8 @@ ProjElement tet_element(const Points& X, std::array<int, 4> v, double s_min, dou
 // A deliberately irregular tetrahedron, about unit size.
 Points rest_tet() {
   Points X(4, 3);
-  X << 0, 0, 0,  //
-      1, 0, 0,   //
+  X << 0, 0, 0,     //
+      1, 0, 0,      //
       0.2, 0.9, 0,  //
       0.3, 0.2, 0.8;
   return X;

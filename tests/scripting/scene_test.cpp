@@ -97,25 +97,32 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
                  Contains("got a table"));
   CHECK_THAT(error_of(edit("density = 0.2", "density = -1")),
              StartsWith("scene.lua:6: materials.cotton.density: expected a number > 0 (kg/m^2), got -1"));
-  CHECK_THAT(error_of(edit("dt = 0.01", "dt = \"fast\"")), StartsWith("scene.lua:3: dt: expected a number in (0, 1] (s), got 'fast'"));
+  CHECK_THAT(error_of(edit("dt = 0.01", "dt = \"fast\"")),
+             StartsWith("scene.lua:3: dt: expected a number in (0, 1] (s), got 'fast'"));
   CHECK_THAT(error_of(edit("steps = 5", "stepz = 5")), StartsWith("scene.lua:4: stepz: unknown key (expected one of:"));
-  CHECK_THAT(error_of(edit("material = \"cotton\"", "material = \"silk\"")),
-             StartsWith("scene.lua:10: meshes[1].material: expected the name of a material in 'materials', got 'silk'"));
-  CHECK_THAT(error_of(edit("vertices = {0, 1}", "vertices = {0, 12}")),
-             StartsWith("scene.lua:14: pins[1].vertices[2]: expected a vertex index in [0, 11] of mesh 'sheet', got 12"));
+  CHECK_THAT(
+      error_of(edit("material = \"cotton\"", "material = \"silk\"")),
+      StartsWith("scene.lua:10: meshes[1].material: expected the name of a material in 'materials', got 'silk'"));
+  CHECK_THAT(
+      error_of(edit("vertices = {0, 1}", "vertices = {0, 12}")),
+      StartsWith("scene.lua:14: pins[1].vertices[2]: expected a vertex index in [0, 11] of mesh 'sheet', got 12"));
   CHECK_THAT(error_of(edit("kind = \"cloth\"", "kind = \"wool\"")),
              StartsWith("scene.lua:6: materials.cotton.kind: expected \"cloth\" or \"solid\", got 'wool'"));
-  CHECK_THAT(error_of(edit("grid = { size", "box = { size")), StartsWith("scene.lua:10: meshes[1].box: a box is a solid"));
-  CHECK_THAT(error_of(edit("stretch = 100", "young = 100")), StartsWith("scene.lua:6: materials.cotton.young: not a cloth parameter"));
+  CHECK_THAT(error_of(edit("grid = { size", "box = { size")),
+             StartsWith("scene.lua:10: meshes[1].box: a box is a solid"));
+  CHECK_THAT(error_of(edit("stretch = 100", "young = 100")),
+             StartsWith("scene.lua:6: materials.cotton.young: not a cloth parameter"));
   CHECK_THAT(error_of(edit("x < -0.49", "x < -5")), StartsWith("scene.lua:15: pins[2]: selects no vertex"));
-  CHECK_THAT(error_of(edit("every = 2", "every = 0")), StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
+  CHECK_THAT(error_of(edit("every = 2", "every = 0")),
+             StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
   // a ["quoted"] key is mapped like a plain one
   {
     std::string quoted = edit("cotton = { kind", "[\"cotton\"] = { kind");
     quoted.replace(quoted.find("density = 0.2"), 13, "density = -1");
     CHECK_THAT(error_of(quoted), StartsWith("scene.lua:6: materials.cotton.density"));
   }
-  CHECK_THAT(error_of("return 42"), StartsWith("scene.lua:1: scene: expected the script to return a scene table, got 42"));
+  CHECK_THAT(error_of("return 42"),
+             StartsWith("scene.lua:1: scene: expected the script to return a scene table, got 42"));
   CHECK_THAT(error_of("error('boom')"), StartsWith("scene.lua:1: boom"));
 }
 
@@ -131,9 +138,12 @@ TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
   CHECK(motion[0].first == 0);
   CHECK(motion[0].second.translate.x() == 0.5);
 
-  LoadedScene bad = load_scene_source(edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render ="), "scene.lua");
-  CHECK_THROWS_WITH(bad.script->on_step(0.01, 0), StartsWith("scene.lua: on_step at step 0: c: not a pin of this scene"));
-  LoadedScene err = load_scene_source(edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
+  LoadedScene bad = load_scene_source(
+      edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render ="), "scene.lua");
+  CHECK_THROWS_WITH(bad.script->on_step(0.01, 0),
+                    StartsWith("scene.lua: on_step at step 0: c: not a pin of this scene"));
+  LoadedScene err = load_scene_source(
+      edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
   CHECK_THROWS_WITH(err.script->on_step(0.01, 7), Contains("at 7") && Contains("on_step at step 7"));
 }
 

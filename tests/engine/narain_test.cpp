@@ -4,41 +4,21 @@
 #include <random>
 
 #include "engine/dynamics/energies.hpp"
+#include "engine/projection/strain.hpp"
 #include "engine/solvers/narain.hpp"
 
 using namespace taut;
 
 namespace {
 
-// A triangle element as problem.hpp describes one: points i0, i1, i2 with rest positions X0, X1,
-// X2 and auxiliary vertex aux; F = [x1 - x0, x2 - x0, aux - x0] diag(Dm_inv, 1), so G's rows 1
-// and 2 are Dm_inv's rows (third column 0), row 3 is (0, 0, 1) and row 0 minus the sum of the others.
-ProjElement triangle_element(int i0, int i1, int i2, int aux, const Vec3& X0, const Vec3& X1, const Vec3& X2,
-                             double s_min, double s_max, const Vec3& normal0) {
-  const TriRest r = triangle_rest(X0, X1, X2);
-  ProjElement e;
-  e.v = {i0, i1, i2, aux};
-  e.triangle = true;
-  e.G.row(1) << r.Dm_inv(0, 0), r.Dm_inv(0, 1), 0.0;
-  e.G.row(2) << r.Dm_inv(1, 0), r.Dm_inv(1, 1), 0.0;
-  e.G.row(3) << 0.0, 0.0, 1.0;
-  e.G.row(0) = -(e.G.row(1) + e.G.row(2) + e.G.row(3));
-  e.s_min = s_min;
-  e.s_max = s_max;
-  e.normal0 = normal0.normalized();
-  return e;
+// Elements from rest positions, through the engine's own builders (engine/projection/strain.hpp).
+ProjElement tri_from_rest(int i0, int i1, int i2, int aux, const Vec3& X0, const Vec3& X1, const Vec3& X2,
+                          double s_min, double s_max, const Vec3& normal0) {
+  return triangle_element(i0, i1, i2, aux, triangle_rest(X0, X1, X2).Dm_inv, normal0.normalized(), s_min, s_max);
 }
 
-// A tetrahedron element: F = [x1 - x0, x2 - x0, x3 - x0] Dm_inv.
-ProjElement tet_element(const std::array<int, 4>& v, const std::array<Vec3, 4>& X, double s_min, double s_max) {
-  const TetRest r = tet_rest(X[0], X[1], X[2], X[3]);
-  ProjElement e;
-  e.v = v;
-  for (int a = 1; a < 4; ++a) e.G.row(a) = r.Dm_inv.row(a - 1);
-  e.G.row(0) = -(e.G.row(1) + e.G.row(2) + e.G.row(3));
-  e.s_min = s_min;
-  e.s_max = s_max;
-  return e;
+ProjElement tet_from_rest(const std::array<int, 4>& v, const std::array<Vec3, 4>& X, double s_min, double s_max) {
+  return tet_element(v, tet_rest(X[0], X[1], X[2], X[3]).Dm_inv, s_min, s_max);
 }
 
 // Adds a triangle's auxiliary vertex (target x0 + unit normal of the target triangle, small mass).
@@ -71,7 +51,7 @@ ProjectionProblem sheet(int n, double s_min, double s_max, Deform deform) {
       const int a = j * n + i, b = a + 1, c = a + n, d = a + n + 1;
       for (const std::array<int, 3>& t : {std::array<int, 3>{a, b, d}, std::array<int, 3>{a, d, c}}) {
         const int aux = add_aux(p, t, 1e-3 / np);
-        p.elements.push_back(triangle_element(t[0], t[1], t[2], aux, X.row(t[0]), X.row(t[1]), X.row(t[2]), s_min,
+        p.elements.push_back(tri_from_rest(t[0], t[1], t[2], aux, X.row(t[0]), X.row(t[1]), X.row(t[2]), s_min,
                                               s_max, Vec3::UnitZ()));
       }
     }
@@ -102,7 +82,7 @@ bool is_aux(const ProjectionProblem& p, int i) {
 
 TEST_CASE("narain: the test's triangle element is the triangle's own gradient and area", "[narain]") {
   const Vec3 X0(0.1, 0.2, 0), X1(1.3, 0.1, 0), X2(0.4, 0.9, 0);
-  const ProjElement e = triangle_element(0, 1, 2, 3, X0, X1, X2, 0.9, 1.1, Vec3::UnitZ());
+  const ProjElement e = tri_from_rest(0, 1, 2, 3, X0, X1, X2, 0.9, 1.1, Vec3::UnitZ());
   Points x(4, 3);
   x << 0.3, -0.2, 0.5, 1.9, 0.4, 0.1, 0.2, 1.1, -0.3, 0.7, 0.7, 1.4;
   const Mat3 F = element_F(e, x);
@@ -123,7 +103,7 @@ TEST_CASE("narain: augmented Lagrangian gradient against finite differences", "[
   p.mass.conservativeResize(apex + 1);
   p.mass[apex] = 0.1;
   p.fixed.push_back(0);
-  p.elements.push_back(tet_element(
+  p.elements.push_back(tet_from_rest(
       {0, 1, 4, apex}, {Vec3(0, 0, 0), Vec3(1.0 / 3, 0, 0), Vec3(0, 1.0 / 3, 0), Vec3(0, 0, 0.25)}, 0.8, 1.2));
   LinearRow row;
   row.terms = {{5, Vec3(0, 0, 1)}, {10, Vec3(0, 0, -1)}};
@@ -173,7 +153,7 @@ TEST_CASE("narain: one triangle stretched 1.5x converges to its projection", "[n
   p.mass = Eigen::VectorXd::Ones(3);
   p.fixed.assign(3, 0);
   const int aux = add_aux(p, {0, 1, 2}, 1e-3);
-  p.elements.push_back(triangle_element(0, 1, 2, aux, X0, X1, X2, 0.9, 1.1, Vec3::UnitZ()));
+  p.elements.push_back(tri_from_rest(0, 1, 2, aux, X0, X1, X2, 0.9, 1.1, Vec3::UnitZ()));
 
   Points expected = p.target;
   const double cx = p.target.topRows<3>().col(0).mean();
@@ -275,7 +255,7 @@ TEST_CASE("narain: a tetrahedron and a glue row", "[narain]") {
   p.target.row(4) << 3, 0, 0;
   p.mass = Eigen::VectorXd::Ones(5);
   p.fixed = {0, 0, 0, 0, 0};
-  p.elements.push_back(tet_element({0, 1, 2, 3}, X, 0.9, 1.1));
+  p.elements.push_back(tet_from_rest({0, 1, 2, 3}, X, 0.9, 1.1));
   LinearRow row;  // point 4 at least 0.5 above point 0
   row.terms = {{4, Vec3(0, 0, 1)}, {0, Vec3(0, 0, -1)}};
   row.lo = 0.5;

@@ -2,24 +2,17 @@
 
 #include <cmath>
 
+#include "engine/dynamics/energies.hpp"
+#include "engine/projection/strain.hpp"
 #include "engine/solvers/sdpa.hpp"
 
 using namespace taut;
 
 namespace {
 
-// A tetrahedron element on rest positions X: F = D_q D_u^-1, so G's rows 1..3 are the rows of
-// D_u^-1 and row 0 is minus their sum.
-ProjElement tet_element(const Points& X, std::array<int, 4> v, double s_min, double s_max, const Mat3& frame) {
-  Mat3 Du;
-  for (int k = 0; k < 3; ++k) Du.col(k) = (X.row(v[k + 1]) - X.row(v[0])).transpose();
-  const Mat3 inv = Du.inverse();
-  ProjElement e;
-  e.v = v;
-  e.G.row(0) = -inv.colwise().sum();
-  e.G.bottomRows<3>() = inv;
-  e.s_min = s_min;
-  e.s_max = s_max;
+// A tetrahedron element on rest positions X (the engine's builder), with frame R.
+ProjElement tet_from_rest(const Points& X, std::array<int, 4> v, double s_min, double s_max, const Mat3& frame) {
+  ProjElement e = tet_element(v, tet_rest(X.row(v[0]), X.row(v[1]), X.row(v[2]), X.row(v[3])).Dm_inv, s_min, s_max);
   e.frame = frame;
   return e;
 }
@@ -66,7 +59,7 @@ void check_uniform(double scale, double expect_scale, const Mat3& R, const Vec3&
     expect.row(a) = (xbar + shift + expect_scale * R * Y).transpose();
     sum_mY2 += p.mass[a] * Y.squaredNorm();
   }
-  p.elements.push_back(tet_element(X, {0, 1, 2, 3}, 0.9, 1.1, R));
+  p.elements.push_back(tet_from_rest(X, {0, 1, 2, 3}, 0.9, 1.1, R));
 
   auto solver = make_sdpa_solver(settings());
   Points x;
@@ -100,7 +93,7 @@ TEST_CASE("sdpa: name, frames, nothing to do", "[sdpa]") {
   p.mass = Eigen::VectorXd::Ones(4);
   p.fixed.assign(4, 0);
   p.target = rest_tet();
-  p.elements.push_back(tet_element(p.target, {0, 1, 2, 3}, 0.9, 1.1, Mat3::Identity()));
+  p.elements.push_back(tet_from_rest(p.target, {0, 1, 2, 3}, 0.9, 1.1, Mat3::Identity()));
   Points x;
   SolveReport r = solver->solve(p, x, false);
   INFO(r.message);
@@ -192,7 +185,7 @@ TEST_CASE("sdpa: constraints that cannot be met are infeasible", "[sdpa]") {
   p.mass = Eigen::VectorXd::Ones(4);
   p.target = 2.0 * X;
   p.fixed = {1, 1, 1, 0};
-  p.elements.push_back(tet_element(X, {0, 1, 2, 3}, 0.9, 1.1, Mat3::Identity()));
+  p.elements.push_back(tet_from_rest(X, {0, 1, 2, 3}, 0.9, 1.1, Mat3::Identity()));
   auto solver = make_sdpa_solver(settings());
   Points x;
   SECTION("one free point: SDPA detects it") {

@@ -507,12 +507,9 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (p.fixed[i]) x.row(i) = p.target.row(i);
 
   auto finish = [&](SolveStatus st, std::string msg) {
-    const ProblemCheck c = check_problem(p, x);
     rep.status = st;
     rep.message = std::move(msg);
-    rep.objective = c.objective;
-    rep.max_violation = c.max_violation;
-    rep.flipped = c.flipped;
+    record_result(rep, p, x);
     rep.wall_s = seconds_since(t0);
     return rep;
   };

@@ -41,6 +41,12 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   for (int i = 0; i < n; ++i)
     if (p.fixed[i]) x.row(i) = p.target.row(i);
   const double detect = ls.detect_factor * s.tolerance;
+  auto done = [&]() -> SolveReport {
+    record_result(out, p, x);
+    out.wall_s = elapsed();
+    if (zones_out) *zones_out = zones_total;
+    return out;
+  };
   out.status = SolveStatus::IterationLimit;
   std::vector<char> in_zone(ne, 0);
   for (int pass = 0;; ++pass) {
@@ -151,27 +157,13 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         for (int k : zr.offending) out.offending.push_back(z.elements[k].source);
         out.status = zr.status;
         out.message = "zone of " + std::to_string(elems.size()) + " elements: " + zr.message;
-        for (int i = 0; i < nzone; ++i)
-          if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
-        const ProblemCheck f = check_problem(p, x);
-        out.objective = f.objective;
-        out.max_violation = f.max_violation;
-        out.flipped = f.flipped;
-        out.wall_s = elapsed();
-        if (zones_out) *zones_out = zones_total;
-        return out;
       }
       for (int i = 0; i < nzone; ++i)
         if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
+      if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) return done();
     }
   }
-  const ProblemCheck f = check_problem(p, x);
-  out.objective = f.objective;
-  out.max_violation = f.max_violation;
-  out.flipped = f.flipped;
-  out.wall_s = elapsed();
-  if (zones_out) *zones_out = zones_total;
-  return out;
+  return done();
 }
 
 }  // namespace taut

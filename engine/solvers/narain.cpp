@@ -351,12 +351,9 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
   rep.rounds = 1;
   const Clock::time_point start = Clock::now();
   auto finish = [&](SolveStatus status, std::string message) {
-    const ProblemCheck c = check_problem(p, x);
     rep.status = status;
     rep.message = std::move(message);
-    rep.objective = c.objective;
-    rep.max_violation = c.max_violation;
-    rep.flipped = c.flipped;
+    record_result(rep, p, x);
     rep.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
     return rep;
   };

@@ -200,15 +200,12 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
     rep.status = status;
     rep.message = std::move(message);
     rep.wall_s = seconds_since(t0);
-    const ProblemCheck c = check_problem(p, x);
-    rep.objective = projection_objective(p, x);
-    rep.max_violation = c.max_violation;
-    rep.flipped = c.flipped;
+    record_result(rep, p, x);
     if (rep.trace.empty()) {
       TracePoint tp{};
       tp.wall_s = rep.wall_s;
-      tp.max_violation = c.max_violation;
-      tp.flipped = c.flipped;
+      tp.max_violation = rep.max_violation;
+      tp.flipped = rep.flipped;
       tp.objective = rep.objective;
       rep.trace.push_back(tp);
     }

@@ -24,6 +24,13 @@ const char* to_string(SolveStatus s) {
   return "unknown";
 }
 
+void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x) {
+  const ProblemCheck c = check_problem(p, x);
+  r.objective = c.objective;
+  r.max_violation = c.max_violation;
+  r.flipped = c.flipped;
+}
+
 std::vector<std::string> solver_names() { return {"ipm", "sdpa", "narain"}; }
 
 std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s) {

@@ -58,6 +58,10 @@ class ProjectionSolver {
   virtual bool uses_frames() const { return true; }
 };
 
+// Fills the report's objective, max_violation and flipped from the final positions (every solver's
+// last word on its result comes from the same check).
+void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
+
 // "ipm", "sdpa", "narain"; throws std::invalid_argument for an unknown name.
 std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s);
 std::vector<std::string> solver_names();

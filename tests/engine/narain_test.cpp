@@ -58,20 +58,6 @@ ProjectionProblem sheet(int n, double s_min, double s_max, Deform deform) {
   return p;
 }
 
-const char* status_name(SolveStatus s) {
-  switch (s) {
-    case SolveStatus::Optimal:
-      return "optimal";
-    case SolveStatus::Infeasible:
-      return "infeasible";
-    case SolveStatus::IterationLimit:
-      return "iteration limit";
-    case SolveStatus::NumericalFailure:
-      return "numerical failure";
-  }
-  return "?";
-}
-
 bool is_aux(const ProjectionProblem& p, int i) {
   for (const auto& e : p.elements)
     if (e.triangle && e.v[3] == i) return true;
@@ -220,7 +206,7 @@ TEST_CASE("narain: ARCSim's caps on an 8x8 sheet stretched 2x", "[narain]") {
   REQUIRE(s.narain_inner == 10);
   Points x;
   const SolveReport r = make_narain_solver(s)->solve(p, x, false);
-  INFO(status_name(r.status) << ": " << r.message << "; " << r.iterations << " CG iterations, violation "
+  INFO(to_string(r.status) << ": " << r.message << "; " << r.iterations << " CG iterations, violation "
                              << r.max_violation);
   CHECK(r.iterations > 0);
   CHECK(r.iterations <= 100);

@@ -249,14 +249,16 @@ TEST_CASE("projection: local mode solves a violated glue row among elements with
   CHECK(c.flipped == 0);
 }
 
-TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at every step", "[projection][step]") {
+// A soft 8x8 cloth (stretch 50 N/m: gravity alone would stretch it beyond 5%) hanging by its two
+// corners at z = +0.5 (vertices 72 and 80), with strain limits [lo, hi].
+static SimDef hanging_cloth_def(double lo, double hi, double shear) {
   SimDef d;
   MaterialDef m;
   m.name = "cotton";
-  m.cloth.stretch = 50.0;  // soft, so that gravity alone would stretch it beyond 5%
-  m.cloth.shear = 5.0;
+  m.cloth.stretch = 50.0;
+  m.cloth.shear = shear;
   m.damping.mass = 0.1;
-  m.strain_limits = std::array<double, 2>{0.95, 1.05};
+  m.strain_limits = std::array<double, 2>{lo, hi};
   d.materials.push_back(m);
   MeshDef md;
   md.name = "cloth";
@@ -266,9 +268,14 @@ TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at
   d.meshes.push_back(md);
   PinDef pin;
   pin.name = "corners";
-  pin.vertices = {72, 80};  // the two corners at z = +0.5
+  pin.vertices = {72, 80};
   d.pins.push_back(pin);
   d.dt = 0.01;
+  return d;
+}
+
+TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at every step", "[projection][step]") {
+  const SimDef d = hanging_cloth_def(0.95, 1.05, 5.0);
   Model model = build_model(d);
   State st = initial_state(model);
   Stepper stepper(model);
@@ -291,23 +298,7 @@ TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at
 TEST_CASE("projection: glue holds two vertices of a strain-limited cloth apart at every step", "[projection][step]") {
   // the free bottom corners of a cloth hanging by its top corners, glued so that their x
   // separation stays in [0.95, 0.97] m: they start 1.0 apart, so the glue pulls them in at once
-  SimDef d;
-  MaterialDef m;
-  m.name = "cotton";
-  m.cloth.stretch = 50.0;
-  m.damping.mass = 0.1;
-  m.strain_limits = std::array<double, 2>{0.9, 1.1};
-  d.materials.push_back(m);
-  MeshDef md;
-  md.name = "cloth";
-  md.grid.resolution = {8, 8};
-  md.grid.plane = Plane::XZ;
-  md.grid.center = Vec3(0, 1, 0);
-  d.meshes.push_back(md);
-  PinDef pin;
-  pin.name = "top";
-  pin.vertices = {72, 80};
-  d.pins.push_back(pin);
+  SimDef d = hanging_cloth_def(0.9, 1.1, ClothParams{}.shear);
   GlueDef g;
   g.a = 8;
   g.b = 0;

@@ -1,5 +1,7 @@
 #include "engine/sim.hpp"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -85,6 +87,67 @@ void add_hinges(Model& model, const Tris& f, double bend) {
     if (!make_hinge(X.row(e.first), X.row(e.second), X.row(opp.first), X.row(opp.second), bend, h)) continue;
     h.v = {e.first, e.second, opp.first, opp.second};
     model.hinges.push_back(h);
+  }
+}
+
+void add_obstacles(Model& model, const SimDef& def) {
+  if (def.collisions) {
+    const CollisionDef& c = *def.collisions;
+    check(c.response == "sdp" || c.response == "iiz", "collisions: response must be sdp or iiz");
+    check(c.thickness > 0 && std::isfinite(c.thickness), "collisions: thickness must be > 0");
+    check(c.max_iterations >= 1, "collisions: max_iterations must be >= 1");
+    model.collisions = c;
+  } else if (!def.obstacles.empty()) {
+    model.collisions = CollisionDef{};
+  }
+  for (const ObstacleDef& od : def.obstacles) {
+    const std::string at = "obstacle '" + od.name + "': ";
+    for (const auto& o : model.obstacles) check(o.name != od.name, at + "a second obstacle of that name");
+    check(od.position.allFinite() && od.velocity.allFinite() && od.angular_velocity.allFinite() &&
+              std::isfinite(od.angle),
+          at + "position, velocity and angular_velocity must be finite");
+    check(od.axis.allFinite() && od.axis.norm() > 0, at + "axis must be a non-zero vector");
+    ObstacleInfo o;
+    o.name = od.name;
+    o.shape = od.shape;
+    o.velocity = od.velocity;
+    o.angular_velocity = od.angular_velocity;
+    o.pose0.R = Eigen::AngleAxisd(od.angle, od.axis.normalized()).toRotationMatrix();
+    o.pose0.t = od.position;
+    ShapeDef& sh = o.shape;
+    switch (sh.kind) {
+      case ShapeKind::Sphere:
+        check(sh.radius > 0 && std::isfinite(sh.radius), at + "radius must be > 0");
+        o.body = make_sphere(sh.radius);
+        o.bound_radius = sh.radius;
+        break;
+      case ShapeKind::Capsule:
+        check(sh.radius > 0 && std::isfinite(sh.radius), at + "radius must be > 0");
+        check(sh.length >= 0 && std::isfinite(sh.length), at + "length must be >= 0");
+        o.body = make_capsule(sh.radius, sh.length);
+        o.bound_radius = sh.radius + sh.length / 2;
+        break;
+      case ShapeKind::Box:
+        check(sh.size.allFinite() && (sh.size.array() > 0).all(), at + "size must be three numbers > 0");
+        o.body = make_box_surface(sh.size);
+        o.bound_radius = sh.size.norm() / 2;
+        break;
+      case ShapeKind::Hull:
+      case ShapeKind::Mesh:
+        if (sh.file.mesh.f.rows() == 0) {
+          check(sh.file.scale > 0 && std::isfinite(sh.file.scale), at + "scale must be > 0");
+          try {
+            load_file_mesh(sh.file);
+          } catch (const MeshImportError& e) {
+            throw DefinitionError(at + e.what());
+          }
+        }
+        o.body = sh.file.mesh;
+        o.convex = sh.kind == ShapeKind::Hull;
+        o.bound_radius = o.body.x.rowwise().norm().maxCoeff();
+        break;
+    }
+    model.obstacles.push_back(std::move(o));
   }
 }
 
@@ -222,7 +285,17 @@ Model build_model(const SimDef& def) {
     g.normal.normalize();
     model.glue.push_back(g);
   }
+  add_obstacles(model, def);
   return model;
+}
+
+Pose obstacle_pose(const ObstacleInfo& o, double t) {
+  Pose p;
+  const double w = o.angular_velocity.norm();
+  const Mat3 turn = w > 0 ? Mat3(Eigen::AngleAxisd(w * t, o.angular_velocity / w)) : Mat3::Identity();
+  p.R = turn * o.pose0.R;
+  p.t = o.pose0.t + t * o.velocity;
+  return p;
 }
 
 }  // namespace taut

@@ -94,6 +94,48 @@ struct GlueDef {
   double d_min = 0, d_max = 0;  // m
 };
 
+// Rigid obstacles (DESIGN.md section 3, the paper's 3.2): convex shapes tested with libccd, or
+// triangle meshes tested with the same CCD as the cloth. They have infinite mass and move on a path.
+enum class ShapeKind { Sphere, Box, Capsule, Hull, Mesh };
+
+struct ShapeDef {
+  ShapeKind kind = ShapeKind::Sphere;
+  double radius = 0.1;            // m: sphere, capsule
+  Vec3 size{0.2, 0.2, 0.2};       // m: box, full side lengths along the body axes
+  double length = 0.5;            // m: capsule, distance between its two cap centres, along the body y axis
+  FileMeshDef file;               // hull (the convex hull of the file's vertices) and mesh, in body coordinates
+};
+
+// Where an obstacle's body frame is: world = R * body + t.
+struct Pose {
+  Mat3 R = Mat3::Identity();
+  Vec3 t = Vec3::Zero();
+  Vec3 apply(const Vec3& p) const { return R * p + t; }
+};
+
+struct ObstacleDef {
+  std::string name;
+  ShapeDef shape;
+  Vec3 position{0.0, 0.0, 0.0};  // m: the body origin at t = 0
+  Vec3 axis = Vec3::UnitY();     // orientation at t = 0: this rotation of the body axes
+  double angle = 0.0;            // rad
+  // Motion when the scene's on_step does not set the pose: the origin moves at `velocity` and the
+  // body turns at `angular_velocity` (rad/s, a world axis through the origin).
+  Vec3 velocity{0.0, 0.0, 0.0};          // m/s
+  Vec3 angular_velocity{0.0, 0.0, 0.0};  // rad/s
+};
+
+// Collision handling (DESIGN.md section 3, the paper's 4.2). Present when the scene has a
+// `collisions` table or any obstacle.
+struct CollisionDef {
+  std::string response = "sdp";  // sdp (rows and determinant LMIs with the strain constraints) or iiz (Harmon et al.)
+  double thickness = 1e-3;       // m: separation the response enforces; contacts are pairs closer than half of it
+  bool self = true;              // cloth-cloth pairs (within and between meshes); obstacles are always tested
+  int max_iterations = 30;       // detect/project iterations before the rigid-impact-zone fail-safe
+  bool failsafe = true;          // after max_iterations: rigid impact zones (else the step fails)
+  bool allow_remaining = false;  // a step that ends with contacts is an error unless this is set
+};
+
 struct NewtonSettings {
   int max_iterations = 50;
   // m/s: converged when the largest Newton update / dt is below this (IPC, Li et al. 2020, uses
@@ -113,6 +155,8 @@ struct SimDef {
   std::vector<MeshDef> meshes;
   std::vector<PinDef> pins;
   std::vector<GlueDef> glue;
+  std::vector<ObstacleDef> obstacles;
+  std::optional<CollisionDef> collisions;  // set by the loader when the scene has collisions or obstacles
 };
 
 int mesh_vertex_count(const MeshDef& m);
@@ -150,6 +194,19 @@ struct PinGroup {
   Points rest;                // positions at t = 0, one row per pinned vertex
 };
 
+struct ObstacleInfo {
+  std::string name;
+  ShapeDef shape;  // shape.file.mesh holds the imported mesh (hull, mesh)
+  bool convex = true;  // sphere, box, capsule, hull: libccd; mesh: triangle CCD
+  TriMesh body;        // body coordinates: the mesh itself (mesh, hull) or a tessellation for drawing
+  double bound_radius = 0;  // m: every point of the shape is within this of the body origin
+  Pose pose0;               // at t = 0
+  Vec3 velocity = Vec3::Zero(), angular_velocity = Vec3::Zero();
+};
+
+// The obstacle's pose at time t by its own motion (velocity, angular velocity).
+Pose obstacle_pose(const ObstacleInfo& o, double t);
+
 struct Model {
   double dt;
   int steps;
@@ -168,6 +225,8 @@ struct Model {
   std::vector<char> pinned;   // per vertex
   std::vector<GlueDef> glue;  // vertex indices local to their mesh, unit normals
   bool stiffness_damping = false;
+  std::vector<ObstacleInfo> obstacles;
+  std::optional<CollisionDef> collisions;
 
   int num_vertices() const { return int(X.rows()); }
 };

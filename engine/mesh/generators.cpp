@@ -1,6 +1,8 @@
 #include "engine/mesh/generators.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -18,6 +20,65 @@ Vec3 plane_point(Plane p, double a, double b) {
 }
 
 }  // namespace
+
+TriMesh make_capsule(double radius, double length, int slices, int stacks) {
+  // rings from the top pole to the bottom pole; the equator ring is doubled (one per cap) and the
+  // two copies are pulled apart by `length`
+  stacks += stacks % 2;
+  TriMesh m;
+  std::vector<Vec3> pts;
+  std::vector<std::array<int, 3>> tris;
+  pts.push_back({0, radius + length / 2, 0});
+  std::vector<std::vector<int>> rings;
+  for (int i = 1; i < stacks + (length > 0 ? 1 : 0); ++i) {
+    const int k = length > 0 && i > stacks / 2 ? i - 1 : i;
+    const double phi = M_PI * k / stacks;
+    const double y = radius * std::cos(phi) + (i <= stacks / 2 ? length / 2 : -length / 2);
+    std::vector<int> ring;
+    for (int j = 0; j < slices; ++j) {
+      const double th = 2 * M_PI * j / slices;
+      ring.push_back(int(pts.size()));
+      pts.push_back({radius * std::sin(phi) * std::cos(th), y, -radius * std::sin(phi) * std::sin(th)});
+    }
+    rings.push_back(ring);
+  }
+  const int bottom = int(pts.size());
+  pts.push_back({0, -radius - length / 2, 0});
+  for (int j = 0; j < slices; ++j) {
+    const int j1 = (j + 1) % slices;
+    tris.push_back({0, rings.front()[j], rings.front()[j1]});
+    tris.push_back({bottom, rings.back()[j1], rings.back()[j]});
+  }
+  for (size_t r = 0; r + 1 < rings.size(); ++r)
+    for (int j = 0; j < slices; ++j) {
+      const int j1 = (j + 1) % slices;
+      const int a = rings[r][j], b = rings[r][j1], c = rings[r + 1][j], d = rings[r + 1][j1];
+      tris.push_back({a, c, d});
+      tris.push_back({a, d, b});
+    }
+  m.x.resize(pts.size(), 3);
+  for (size_t i = 0; i < pts.size(); ++i) m.x.row(i) = pts[i].transpose();
+  m.f.resize(tris.size(), 3);
+  for (size_t i = 0; i < tris.size(); ++i) m.f.row(i) << tris[i][0], tris[i][1], tris[i][2];
+  return m;
+}
+
+TriMesh make_sphere(double radius, int slices, int stacks) { return make_capsule(radius, 0.0, slices, stacks); }
+
+TriMesh make_box_surface(const Vec3& size) {
+  TriMesh m;
+  m.x.resize(8, 3);
+  for (int i = 0; i < 8; ++i)
+    m.x.row(i) << (i & 1 ? 0.5 : -0.5) * size.x(), (i & 2 ? 0.5 : -0.5) * size.y(), (i & 4 ? 0.5 : -0.5) * size.z();
+  // faces as quads (corner bits), counter-clockwise from outside
+  const int quads[6][4] = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
+  m.f.resize(12, 3);
+  for (int q = 0; q < 6; ++q) {
+    m.f.row(2 * q) << quads[q][0], quads[q][1], quads[q][2];
+    m.f.row(2 * q + 1) << quads[q][0], quads[q][2], quads[q][3];
+  }
+  return m;
+}
 
 int grid_vertex_count(const GridDef& d) {
   return (d.resolution[0] + 1) * (d.resolution[1] + 1);

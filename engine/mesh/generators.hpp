@@ -38,6 +38,12 @@ struct TetMesh {
   Tets t;
 };
 
+// Closed surfaces centred at the origin, triangles counter-clockwise seen from outside (obstacles).
+TriMesh make_sphere(double radius, int slices = 32, int stacks = 16);
+// A capsule along y: two hemispheres of `radius` whose centres are `length` apart, and the cylinder between.
+TriMesh make_capsule(double radius, double length, int slices = 32, int stacks = 16);
+TriMesh make_box_surface(const Vec3& size);
+
 int grid_vertex_count(const GridDef& d);
 int box_vertex_count(const BoxDef& d);
 TriMesh make_grid(const GridDef& d);

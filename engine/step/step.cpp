@@ -13,6 +13,9 @@ State initial_state(const Model& model) {
   s.x = model.X;
   s.v = Points::Zero(model.num_vertices(), 3);
   s.target = model.X;
+  for (const auto& o : model.obstacles) s.obstacles.push_back(o.pose0);
+  s.obstacle_target = s.obstacles;
+  s.obstacle_scripted.assign(model.obstacles.size(), 0);
   return s;
 }
 
@@ -23,6 +26,15 @@ void set_pin_transform(const Model& model, State& state, int group, const PinTra
     const Vec3 p = g.rest.row(i).transpose();
     state.target.row(g.vertices[i]) = (tf.center + R * (p - tf.center) + tf.translate).transpose();
   }
+}
+
+void set_obstacle_transform(const Model& model, State& state, int obstacle, const PinTransform& tf) {
+  const ObstacleInfo& o = model.obstacles.at(obstacle);
+  const Mat3 R = Eigen::AngleAxisd(tf.angle, tf.axis.normalized()).toRotationMatrix();
+  Pose& p = state.obstacle_target.at(obstacle);
+  p.R = R * o.pose0.R;
+  p.t = tf.center + R * (o.pose0.t - tf.center) + tf.translate;
+  state.obstacle_scripted.at(obstacle) = 1;
 }
 
 Stepper::Stepper(const Model& model) : integrator_(model) {

@@ -17,6 +17,10 @@ namespace taut {
 struct State {
   Points x, v;    // positions (m) and velocities (m/s)
   Points target;  // end-of-step positions of pinned vertices (other rows unused)
+  // obstacles: where they are, where they go over the next step (set_obstacle_transform, or their
+  // own motion when the step starts and nothing set it)
+  std::vector<Pose> obstacles, obstacle_target;
+  std::vector<char> obstacle_scripted;
   double t = 0;   // s
   int step = 0;   // steps taken
 };
@@ -32,6 +36,8 @@ struct PinTransform {
   Vec3 center = Vec3::Zero();
 };
 void set_pin_transform(const Model& model, State& state, int group, const PinTransform& tf);
+// The same for an obstacle's pose at the end of the next step, relative to its pose at t = 0.
+void set_obstacle_transform(const Model& model, State& state, int obstacle, const PinTransform& tf);
 
 struct StageTime {
   std::string name;
@@ -51,6 +57,23 @@ struct LimitReport {
   std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
 };
 
+// What the collision stage did in one step (DESIGN.md section 3; report.json "collisions").
+struct CollisionReport {
+  bool active = false;
+  std::string solver;       // the response: sdp or iiz
+  int detected = 0;         // contacts found, over all iterations
+  int iterations = 0;       // detect/project iterations that found contacts (0: nothing to do)
+  int remaining = 0;        // contacts an independent CCD pass finds over the whole step afterwards
+  int zones = 0;            // impact zones solved, over all iterations
+  bool failsafe = false;    // rigid impact zones were used
+  int failsafe_zones = 0;
+  int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
+  double ccd_s = 0;         // s: detection (including the final pass)
+  double response_s = 0;    // s: projection and fail-safe
+  double max_violation = 0; // strain violation after the response (sdp: by the solver's check)
+  std::string message;
+};
+
 struct StepReport {
   int step = 0;  // index of this step, from 0
   double t = 0;  // s, at the end of the step
@@ -58,6 +81,7 @@ struct StepReport {
   double total = 0;  // s
   NewtonReport newton;
   LimitReport limiting;
+  CollisionReport collisions;
   StrainStats strain;
 };
 

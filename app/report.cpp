@@ -43,6 +43,16 @@ nlohmann::json step_json(const StepReport& r) {
                             {"flipped", r.limiting.flipped},
                             {"objective", number_or_null(r.limiting.objective)},
                             {"message", r.limiting.message}};
+  if (r.collisions.active)
+    j["collisions"] = {{"solver", r.collisions.solver},
+                       {"detected", r.collisions.detected},
+                       {"iterations", r.collisions.iterations},
+                       {"remaining", r.collisions.remaining},
+                       {"zones", r.collisions.zones},
+                       {"failsafe", r.collisions.failsafe},
+                       {"failsafe_zones", r.collisions.failsafe_zones},
+                       {"solver_iterations", r.collisions.solver_iterations},
+                       {"message", r.collisions.message}};
   return j;
 }
 

@@ -17,10 +17,13 @@ add_library(taut_engine STATIC
   solvers/sdpa.cpp
   collision/ccd.cpp
   collision/bvh.cpp
+  collision/convex.cpp
+  collision/response.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)
 # ALGLIB stays inside the engine (engine/solvers/narain.cpp); its headers are not part of our API
 target_link_libraries(taut_engine PRIVATE taut::alglib)
 target_link_libraries(taut_engine PRIVATE taut::sdpa)  # its headers stay in solvers/sdpa.cpp
-target_link_libraries(taut_engine PRIVATE assimp::assimp)  # its headers stay in mesh/import.cpp
+target_link_libraries(taut_engine PRIVATE assimp::assimp)
+target_link_libraries(taut_engine PRIVATE ccd)  # its headers stay in collision/convex.cpp  # its headers stay in mesh/import.cpp

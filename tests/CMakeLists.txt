@@ -15,7 +15,7 @@ set(TAUT_TEST_LIBS taut_engine)
 set(TAUT_TEST_LABEL engine)
 taut_test(test_engine engine/energies_test.cpp engine/mesh_test.cpp engine/integrator_test.cpp engine/strain_test.cpp
   engine/narain_test.cpp engine/sdpa_test.cpp engine/projection_test.cpp
-  engine/ccd_test.cpp engine/import_test.cpp)
+  engine/ccd_test.cpp engine/import_test.cpp engine/collision_test.cpp)
 
 set(TAUT_TEST_LIBS taut_scripting)
 set(TAUT_TEST_LABEL scripting)

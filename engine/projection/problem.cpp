@@ -91,6 +91,7 @@ Mat3 polar_rotation(const Mat3& F) {
 double update_frames(ProjectionProblem& p, const Points& x) {
   double change = 0;
   for (auto& e : p.elements) {
+    if (e.fixed_frame) continue;
     const Mat3 R = polar_rotation(element_F(e, x));
     change = std::max(change, (R - e.frame).norm());
     e.frame = R;

@@ -26,6 +26,7 @@ struct ProjElement {
   double s_min = 0, s_max = std::numeric_limits<double>::infinity();
   bool upper = true, lower = true;  // which LMIs the element imposes
   Mat3 frame = Mat3::Identity();    // R of the lower LMI (a rotation)
+  bool fixed_frame = false;         // keep `frame` (collision determinants: the start of the step's frame)
   bool triangle = false;            // v[3] is the triangle's auxiliary vertex
   Vec3 normal0 = Vec3::Zero();      // triangles: unit normal at the start of the step
   int source = -1;                  // caller's index (model triangle or tetrahedron)
@@ -49,6 +50,10 @@ struct ProjectionProblem {
   std::vector<char> fixed;  // per point: held at its target
   std::vector<ProjElement> elements;
   std::vector<LinearRow> rows;
+  // Optional, one row per point: a configuration that meets the limits (the start of the step).
+  // Frames from the targets can make Kovalsky's convex subset empty (a crumpled target); frames
+  // from a configuration that meets the limits never do, so project() falls back on them.
+  Points fallback;
 
   int num_points() const { return int(target.rows()); }
 };

@@ -45,9 +45,11 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
   p.mass.resize(n);
   p.target.resize(n, 3);
   p.fixed.assign(n, 0);
+  p.fallback.resize(n, 3);
   for (int i = 0; i < nv; ++i) {
     p.mass[i] = model.mass[first + i];
     p.target.row(i) = candidate.row(first + i);
+    p.fallback.row(i) = x_start.row(first + i);
     p.fixed[i] = model.pinned[first + i];
   }
   int aux = nv;
@@ -64,6 +66,7 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     const double m = model.materials[te.material].cloth.density * te.rest.area;
     p.mass[aux] = aux_mass * m / 3.0;
     p.target.row(aux) = candidate.row(te.v[0]) + n0.transpose();
+    p.fallback.row(aux) = x_start.row(te.v[0]) + n0.transpose();
     p.elements.push_back(e);
     ++aux;
   }

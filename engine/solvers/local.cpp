@@ -49,6 +49,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   };
   out.status = SolveStatus::IterationLimit;
   std::vector<char> in_zone(ne, 0);
+  std::vector<char> forced_row(p.rows.size(), 0);  // rows of a zone that was infeasible with them held
   for (int pass = 0;; ++pass) {
     std::vector<int> seeds;
     for (int k = 0; k < ne; ++k) {
@@ -83,7 +84,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     for (int r = 0; r < int(p.rows.size()); ++r) {
       double v = 0;
       for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
-      if (!p.rows[r].terms.empty() && (p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)) {
+      if (!p.rows[r].terms.empty() && (forced_row[r] || p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)) {
         violated_rows.push_back(r);
         for (const auto& t : p.rows[r].terms)
           for (int m : touching[t.point]) in_zone[m] = 1;
@@ -132,12 +133,14 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       z.mass.resize(m);
       z.target.resize(m, 3);
       z.fixed.assign(m, 0);
+      if (p.fallback.rows() == n) z.fallback.resize(m, 3);
       for (int i = 0; i < m; ++i) {
         const int g = global[i];
         z.mass[i] = p.mass[g];
         const bool outside = i >= nzone;
         z.fixed[i] = p.fixed[g] || outside;
         z.target.row(i) = outside || p.fixed[g] ? x.row(g) : p.target.row(g);
+        if (p.fallback.rows() == n) z.fallback.row(i) = outside || p.fixed[g] ? x.row(g) : p.fallback.row(g);
       }
       for (int k : elems) {
         ProjElement e = p.elements[k];
@@ -153,6 +156,21 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       Points xz;
       SolveReport zr = project(z, solver, s, xz);
       out.iterations += zr.iterations;
+      if (zr.status == SolveStatus::Infeasible) {
+        // Held neighbours can make a zone infeasible that a larger one is not (a compressed patch
+        // with its rim held): grow it by a ring and solve again in the next pass. Only a zone
+        // that holds nothing but pinned points is infeasible for good.
+        bool grew = false;
+        for (int i = 0; i < nzone; ++i)
+          for (int k : touching[global[i]])
+            if (!in_zone[k]) in_zone[k] = 1, grew = true;
+        for (int i = nzone; i < m; ++i)
+          if (!p.fixed[global[i]]) grew = true;
+        if (grew) {
+          for (int r : zone_rows) forced_row[r] = 1;  // their held points join the zone next time
+          continue;
+        }
+      }
       if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) {
         for (int k : zr.offending) out.offending.push_back(z.elements[k].source);
         out.status = zr.status;

@@ -68,6 +68,15 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     const double start = elapsed();
     xr = x;
     SolveReport r = solver.solve(p, xr, round > 0);
+    if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
+        p.fallback.rows() == p.num_points()) {
+      // the targets' frames admit nothing: solve again with the frames of the fallback positions
+      update_frames(p, p.fallback);
+      const int its = r.iterations;
+      xr = x;
+      r = solver.solve(p, xr, false);
+      r.iterations += its;
+    }
     for (auto& tp : r.trace) {
       tp.wall_s += start;
       tp.round = round;

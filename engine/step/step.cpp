@@ -40,6 +40,9 @@ void set_obstacle_transform(const Model& model, State& state, int obstacle, cons
 Stepper::Stepper(const Model& model) : integrator_(model) {
   stages_.push_back({"integrate", [this](const Model& m, State& s, StepReport& r) {
                        x0_ = s.x;
+                       // obstacles the scene's on_step did not move follow their own motion
+                       for (size_t k = 0; k < m.obstacles.size(); ++k)
+                         if (!s.obstacle_scripted[k]) s.obstacle_target[k] = obstacle_pose(m.obstacles[k], s.t + m.dt);
                        ref_normals_ = triangle_normals(m, s.x);
                        r.newton = integrator_.solve(m, s.x, s.v, s.target, candidate_);
                        if (!r.newton.failure.empty()) throw StepError(s.step, "integrate", r.newton.failure);
@@ -58,10 +61,19 @@ Stepper::Stepper(const Model& model) : integrator_(model) {
   }
   if (!limiters_.empty())
     stages_.push_back({"strain", [this](const Model& m, State& s, StepReport& r) { limit_strain(m, s, r.limiting); }});
+  if (model.collisions) {
+    collider_ = std::make_unique<CollisionHandler>(model);
+    stages_.push_back({"collide", [this](const Model& m, State& s, StepReport& r) {
+                         collider_->handle(m, x0_, candidate_, s.obstacles, s.obstacle_target, r.collisions);
+                         if (!r.collisions.error.empty()) throw StepError(s.step, "collide", r.collisions.error);
+                       }});
+  }
   stages_.push_back({"finish", [this](const Model& m, State& s, StepReport&) {
                        if (!candidate_.allFinite()) throw StepError(s.step, "finish", "positions are not finite");
                        s.v = (candidate_ - x0_) / m.dt;
                        s.x = candidate_;
+                       s.obstacles = s.obstacle_target;
+                       std::fill(s.obstacle_scripted.begin(), s.obstacle_scripted.end(), 0);
                        s.t += m.dt;
                        s.step += 1;
                      }});
@@ -134,7 +146,13 @@ StepReport Stepper::step(const Model& model, State& state) {
   for (const auto& stage : stages_) {
     const auto t0 = clock::now();
     stage.run(model, state, r);
-    r.wall.push_back({stage.name, std::chrono::duration<double>(clock::now() - t0).count()});
+    const double secs = std::chrono::duration<double>(clock::now() - t0).count();
+    if (stage.name == "collide") {  // detection and response apart (report.json wall_s.ccd, wall_s.collide)
+      r.wall.push_back({"ccd", r.collisions.ccd_s});
+      r.wall.push_back({"collide", secs - r.collisions.ccd_s});
+    } else {
+      r.wall.push_back({stage.name, secs});
+    }
   }
   r.total = std::chrono::duration<double>(clock::now() - start).count();
   r.t = state.t;

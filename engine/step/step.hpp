@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/collision/response.hpp"
 #include "engine/dynamics/backward_euler.hpp"
 #include "engine/measure/strain.hpp"
 #include "engine/sim.hpp"
@@ -57,23 +58,6 @@ struct LimitReport {
   std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
 };
 
-// What the collision stage did in one step (DESIGN.md section 3; report.json "collisions").
-struct CollisionReport {
-  bool active = false;
-  std::string solver;       // the response: sdp or iiz
-  int detected = 0;         // contacts found, over all iterations
-  int iterations = 0;       // detect/project iterations that found contacts (0: nothing to do)
-  int remaining = 0;        // contacts an independent CCD pass finds over the whole step afterwards
-  int zones = 0;            // impact zones solved, over all iterations
-  bool failsafe = false;    // rigid impact zones were used
-  int failsafe_zones = 0;
-  int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
-  double ccd_s = 0;         // s: detection (including the final pass)
-  double response_s = 0;    // s: projection and fail-safe
-  double max_violation = 0; // strain violation after the response (sdp: by the solver's check)
-  std::string message;
-};
-
 struct StepReport {
   int step = 0;  // index of this step, from 0
   double t = 0;  // s, at the end of the step
@@ -120,6 +104,7 @@ class Stepper {
     SolverSettings settings;
   };
   void limit_strain(const Model& model, State& state, LimitReport& r);
+  std::unique_ptr<CollisionHandler> collider_;
   std::vector<Stage> stages_;
   std::vector<Limiter> limiters_;
   BackwardEuler integrator_;

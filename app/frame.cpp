@@ -27,6 +27,21 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const 
     }
     out.push_back(std::move(d));
   }
+  for (size_t i = 0; i < model.obstacles.size(); ++i) {
+    const ObstacleInfo& o = model.obstacles[i];
+    const Pose& pose = i < state.obstacles.size() ? state.obstacles[i] : o.pose0;
+    DrawMesh d;
+    d.obstacle = true;
+    d.xyz.resize(3 * o.body.x.rows());
+    for (Eigen::Index v = 0; v < o.body.x.rows(); ++v) {
+      const Vec3 p = pose.apply(o.body.x.row(v).transpose());
+      for (int c = 0; c < 3; ++c) d.xyz[3 * v + c] = float(p[c]);
+    }
+    d.tris.resize(3 * o.body.f.rows());
+    for (Eigen::Index f = 0; f < o.body.f.rows(); ++f)
+      for (int c = 0; c < 3; ++c) d.tris[3 * f + c] = o.body.f(f, c);
+    out.push_back(std::move(d));
+  }
   return out;
 }
 
@@ -48,11 +63,27 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
         break;
       }
   }
-  const Vec3 lo = model.X.colwise().minCoeff(), hi = model.X.colwise().maxCoeff();
+  const Vec3 cloth_lo = model.X.colwise().minCoeff(), cloth_hi = model.X.colwise().maxCoeff();
+  // below everything the initial state could swing down to (a hanging sheet drops by its size)
+  double ground = cloth_lo.y() - 1.05 * std::max((cloth_hi - cloth_lo).maxCoeff(), 1e-3);
+  // the camera frames the obstacles at t = 0 too, and the ground stays below them
+  Vec3 lo = cloth_lo, hi = cloth_hi;
+  for (const ObstacleInfo& o : model.obstacles) {
+    Vec3 olo = Vec3::Constant(1e300), ohi = Vec3::Constant(-1e300);
+    for (Eigen::Index v = 0; v < o.body.x.rows(); ++v) {
+      const Vec3 p = o.pose0.apply(o.body.x.row(v).transpose());
+      olo = olo.cwiseMin(p);
+      ohi = ohi.cwiseMax(p);
+    }
+    if (o.body.x.rows() == 0) continue;
+    lo = lo.cwiseMin(olo);
+    hi = hi.cwiseMax(ohi);
+    // a little under the obstacle's lowest point, so that the two do not overlap in depth
+    ground = std::min(ground, olo.y() - 1e-3 * std::max((ohi - olo).maxCoeff(), 1e-3));
+  }
   const Vec3 center = 0.5 * (lo + hi);
   const double extent = std::max((hi - lo).maxCoeff(), 1e-3);
-  // below everything the initial state could swing down to (a hanging sheet drops by its size)
-  spec.ground_height = float(r.ground_height ? *r.ground_height : lo.y() - 1.05 * extent);
+  spec.ground_height = float(r.ground_height ? *r.ground_height : ground);
   spec.ground_extent = float(6 * extent);
   // a degenerate range would put the colour bar's ticks at NaN
   if (spec.strain_hi - spec.strain_lo < 1e-4f) {
@@ -94,6 +125,9 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.step > 0 && s.limiting.active)
     row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), s.limiting.mode.c_str(), s.limiting.iterations,
         to_string(s.limiting.status));
+  if (s.step > 0 && s.collisions.active)
+    row("contacts", "%d found, %d left, %d it.%s", s.collisions.detected, s.collisions.remaining,
+        s.collisions.iterations, s.collisions.failsafe ? ", fail-safe" : "");
   if (scene.render.solver_plot && s.step > 0 && s.limiting.active && s.limiting.iterations > 0 &&
       !s.limiting.trace.empty()) {
     for (const auto& t : s.limiting.trace) o.plot.push_back(float(std::log10(std::max(t.max_violation, 1e-16))));

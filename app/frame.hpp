@@ -9,8 +9,10 @@
 
 namespace taut {
 
+// The simulated meshes with their strain, then every obstacle's body at its pose in `state`.
 std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const Stepper& stepper);
-// Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial state).
+// Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial
+// state, obstacles included).
 FrameSpec frame_spec(const Scene& scene, const Model& model);
 
 struct OverlayStats {
@@ -20,6 +22,7 @@ struct OverlayStats {
   StrainStats strain;
   int newton_iterations = 0;
   LimitReport limiting;
+  CollisionReport collisions;  // the "contacts" row, when active
   std::vector<StageTime> wall;
 };
 Overlay make_overlay(const Scene& scene, const OverlayStats& s);

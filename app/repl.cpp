@@ -77,12 +77,12 @@ void step_once(Session& s) {
   const State before = s.state;  // a failed step leaves the state as it was
   try {
     if (s.loaded.script->has_on_step())
-      for (const auto& [group, tf] : s.loaded.script->on_step(s.state.t + s.model->dt, s.state.step))
-        set_pin_transform(*s.model, s.state, group, tf);
+      s.loaded.script->on_step(s.state.t + s.model->dt, s.state.step).apply(*s.model, s.state);
     const StepReport r = s.stepper->step(*s.model, s.state);
     s.ov.strain = r.strain;
     s.ov.newton_iterations = r.newton.iterations;
     s.ov.limiting = r.limiting;
+    s.ov.collisions = r.collisions;
     s.ov.wall = r.wall;
   } catch (...) {
     s.state = before;

@@ -260,8 +260,7 @@ int run_command(const RunOptions& opt) {
     for (int i = 0; i < scene.sim.steps; ++i) {
       if (loaded.script->has_on_step()) {
         try {
-          for (const auto& [group, tf] : loaded.script->on_step(state.t + model.dt, i))
-            set_pin_transform(model, state, group, tf);
+          loaded.script->on_step(state.t + model.dt, i).apply(model, state);
         } catch (const SceneError& e) {
           std::fprintf(stderr, "taut: %s\n", e.what());
           try {
@@ -285,6 +284,7 @@ int run_command(const RunOptions& opt) {
       ov.strain = r.strain;
       ov.newton_iterations = r.newton.iterations;
       ov.limiting = r.limiting;
+      ov.collisions = r.collisions;
       if (opt.overlay_wall_times) ov.wall = r.wall;
       if (frames && (i + 1) % scene.render.every == 0) {
         double t;

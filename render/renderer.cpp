@@ -393,41 +393,61 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
   right = right.norm() > 1e-6f ? right.normalized() : Vec3f(view.row(0).head<3>().transpose());
   const Vec3f light = (-fwd + 0.45f * right + 0.6f * to_vec(spec.camera.up).normalized()).normalized();
 
-  // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle
+  // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle;
+  // obstacles after the simulated meshes, so that the wireframe can leave them out
   auto& buf = r.buffer;
   buf.clear();
   std::vector<float> flipped_lines;
-  for (const DrawMesh& m : meshes) {
-    const size_t nv = m.xyz.size() / 3, nt = m.tris.size() / 3;
-    std::vector<Vec3f> vn(nv, Vec3f::Zero());
-    auto P = [&](int i) { return Vec3f(m.xyz[3 * i], m.xyz[3 * i + 1], m.xyz[3 * i + 2]); };
-    for (size_t t = 0; t < nt; ++t) {
-      const int a = m.tris[3 * t], b = m.tris[3 * t + 1], c = m.tris[3 * t + 2];
-      const Vec3f n = (P(b) - P(a)).cross(P(c) - P(a));  // area-weighted
-      vn[a] += n;
-      vn[b] += n;
-      vn[c] += n;
-    }
-    for (auto& n : vn) n = n.norm() > 0 ? n.normalized() : Vec3f::UnitY();
-    for (size_t t = 0; t < nt; ++t) {
-      const bool flipped = !m.flipped.empty() && m.flipped[t];
-      const auto col = flipped ? kFlippedColour
-                               : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
-      const Vec3f fn =
-          (P(m.tris[3 * t + 1]) - P(m.tris[3 * t])).cross(P(m.tris[3 * t + 2]) - P(m.tris[3 * t])).normalized();
-      for (int k = 0; k < 3; ++k) {
-        const int v = m.tris[3 * t + k];
-        const Vec3f p = P(v);
-        // a flipped triangle's vertex normals disagree with its face; shade it by its face
-        const Vec3f n = flipped ? fn : vn[v];
-        buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
-        if (flipped) {
-          const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
-          flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f, q.x(), q.y(),
-                                                     q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
+  size_t sim_vertices = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (const DrawMesh& m : meshes) {
+      if (m.obstacle != (pass == 1)) continue;
+      const size_t nv = m.xyz.size() / 3, nt = m.tris.size() / 3;
+      auto P = [&](int i) { return Vec3f(m.xyz[3 * i], m.xyz[3 * i + 1], m.xyz[3 * i + 2]); };
+      std::vector<Vec3f> fn(nt);  // area-weighted
+      for (size_t t = 0; t < nt; ++t)
+        fn[t] = (P(m.tris[3 * t + 1]) - P(m.tris[3 * t])).cross(P(m.tris[3 * t + 2]) - P(m.tris[3 * t]));
+      std::vector<Vec3f> vn(nv, Vec3f::Zero());
+      for (size_t t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) vn[m.tris[3 * t + k]] += fn[t];
+      for (auto& n : vn) n = n.norm() > 0 ? n.normalized() : Vec3f::UnitY();
+      // obstacles: a corner's normal averages only the faces around its vertex within 40 degrees
+      // of its own face, so a box's edges stay sharp while a sphere stays smooth
+      std::vector<std::vector<int>> faces_of;
+      if (m.obstacle) {
+        faces_of.resize(nv);
+        for (size_t t = 0; t < nt; ++t)
+          for (int k = 0; k < 3; ++k) faces_of[m.tris[3 * t + k]].push_back(int(t));
+      }
+      auto corner_normal = [&](size_t t, int v) {
+        if (!(fn[t].norm() > 0)) return vn[v];
+        const Vec3f own = fn[t].normalized();
+        Vec3f n = Vec3f::Zero();
+        for (int f : faces_of[v])
+          if (fn[f].normalized().dot(own) > 0.766f) n += fn[f];
+        return n.norm() > 0 ? n.normalized() : own;
+      };
+      for (size_t t = 0; t < nt; ++t) {
+        const bool flipped = !m.obstacle && !m.flipped.empty() && m.flipped[t];
+        const auto col = m.obstacle ? kObstacleColour
+                         : flipped
+                             ? kFlippedColour
+                             : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
+        for (int k = 0; k < 3; ++k) {
+          const int v = m.tris[3 * t + k];
+          const Vec3f p = P(v);
+          // a flipped triangle's vertex normals disagree with its face; shade it by its face
+          const Vec3f n = m.obstacle ? corner_normal(t, v) : flipped ? fn[t].normalized() : vn[v];
+          buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
+          if (flipped) {
+            const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
+            flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f, q.x(), q.y(),
+                                                       q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
+          }
         }
       }
     }
+    if (pass == 0) sim_vertices = buf.size() / 9;
   }
   const GLsizei mesh_vertices = GLsizei(buf.size() / 9);
   const size_t wire_start = buf.size() / 9;
@@ -466,7 +486,7 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
       glVertexAttrib3f(2, 0.2f, 0.2f, 0.2f);
       glDisableVertexAttribArray(2);
-      glDrawArrays(GL_TRIANGLES, 0, mesh_vertices);
+      glDrawArrays(GL_TRIANGLES, 0, GLsizei(sim_vertices));
       glEnableVertexAttribArray(2);
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
     }

@@ -17,6 +17,9 @@ struct DrawMesh {
   std::vector<int> tris;              // 3 per triangle
   std::vector<float> strain;          // per triangle: the value the heatmap shows (1 = rest)
   std::vector<std::uint8_t> flipped;  // per triangle; may be empty
+  // a rigid obstacle: shaded in kObstacleColour (strain and flipped unused), with sharp edges kept
+  // sharp (a box's faces), and left out of the wireframe
+  bool obstacle = false;
 };
 
 struct Camera {
@@ -63,6 +66,8 @@ struct ControlRect {
 std::array<float, 3> heatmap_colour(float strain, float lo, float hi);
 // Colour of flipped triangles.
 inline constexpr std::array<float, 3> kFlippedColour{0.1f, 0.9f, 0.25f};
+// Colour of obstacles: a warm grey, apart from the heatmap's blue-white-red and the background.
+inline constexpr std::array<float, 3> kObstacleColour{0.62f, 0.56f, 0.48f};
 
 class Renderer {
  public:

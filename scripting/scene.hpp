@@ -46,20 +46,28 @@ struct SceneError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// What one on_step call moved: pins by group index, obstacles by index into Model::obstacles.
+struct ScriptMotion {
+  std::vector<std::pair<int, PinTransform>> pins, obstacles;
+  // set_pin_transform and set_obstacle_transform for each
+  void apply(const Model& model, State& state) const;
+};
+
 // The script behind a scene, kept alive for its per-step callback.
 class SceneScript {
  public:
-  SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref, std::vector<std::string> pin_names);
+  SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref, std::vector<std::string> pin_names,
+              std::vector<std::string> obstacle_names = {});
   bool has_on_step() const { return on_step_ref_ >= 0; }
-  // Calls on_step(t, step) for the step that ends at time t; returns pin motions by group index.
+  // Calls on_step(t, step) for the step that ends at time t; returns the pin and obstacle motions.
   // Throws SceneError.
-  std::vector<std::pair<int, PinTransform>> on_step(double t, int step);
+  ScriptMotion on_step(double t, int step);
 
  private:
   std::unique_ptr<LuaSandbox> lua_;
   std::string file_;
   int on_step_ref_;
-  std::vector<std::string> pin_names_;
+  std::vector<std::string> pin_names_, obstacle_names_;
 };
 
 struct LoadedScene {

@@ -5,6 +5,7 @@
 #include <lua.hpp>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "engine/mesh/import.hpp"
 #include "scripting/scene.hpp"
@@ -270,7 +271,26 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   }
 }
 
-// `dir`: the scene file's directory, against which a relative `file` is resolved
+// The keys `file`, `scale` and `translate` of the table at the stack top (at `path`); the file is
+// imported here so that its errors name the scene line. `dir`: the scene file's directory, against
+// which a relative `file` is resolved.
+void read_file_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, FileMeshDef& d) {
+  const std::string p = Reader::join(path, "file");
+  std::string name;
+  if (!r.string(-1, "file", path, name)) r.fail(path, "missing key 'file' (a mesh file name)");
+  if (name.empty()) r.fail(p, "expected a mesh file name, got ''");
+  const std::filesystem::path fp(name);
+  d.path = (fp.is_absolute() ? fp : dir / fp).lexically_normal().string();
+  r.number(
+      -1, "scale", path, d.scale, [](double v) { return v > 0; }, "a number > 0");
+  r.vec3(-1, "translate", path, d.translate, "a list of three numbers {x, y, z} (m)");
+  try {
+    load_file_mesh(d);
+  } catch (const MeshImportError& e) {
+    r.fail(p, e.what());
+  }
+}
+
 void read_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, const SimDef& sim,
                MeshDef& m) {
   lua_State* L = r.L;
@@ -303,19 +323,7 @@ void read_mesh(const Reader& r, const std::string& path, const std::filesystem::
     if (kind != MaterialKind::Cloth)
       r.fail(p, "a file mesh is cloth (tetrahedral import is not supported): its material must have kind = \"cloth\"");
     m.source = MeshSource::File;
-    std::string name;
-    r.string(-1, "file", path, name);
-    if (name.empty()) r.fail(p, "expected a mesh file name, got ''");
-    const std::filesystem::path fp(name);
-    m.file.path = (fp.is_absolute() ? fp : dir / fp).lexically_normal().string();
-    r.number(
-        -1, "scale", path, m.file.scale, [](double v) { return v > 0; }, "a number > 0");
-    r.vec3(-1, "translate", path, m.file.translate, "a list of three numbers {x, y, z} (m)");
-    try {
-      load_file_mesh(m.file);
-    } catch (const MeshImportError& e) {
-      r.fail(p, e.what());
-    }
+    read_file_mesh(r, path, dir, m.file);
   } else if (grid) {
     const std::string p = Reader::join(path, "grid");
     if (kind != MaterialKind::Cloth) r.fail(p, "a grid is cloth: its material must have kind = \"cloth\"");
@@ -428,6 +436,95 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
   pin.vertices.assign(chosen.begin(), chosen.end());
 }
 
+void read_obstacle(const Reader& r, const std::string& path, const std::filesystem::path& dir, ObstacleDef& o) {
+  lua_State* L = r.L;
+  if (!lua_istable(L, -1)) r.expected(path, "an obstacle table", -1);
+  static const char* const kShapes[] = {"sphere", "box", "capsule", "hull", "mesh"};
+  r.keys(-1, path, {"name", "sphere", "box", "capsule", "hull", "mesh", "position", "rotation", "velocity",
+                    "angular_velocity"});
+  if (!r.string(-1, "name", path, o.name)) r.fail(path, "missing key 'name'");
+  if (o.name.empty()) {
+    rawfield(L, -1, "name");
+    r.expected(Reader::join(path, "name"), "a non-empty name", -1);
+  }
+  const char* shape = nullptr;
+  for (const char* k : kShapes) {
+    if (!r.field(-1, k)) continue;
+    lua_pop(L, 1);
+    if (shape)
+      r.fail(Reader::join(path, k), std::string("a second shape (the obstacle already has '") + shape +
+                                        "'; expected exactly one of sphere, box, capsule, hull, mesh)");
+    shape = k;
+  }
+  if (!shape) r.fail(path, "missing its shape (expected exactly one of sphere, box, capsule, hull, mesh)");
+  const std::string p = Reader::join(path, shape);
+  const std::string_view s(shape);
+  ShapeDef& sh = o.shape;
+  auto positive = [](double v) { return v > 0; };
+  rawfield(L, -1, shape);
+  if (!lua_istable(L, -1)) r.expected(p, "a table", -1);
+  if (s == "sphere") {
+    sh.kind = ShapeKind::Sphere;
+    r.keys(-1, p, {"radius"});
+    r.number(-1, "radius", p, sh.radius, positive, "a number > 0 (m)");
+  } else if (s == "box") {
+    sh.kind = ShapeKind::Box;
+    r.keys(-1, p, {"size"});
+    if (r.field(-1, "size")) {
+      const std::string what = "three numbers > 0 {x, y, z} (m)";
+      const auto a = r.numbers<3>(Reader::join(p, "size"), what);
+      if (!(a[0] > 0 && a[1] > 0 && a[2] > 0)) r.expected(Reader::join(p, "size"), what, -1);
+      sh.size = Vec3(a[0], a[1], a[2]);
+      lua_pop(L, 1);
+    }
+  } else if (s == "capsule") {
+    sh.kind = ShapeKind::Capsule;
+    r.keys(-1, p, {"radius", "length"});
+    r.number(-1, "radius", p, sh.radius, positive, "a number > 0 (m)");
+    r.number(
+        -1, "length", p, sh.length, [](double v) { return v >= 0; }, "a number >= 0 (m)");
+  } else {
+    sh.kind = s == "hull" ? ShapeKind::Hull : ShapeKind::Mesh;
+    r.keys(-1, p, {"file", "scale", "translate"});
+    read_file_mesh(r, p, dir, sh.file);
+  }
+  lua_pop(L, 1);
+  const std::string m = "a list of three numbers {x, y, z} (m)";
+  r.vec3(-1, "position", path, o.position, m);
+  if (r.field(-1, "rotation")) {
+    const std::string rp = Reader::join(path, "rotation");
+    if (!lua_istable(L, -1)) r.expected(rp, "a table {axis = {x, y, z}, angle = rad}", -1);
+    r.keys(-1, rp, {"axis", "angle"});
+    r.vec3(-1, "axis", rp, o.axis);
+    if (!(o.axis.norm() > 0)) {
+      rawfield(L, -1, "axis");
+      r.expected(Reader::join(rp, "axis"), "a non-zero vector {x, y, z}", -1);
+    }
+    r.number(
+        -1, "angle", rp, o.angle, [](double) { return true; }, "a number (rad)");
+    lua_pop(L, 1);
+  }
+  r.vec3(-1, "velocity", path, o.velocity, "a list of three numbers {x, y, z} (m/s)");
+  r.vec3(-1, "angular_velocity", path, o.angular_velocity, "a list of three numbers {x, y, z} (rad/s)");
+}
+
+void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) {
+  lua_State* L = r.L;
+  if (!lua_istable(L, -1)) r.expected(path, "a table {response, thickness, self, ...}", -1);
+  r.keys(-1, path, {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining"});
+  if (r.string(-1, "response", path, c.response) && c.response != "sdp" && c.response != "iiz") {
+    rawfield(L, -1, "response");
+    r.expected(Reader::join(path, "response"), "\"sdp\" or \"iiz\"", -1);
+  }
+  r.number(
+      -1, "thickness", path, c.thickness, [](double v) { return v > 0; }, "a number > 0 (m)");
+  r.boolean(-1, "self", path, c.self);
+  r.integer(
+      -1, "max_iterations", path, c.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
+  r.boolean(-1, "failsafe", path, c.failsafe);
+  r.boolean(-1, "allow_remaining", path, c.allow_remaining);
+}
+
 void read_render(const Reader& r, const std::string& path, RenderDef& d) {
   lua_State* L = r.L;
   if (lua_isboolean(L, -1)) {
@@ -498,7 +595,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   if (!lua_istable(L, -1)) r.expected("scene", "the script to return a scene table", -1);
   const int top = lua_gettop(L);
   r.keys(top, "",
-         {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "render", "on_step"});
+         {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "obstacles", "collisions",
+          "render", "on_step"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -639,6 +737,33 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     lua_pop(L, 1);
   }
 
+  // after the pins: on_step's result names both, so an obstacle cannot take a pin's name
+  std::vector<std::string> obstacle_names;
+  if (r.field(top, "obstacles")) {
+    if (!lua_istable(L, -1)) r.expected("obstacles", "a list of obstacles", -1);
+    for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
+      lua_rawgeti(L, -1, i);
+      ObstacleDef o;
+      const std::string path_i = Reader::at("obstacles", int(i));
+      read_obstacle(r, path_i, std::filesystem::path(path).parent_path(), o);
+      if (std::find(obstacle_names.begin(), obstacle_names.end(), o.name) != obstacle_names.end())
+        r.fail(path_i + ".name", "duplicate obstacle name '" + o.name + "'");
+      if (std::find(pin_names.begin(), pin_names.end(), o.name) != pin_names.end())
+        r.fail(path_i + ".name", "'" + o.name + "' is already a pin's name (on_step results name both)");
+      obstacle_names.push_back(o.name);
+      sim.obstacles.push_back(std::move(o));
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+
+  if (r.field(top, "collisions")) {
+    CollisionDef c;
+    read_collisions(r, "collisions", c);
+    sim.collisions = c;
+    lua_pop(L, 1);
+  }
+
   if (r.field(top, "render")) {
     read_render(r, "render", scene.render);
     lua_pop(L, 1);
@@ -657,16 +782,26 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   } catch (const DefinitionError& e) {
     throw SceneError(path + ": " + e.what());
   }
-  out.script = std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names));
+  out.script =
+      std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names), std::move(obstacle_names));
   return out;
 }
 
-SceneScript::SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref,
-                         std::vector<std::string> pin_names)
-    : lua_(std::move(lua)), file_(std::move(file)), on_step_ref_(on_step_ref), pin_names_(std::move(pin_names)) {}
+void ScriptMotion::apply(const Model& model, State& state) const {
+  for (const auto& [group, tf] : pins) set_pin_transform(model, state, group, tf);
+  for (const auto& [obstacle, tf] : obstacles) set_obstacle_transform(model, state, obstacle, tf);
+}
 
-std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int step) {
-  std::vector<std::pair<int, PinTransform>> out;
+SceneScript::SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref,
+                         std::vector<std::string> pin_names, std::vector<std::string> obstacle_names)
+    : lua_(std::move(lua)),
+      file_(std::move(file)),
+      on_step_ref_(on_step_ref),
+      pin_names_(std::move(pin_names)),
+      obstacle_names_(std::move(obstacle_names)) {}
+
+ScriptMotion SceneScript::on_step(double t, int step) {
+  ScriptMotion out;
   if (on_step_ref_ < 0) return out;
   lua_State* L = lua_->L();
   lua_rawgeti(L, LUA_REGISTRYINDEX, on_step_ref_);
@@ -681,13 +816,16 @@ std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int ste
     lua_pop(L, 1);
     return out;
   }
-  if (!lua_istable(L, -1)) r.expected("result", "nil or a table {pin_name = {translate = ..., rotate = ...}}", -1);
+  if (!lua_istable(L, -1))
+    r.expected("result", "nil or a table {pin_or_obstacle_name = {translate = ..., rotate = ...}}", -1);
   lua_pushnil(L);
   while (lua_next(L, -2)) {
-    if (lua_type(L, -2) != LUA_TSTRING) r.fail("result", "expected a table keyed by pin names");
+    if (lua_type(L, -2) != LUA_TSTRING) r.fail("result", "expected a table keyed by pin and obstacle names");
     const std::string name = lua_tostring(L, -2);
-    auto it = std::find(pin_names_.begin(), pin_names_.end(), name);
-    if (it == pin_names_.end()) r.fail(name, "not a pin of this scene");
+    const auto pin = std::find(pin_names_.begin(), pin_names_.end(), name);
+    const auto obstacle = std::find(obstacle_names_.begin(), obstacle_names_.end(), name);
+    if (pin == pin_names_.end() && obstacle == obstacle_names_.end())
+      r.fail(name, "not a pin or obstacle of this scene");
     if (!lua_istable(L, -1)) r.expected(name, "a table {translate, rotate}", -1);
     PinTransform tf;
     r.keys(-1, name, {"translate", "rotate"});
@@ -703,7 +841,10 @@ std::vector<std::pair<int, PinTransform>> SceneScript::on_step(double t, int ste
       r.vec3(-1, "center", p, tf.center, "a list of three numbers (m)");
       lua_pop(L, 1);
     }
-    out.emplace_back(int(it - pin_names_.begin()), tf);
+    if (pin != pin_names_.end())
+      out.pins.emplace_back(int(pin - pin_names_.begin()), tf);
+    else
+      out.obstacles.emplace_back(int(obstacle - obstacle_names_.begin()), tf);
     lua_pop(L, 1);
   }
   lua_settop(L, 0);

@@ -19,7 +19,7 @@ taut_test(test_engine engine/energies_test.cpp engine/mesh_test.cpp engine/integ
 
 set(TAUT_TEST_LIBS taut_scripting)
 set(TAUT_TEST_LABEL scripting)
-taut_test(test_scripting scripting/scene_test.cpp scripting/sandbox_test.cpp)
+taut_test(test_scripting scripting/scene_test.cpp scripting/obstacle_test.cpp scripting/sandbox_test.cpp)
 
 if(TAUT_BUILD_RENDER)
   set(TAUT_TEST_LIBS taut_render)

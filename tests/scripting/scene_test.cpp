@@ -134,14 +134,15 @@ TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
   LoadedScene s = load_scene_source(moving, "scene.lua");
   REQUIRE(s.script->has_on_step());
   const auto motion = s.script->on_step(0.5, 3);
-  REQUIRE(motion.size() == 1);
-  CHECK(motion[0].first == 0);
-  CHECK(motion[0].second.translate.x() == 0.5);
+  REQUIRE(motion.pins.size() == 1);
+  CHECK(motion.obstacles.empty());
+  CHECK(motion.pins[0].first == 0);
+  CHECK(motion.pins[0].second.translate.x() == 0.5);
 
   LoadedScene bad = load_scene_source(
       edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render ="), "scene.lua");
   CHECK_THROWS_WITH(bad.script->on_step(0.01, 0),
-                    StartsWith("scene.lua: on_step at step 0: c: not a pin of this scene"));
+                    StartsWith("scene.lua: on_step at step 0: c: not a pin or obstacle of this scene"));
   LoadedScene err = load_scene_source(
       edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
   CHECK_THROWS_WITH(err.script->on_step(0.01, 7), Contains("at 7") && Contains("on_step at step 7"));

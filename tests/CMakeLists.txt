@@ -22,9 +22,10 @@ set(TAUT_TEST_LABEL scripting)
 taut_test(test_scripting scripting/scene_test.cpp scripting/obstacle_test.cpp scripting/sandbox_test.cpp)
 
 if(TAUT_BUILD_RENDER)
-  set(TAUT_TEST_LIBS taut_render)
+  # frame_test: app/frame.cpp (state to DrawMesh, camera, overlay) on scenes loaded from source
+  set(TAUT_TEST_LIBS taut_render taut_scripting)
   set(TAUT_TEST_LABEL render)
-  taut_test(test_render render/render_test.cpp)
+  taut_test(test_render render/render_test.cpp render/frame_test.cpp ${PROJECT_SOURCE_DIR}/app/frame.cpp)
 endif()
 
 # the taut command end to end: exit codes, messages, what a run leaves
@@ -36,7 +37,7 @@ set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)
 # for rasterisation differences along edges between Mesa versions and GPUs (docs/snapshots.md).
 # Regenerate the references: cmake --build build --target update_snapshots
 if(TAUT_BUILD_RENDER)
-  set(TAUT_SNAPSHOT_SCENES fold_flip overstrain)
+  set(TAUT_SNAPSHOT_SCENES fold_flip overstrain obstacles)
   set(snapshot_dir ${CMAKE_CURRENT_SOURCE_DIR}/render/snapshots)
   set(update_commands)
   foreach(scene ${TAUT_SNAPSHOT_SCENES})

@@ -1,0 +1,132 @@
+// From simulation state to a frame (app/frame.cpp): obstacles are drawn at their poses in their own
+// colour and framed by the automatic camera; the overlay counts contacts.
+#include <catch2/catch.hpp>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <memory>
+#include <optional>
+
+#include "app/frame.hpp"
+#include "render/headless.hpp"
+
+using namespace taut;
+
+namespace {
+
+// a small sheet off to the side and a ball straight in front of the camera
+const std::string kScene = R"(return {
+  materials = { cotton = { kind = "cloth" } },
+  meshes = {
+    { name = "sheet", material = "cotton", grid = { size = {0.2, 0.2}, resolution = {2, 2}, center = {2, 1, 0} } },
+  },
+  obstacles = { { name = "ball", sphere = { radius = 0.5 }, position = {0, 0, 0} } },
+  render = { width = 160, height = 120, overlay = false, ground = false,
+             camera = { eye = {0, 0, 3}, target = {0, 0, 0} } },
+})";
+
+struct Loaded {
+  LoadedScene scene;
+  Model model;
+  State state;
+  explicit Loaded(const std::string& source)
+      : scene(load_scene_source(source, "scene.lua")), model(build_model(scene.scene.sim)), state(initial_state(model)) {}
+};
+
+std::array<int, 3> pixel(const Image& img, int x, int y) {
+  const size_t i = 4 * (size_t(y) * img.width + x);
+  return {img.rgba[i], img.rgba[i + 1], img.rgba[i + 2]};
+}
+
+}  // namespace
+
+TEST_CASE("draw_meshes appends every obstacle's body at its current pose", "[render][obstacles]") {
+  Loaded l(kScene);
+  const Stepper stepper(l.model);
+  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state, stepper);
+  REQUIRE(meshes.size() == 2);
+  CHECK_FALSE(meshes[0].obstacle);
+  const DrawMesh& ball = meshes[1];
+  CHECK(ball.obstacle);
+  const TriMesh& body = l.model.obstacles[0].body;
+  REQUIRE(ball.xyz.size() == size_t(3 * body.x.rows()));
+  CHECK(ball.tris.size() == size_t(3 * body.f.rows()));
+  for (Eigen::Index v = 0; v < body.x.rows(); ++v)
+    CHECK(Vec3(ball.xyz[3 * v], ball.xyz[3 * v + 1], ball.xyz[3 * v + 2]).norm() == Approx(0.5).epsilon(1e-5));
+
+  // world = R * body + t, with the pose the state holds (the stepper moves it there)
+  l.state.obstacles[0].R = Eigen::AngleAxisd(0.3, Vec3::UnitX()).toRotationMatrix();
+  l.state.obstacles[0].t = Vec3(1, 2, 3);
+  meshes = draw_meshes(l.model, l.state, stepper);
+  for (Eigen::Index v = 0; v < body.x.rows(); v += 17) {
+    const Vec3 want = l.state.obstacles[0].apply(body.x.row(v).transpose());
+    CHECK((Vec3(meshes[1].xyz[3 * v], meshes[1].xyz[3 * v + 1], meshes[1].xyz[3 * v + 2]) - want).norm() < 1e-6);
+  }
+}
+
+TEST_CASE("the automatic camera frames obstacles and the ground stays below them", "[render][obstacles]") {
+  std::string source = kScene;
+  source.replace(source.find("position = {0, 0, 0}"), 20, "position = {0, -3, 0}");
+  const std::string camera = "camera = { eye = {0, 0, 3}, target = {0, 0, 0} }";
+  source.replace(source.find(camera), camera.size(), "camera = {}");
+  Loaded l(source);
+  const FrameSpec spec = frame_spec(l.scene.scene, l.model);
+  // the sheet alone would put the ground at 1 - 1.05 * 0.2; the ball reaches down to -3.5
+  CHECK(spec.ground_height < -3.5f);
+  CHECK(spec.ground_height > -3.6f);
+  // framed on the box around both: centre between the ball's bottom and the sheet's top
+  CHECK(spec.camera.target[1] == Approx(0.5 * (-3.5 + 1.1)).epsilon(1e-4));
+  CHECK(spec.camera.target[0] == Approx(0.5 * (-0.5 + 2.1)).epsilon(1e-4));
+}
+
+TEST_CASE("the overlay shows contacts only while collisions are active", "[render][obstacles]") {
+  Loaded l(kScene);
+  OverlayStats s;
+  s.step = 4;
+  auto contacts = [&]() -> std::optional<std::string> {
+    const Overlay o = make_overlay(l.scene.scene, s);
+    for (const auto& [k, v] : o.rows)
+      if (k == "contacts") return v;
+    return std::nullopt;
+  };
+  CHECK_FALSE(contacts());
+  s.collisions.active = true;
+  s.collisions.detected = 12;
+  s.collisions.remaining = 0;
+  s.collisions.iterations = 3;
+  CHECK(contacts() == "12 found, 0 left, 3 it.");
+  s.collisions.failsafe = true;
+  s.collisions.remaining = 2;
+  CHECK(contacts() == "12 found, 2 left, 3 it., fail-safe");
+  s.step = 0;  // the initial frame has no step report
+  CHECK_FALSE(contacts());
+}
+
+TEST_CASE("an obstacle is drawn, shaded in the obstacle colour", "[render][obstacles]") {
+  std::unique_ptr<HeadlessContext> ctx;
+  try {
+    ctx = HeadlessContext::create();
+  } catch (const RenderError& e) {
+    FAIL("no headless GL context: " << e.what());
+  }
+  Loaded l(kScene);
+  const Stepper stepper(l.model);
+  Renderer r;
+  const FrameSpec spec = frame_spec(l.scene.scene, l.model);
+  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state, stepper);
+  const Image img = r.render(meshes, spec, nullptr);
+  const auto bg = pixel(img, 2, 2), c = pixel(img, img.width / 2, img.height / 2);
+  INFO("background " << bg[0] << " " << bg[1] << " " << bg[2] << ", centre " << c[0] << " " << c[1] << " " << c[2]);
+  CHECK(std::abs(c[0] - bg[0]) + std::abs(c[1] - bg[1]) + std::abs(c[2] - bg[2]) > 60);
+  // warm grey: red over green over blue, as in kObstacleColour, and nothing like the heatmap's white
+  CHECK(c[0] > c[1]);
+  CHECK(c[1] > c[2]);
+  CHECK(c[0] - c[2] > 15);
+  const double ratio = double(c[0]) / c[2], want = kObstacleColour[0] / kObstacleColour[2];
+  CHECK(ratio == Approx(want).epsilon(0.1));
+
+  // the same triangles as a simulated mesh are coloured by the heatmap (white at rest)
+  meshes[1].obstacle = false;
+  meshes[1].strain.assign(meshes[1].tris.size() / 3, 1.0f);
+  const auto w = pixel(r.render(meshes, spec, nullptr), img.width / 2, img.height / 2);
+  CHECK(std::abs(w[0] - w[2]) < 8);
+}

@@ -440,8 +440,8 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "an obstacle table", -1);
   static const char* const kShapes[] = {"sphere", "box", "capsule", "hull", "mesh"};
-  r.keys(-1, path, {"name", "sphere", "box", "capsule", "hull", "mesh", "position", "rotation", "velocity",
-                    "angular_velocity"});
+  r.keys(-1, path,
+         {"name", "sphere", "box", "capsule", "hull", "mesh", "position", "rotation", "velocity", "angular_velocity"});
   if (!r.string(-1, "name", path, o.name)) r.fail(path, "missing key 'name'");
   if (o.name.empty()) {
     rawfield(L, -1, "name");

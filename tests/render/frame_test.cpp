@@ -1,8 +1,8 @@
 // From simulation state to a frame (app/frame.cpp): obstacles are drawn at their poses in their own
 // colour and framed by the automatic camera; the overlay counts contacts.
-#include <catch2/catch.hpp>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <memory>
 #include <optional>
 
@@ -29,7 +29,9 @@ struct Loaded {
   Model model;
   State state;
   explicit Loaded(const std::string& source)
-      : scene(load_scene_source(source, "scene.lua")), model(build_model(scene.scene.sim)), state(initial_state(model)) {}
+      : scene(load_scene_source(source, "scene.lua")),
+        model(build_model(scene.scene.sim)),
+        state(initial_state(model)) {}
 };
 
 std::array<int, 3> pixel(const Image& img, int x, int y) {

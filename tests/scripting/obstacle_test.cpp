@@ -19,7 +19,8 @@ struct ObstacleDir {
     std::string tmpl = (std::filesystem::temp_directory_path() / "taut-obstacle-XXXXXX").string();
     dir = mkdtemp(tmpl.data());
     std::filesystem::create_directory(dir / "meshes");
-    std::ofstream(dir / "meshes" / "tet.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+    std::ofstream(dir / "meshes" / "tet.obj")
+        << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
   }
   ~ObstacleDir() {
     std::error_code ec;
@@ -200,8 +201,9 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   CHECK_THAT(error_in(d, edited("sphere = { radius = 0.25 },", "sphere = { radius = 0.25 },\n box = {},")),
              StartsWith(at + "9: obstacles[1].box: a second shape (the obstacle already has 'sphere'; expected "
                              "exactly one of sphere, box, capsule, hull, mesh)"));
-  CHECK_THAT(error_in(d, edited("{ name = \"rod\", capsule = { radius = 0.05, length = 0.8 } },", "{ name = \"rod\" },")),
-             StartsWith(at + "12: obstacles[3]: missing its shape (expected exactly one of sphere, box, capsule"));
+  CHECK_THAT(
+      error_in(d, edited("{ name = \"rod\", capsule = { radius = 0.05, length = 0.8 } },", "{ name = \"rod\" },")),
+      StartsWith(at + "12: obstacles[3]: missing its shape (expected exactly one of sphere, box, capsule"));
   // shape parameters
   CHECK_THAT(error_in(d, edited("radius = 0.25", "radius = -1")),
              StartsWith(at + "8: obstacles[1].sphere.radius: expected a number > 0 (m), got -1"));

@@ -741,6 +741,11 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   std::vector<std::string> obstacle_names;
   if (r.field(top, "obstacles")) {
     if (!lua_istable(L, -1)) r.expected("obstacles", "a list of obstacles", -1);
+    // a table of named obstacles has no list part and would be read as none
+    lua_Integer entries = 0;
+    for (lua_pushnil(L); lua_next(L, -2); lua_pop(L, 1)) ++entries;
+    if (entries != rawlen(L, -1))
+      r.fail("obstacles", "expected a list of obstacles { {name = ..., sphere = ...}, ... }, got named entries");
     for (lua_Integer i = 1, n = rawlen(L, -1); i <= n; ++i) {
       lua_rawgeti(L, -1, i);
       ObstacleDef o;

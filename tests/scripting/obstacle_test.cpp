@@ -238,6 +238,8 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
              StartsWith(at + "10: obstacles[2].name: duplicate obstacle name 'ball'"));
   CHECK_THAT(error_in(d, edited("name = \"rod\"", "name = \"corner\"")),
              StartsWith(at + "12: obstacles[3].name: 'corner' is already a pin's name"));
+  CHECK_THAT(error_in(d, edited("obstacles = {", "obstacles = { extra = {},")),
+             StartsWith(at + "7: obstacles: expected a list of obstacles"));
   CHECK_THAT(error_in(d, edited("obstacles = {", "obstacles = { 3,")),
              StartsWith(at + "7: obstacles[1]: expected an obstacle table, got 3"));
   // collisions

@@ -241,8 +241,11 @@ LinearRow contact_row(const Contact& c) {
 CollisionHandler::CollisionHandler(const Model& model) : def_(*model.collisions), geom_(collision_geometry(model)) {
   settings_.tolerance = 1e-8;
   settings_.max_iterations = 100;
-  settings_.max_rounds = 10;
+  // one projection per detection iteration: two frame rounds recover most of what more would
+  settings_.max_rounds = 2;
   solver_ = make_solver("ipm", settings_);
+  local_.rings = 2;
+  local_.ring_factor = 2;
 }
 
 namespace {
@@ -349,7 +352,7 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
   }
   Points xs;
   int zones = 0;
-  SolveReport sr = project_local(p, *solver_, settings_, LocalSettings{}, xs, &zones);
+  SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
   r.zones += zones;
   r.solver_iterations += sr.iterations;
   if (!accepted(sr.status) && p.elements.size() > first_det) {
@@ -358,7 +361,7 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
     r.message = "determinant constraints dropped in iteration " + std::to_string(r.iterations) + " (" +
                 to_string(sr.status) + ")";
     p.elements.resize(first_det);
-    sr = project_local(p, *solver_, settings_, LocalSettings{}, xs, &zones);
+    sr = project_local(p, *solver_, settings_, local_, xs, &zones);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
   }
@@ -378,7 +381,7 @@ SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& targ
   for (const Contact& c : contacts) p.rows.push_back(contact_row(c));
   int zones = 0;
   Points xs;
-  const SolveReport sr = project_local(p, *solver_, settings_, LocalSettings{}, xs, &zones);
+  const SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
   r.zones += zones;
   r.solver_iterations += sr.iterations;
   if (sr.status != SolveStatus::Optimal) r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;

@@ -12,6 +12,7 @@
 #include "engine/collision/convex.hpp"
 #include "engine/projection/problem.hpp"
 #include "engine/sim.hpp"
+#include "engine/solvers/local.hpp"
 #include "engine/solvers/solver.hpp"
 
 namespace taut {
@@ -101,6 +102,7 @@ class CollisionHandler {
   CollisionGeometry geom_;
   std::unique_ptr<ProjectionSolver> solver_;
   SolverSettings settings_;
+  LocalSettings local_;
 };
 
 }  // namespace taut

@@ -49,6 +49,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   };
   out.status = SolveStatus::IterationLimit;
   std::vector<char> in_zone(ne, 0);
+  int rings = std::max(1, ls.rings);
   std::vector<char> forced_row(p.rows.size(), 0);  // rows of a zone that was infeasible with them held
   for (int pass = 0;; ++pass) {
     std::vector<int> seeds;
@@ -76,9 +77,22 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     // zones: the seeds and one ring around them, merged through shared points. Zones only grow
     // from pass to pass (the paper's "as SL zones expand"): a zone re-projected on its own again
     // would pull its earlier neighbours back towards their violating targets.
-    for (int k : seeds)
-      for (int a : p.elements[k].v)
-        for (int m : touching[a]) in_zone[m] = 1;
+    {
+      std::vector<int> frontier = seeds;
+      std::vector<char> reached(ne, 0);
+      for (int k : seeds) reached[k] = 1;
+      for (int ring = 0; ring < rings && !frontier.empty(); ++ring) {
+        std::vector<int> next;
+        for (int k : frontier)
+          for (int a : p.elements[k].v)
+            for (int m : touching[a]) {
+              in_zone[m] = 1;
+              if (!reached[m]) reached[m] = 1, next.push_back(m);
+            }
+        frontier = std::move(next);
+      }
+      rings = int(std::min<long>(long(rings) * std::max(1, ls.ring_factor), ne));
+    }
     // violated rows pull their points' elements in, and join their points into one zone
     std::vector<int> violated_rows;
     for (int r = 0; r < int(p.rows.size()); ++r) {

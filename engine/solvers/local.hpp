@@ -13,6 +13,11 @@ struct LocalSettings {
   // an element violates when its violation exceeds this multiple of the solver tolerance (a
   // solved zone meets its limits to about the tolerance, so it must not be detected again)
   double detect_factor = 10.0;
+  // rings of neighbours a zone grows by around new seeds: `rings` in the first pass, multiplied by
+  // `ring_factor` in each later one (a push that must travel far, as when a pinned sheet is struck,
+  // then takes a few passes instead of one per ring)
+  int rings = 1;
+  int ring_factor = 1;
 };
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones

@@ -1,6 +1,7 @@
 -- After the paper's Fig. 7: a ball hits a hanging cloth. 8,192 triangles held by its top corners,
--- strain limited to [0.95, 1.05]; the ball (a rigid sphere on a straight path) strikes the middle
--- of the sheet at 1.5 m/s and carries it along. 1 s of simulated time, a frame every 10 steps.
+-- strain limited to [0.95, 1.05]. The ball (a rigid sphere on a straight path, 1.5 m/s forward and
+-- 0.8 m/s down) strikes the sheet below its middle, pushes it ahead and passes under its lower edge,
+-- and the sheet swings back. 1 s of simulated time, a frame every 10 steps.
 return {
   name = "ball_hits_cloth",
   dt = 1 / 100,          -- s
@@ -30,7 +31,7 @@ return {
   },
 
   obstacles = {
-    { name = "ball", sphere = { radius = 0.15 }, position = {0, 0.9, -0.4}, velocity = {0, 0, 1.5} },
+    { name = "ball", sphere = { radius = 0.15 }, position = {0, 0.95, -0.4}, velocity = {0, -0.8, 1.5} },
   },
 
   collisions = { response = "sdp", thickness = 2e-3 },

@@ -241,11 +241,15 @@ LinearRow contact_row(const Contact& c) {
 CollisionHandler::CollisionHandler(const Model& model) : def_(*model.collisions), geom_(collision_geometry(model)) {
   settings_.tolerance = 1e-8;
   settings_.max_iterations = 100;
-  // one projection per detection iteration: two frame rounds recover most of what more would
-  settings_.max_rounds = 2;
+  // One frame round per detection iteration: its solution meets every constraint, and further
+  // rounds (which only lower the objective) would double the cost of every iteration.
+  settings_.max_rounds = 1;
   solver_ = make_solver("ipm", settings_);
   local_.rings = 2;
   local_.ring_factor = 2;
+  // rings 2, 4, 8, 16: a zone still violating its strain limits after that is kept as it is (the
+  // contacts are met) and the next step's strain stage goes on from there
+  local_.max_passes = 4;
 }
 
 namespace {
@@ -350,20 +354,34 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
     e->source = int(&c - contacts.data());
     p.elements.push_back(*e);
   }
+  // The determinant LMIs are Kovalsky-style convex subsets with the start's frames: for a flat
+  // pair (a vertex close to its face) they bound how far the vertex may move in any direction,
+  // and with the rows and the strain LMIs they can leave nothing (pairs that turn or slide far
+  // in one step, a layer pressed between a ball and another layer). The rows alone separate every
+  // detected pair, so the projection falls back: without the determinants, then without the
+  // strain constraints too (the next step's strain stage restores the limits). A level that
+  // failed is not tried again in the same step.
   Points xs;
-  int zones = 0;
-  SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
-  r.zones += zones;
-  r.solver_iterations += sr.iterations;
-  if (!accepted(sr.status) && p.elements.size() > first_det) {
-    // The determinant LMIs (Kovalsky's convex subset, with the start's frames) can leave nothing
-    // when pairs also turn or slide far in the step; the rows alone still separate every pair.
-    r.message = "determinant constraints dropped in iteration " + std::to_string(r.iterations) + " (" +
-                to_string(sr.status) + ")";
-    p.elements.resize(first_det);
+  SolveReport sr;
+  const char* dropped[] = {"", "determinant constraints dropped", "determinant and strain constraints dropped"};
+  std::vector<ProjElement> strain_elements(p.elements.begin(), p.elements.begin() + long(first_det));
+  for (; level_ < 3; ++level_) {
+    if (level_ == 1) {
+      if (p.elements.size() == first_det) continue;  // no determinants to drop
+      p.elements = strain_elements;
+    }
+    if (level_ == 2) {
+      if (p.elements.empty()) continue;
+      p.elements.clear();
+    }
+    int zones = 0;
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
+    if (accepted(sr.status)) {
+      if (level_ > 0) r.message = std::string(dropped[level_]) + " from iteration " + std::to_string(r.iterations);
+      break;
+    }
   }
   if (!accepted(sr.status)) r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;
   if (accepted(sr.status)) x = xs.topRows(n);
@@ -463,6 +481,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const auto start = clock_type::now();
   r = CollisionReport{};
   r.active = true;
+  level_ = 0;
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};

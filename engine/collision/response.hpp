@@ -103,6 +103,7 @@ class CollisionHandler {
   std::unique_ptr<ProjectionSolver> solver_;
   SolverSettings settings_;
   LocalSettings local_;
+  int level_ = 0;  // sdp: how much of the projection this step's iterations keep (see project_sdp)
 };
 
 }  // namespace taut

@@ -2,6 +2,7 @@
 // `taut bench strain`: the paper's strain-limiting comparisons (Figs. 2, 4, 6), ipm against SDPA
 // and Narain et al.'s method, and ipm's scaling with mesh size. Writes DIR/bench.json, one CSV
 // trace per solver and case (DIR/traces/), and plots of error against time (DIR/plots/).
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,22 @@ struct BenchRenderOptions {
 // `taut bench render`: render time (drawing and reading back, no PNG) of a heatmap frame with the
 // overlay; writes DIR/bench.json and DIR/frame.png. Exit status: 0 done, 1 rendering failed, 2 bad input.
 int bench_render(const BenchRenderOptions& opt);
+
+struct BenchCollisionOptions {
+  std::string out;
+  std::vector<std::string> scenes;  // names under scenes_dir, or paths to .lua files; empty: the default five
+  std::string scenes_dir;           // empty: ./assets/scenes if it exists, else the source tree's
+  std::optional<int> steps;         // overrides every scene's step count (and --quick)
+  bool quick = false;               // at most the first 10 steps of each scene
+  bool plots = true;
+  std::string command;  // the command line, for bench.json
+};
+
+// `taut bench collision`: the paper's Table 1, collision handling with sdp (ours) against iiz
+// (Harmon et al.) on the same scenes and detection. Writes DIR/bench.json, DIR/traces/SCENE_RESPONSE.csv
+// and DIR/plots/SCENE.png (docs/bench.md). Exit status: 0 done, 1 an sdp run failed (or writing
+// failed), 2 bad input (a missing scene, a scene without collisions).
+int bench_collision(const BenchCollisionOptions& opt);
 
 // CPU model and thread counts, for bench.json.
 std::string machine_description();

@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <string>
 
 #include "app/bench.hpp"
 #include "app/ccd_queries.hpp"
@@ -107,7 +108,7 @@ int main(int argc, char** argv) {
       "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
       "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
-  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks that write error-against-time reports");
+  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, rendering");
   bench_cmd->require_subcommand(1);
   CLI::App* bstrain = bench_cmd->add_subcommand(
       "strain",
@@ -124,6 +125,31 @@ int main(int argc, char** argv) {
   bstrain->footer(
       "Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
       "See docs/solvers.md for what each case measures.");
+  taut::BenchCollisionOptions bcoll;
+  int bcoll_steps = 0;
+  CLI::App* bcoll_cmd = bench_cmd->add_subcommand(
+      "collision",
+      "Collision handling: the paper's Table 1, sdp (ours) against iiz (Harmon et al.) on the same\n"
+      "scenes and detection, stepped as 'run' does without frames. Writes OUT/bench.json,\n"
+      "OUT/traces/SCENE_RESPONSE.csv and OUT/plots/SCENE.png");
+  bcoll_cmd->add_option("--out,-o", bcoll.out, "Output directory (created if missing)")->required();
+  bcoll_cmd->add_option("--scene", bcoll.scenes,
+                        "Run only these scenes: names in --scenes-dir, or paths to .lua files (default: "
+                        "ball_hits_cloth, ball_three_layers, twisting_cloth, funnel, mannequin)");
+  bcoll_cmd->add_option("--scenes-dir", bcoll.scenes_dir,
+                        "Where the scene names are found (default: assets/scenes here, else the source tree's)");
+  CLI::Option* bcoll_steps_opt = bcoll_cmd
+                                     ->add_option("--steps", bcoll_steps,
+                                                  "Steps per scene (overrides the "
+                                                  "scene's 'steps' and --quick)")
+                                     ->check(CLI::NonNegativeNumber);
+  bcoll_cmd->add_flag("--quick", bcoll.quick, "The first 10 steps of each scene: checks the pipeline, not the table");
+  bcoll_cmd->add_flag("!--no-plots", bcoll.plots, "Write no plots (no python3 needed)");
+  bcoll_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bcoll_cmd->footer(
+      "Exit status: 0 done (iiz failures are recorded, not fatal: it is the baseline), 1 an sdp run\n"
+      "failed (or writing failed), 2 bad input (a missing scene file, a scene without collisions).\n"
+      "See docs/bench.md for the figures and bench.json.");
   taut::BenchRenderOptions brender;
   CLI::App* brender_cmd = bench_cmd->add_subcommand(
       "render",
@@ -188,6 +214,11 @@ int main(int argc, char** argv) {
     return taut::repl_command(repl);
   }
   if (bstrain->parsed()) return taut::bench_strain(bench);
+  if (bcoll_cmd->parsed()) {
+    if (*bcoll_steps_opt) bcoll.steps = bcoll_steps;
+    for (int i = 0; i < argc; ++i) bcoll.command += (i ? " " : "") + std::string(i ? argv[i] : "taut");
+    return taut::bench_collision(bcoll);
+  }
   if (brender_cmd->parsed()) return taut::bench_render(brender);
   if (ccd_cmd->parsed()) return taut::ccd_queries_command(ccdq);
   return 2;

@@ -1,0 +1,350 @@
+// `taut bench collision`: sdp against iiz on the same scenes, detection and stepping as `taut run`.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <optional>
+
+#include "app/bench.hpp"
+#include "app/plot_collision_script.hpp"
+#include "app/report.hpp"
+#include "engine/step/step.hpp"
+#include "scripting/scene.hpp"
+
+namespace fs = std::filesystem;
+
+namespace taut {
+namespace {
+
+const std::vector<std::string> kDefaultScenes = {"ball_hits_cloth", "ball_three_layers", "twisting_cloth", "funnel",
+                                                 "mannequin"};
+const std::vector<std::string> kResponses = {"sdp", "iiz"};
+constexpr int kQuickSteps = 10;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double mean(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
+
+// A mean or median over no steps is no number: null rather than a misleading 0.
+nlohmann::json stat_or_null(const std::vector<double>& v, bool med) {
+  if (v.empty()) return nullptr;
+  return number_or_null(med ? median(v) : mean(v));
+}
+
+// One step's collision figures, as the trace CSV holds them.
+struct Row {
+  int step = 0, detected = 0, iterations = 0, remaining = 0, zones = 0;
+  bool failsafe = false;
+  int solver_iterations = 0;
+  double ccd_s = 0, response_s = 0;
+  int flipped = 0;
+  std::optional<double> violation;
+};
+
+struct RunResult {
+  std::string scene, response, file;
+  int steps_planned = 0, triangles = 0;
+  bool completed = false;
+  std::string error;  // empty: none
+  std::optional<int> failed_step;
+  double wall_s = 0;
+  std::vector<Row> rows;
+};
+
+// A name is a scene under dir; anything that looks like a path is taken as it is.
+fs::path scene_path(const std::string& name, const fs::path& dir) {
+  if (name.find('/') != std::string::npos || fs::path(name).extension() == ".lua") return name;
+  return dir / (name + ".lua");
+}
+
+fs::path default_scenes_dir() {
+  // from the repository root as the docs say to run it; else the tree this binary was built from
+  if (fs::is_directory("assets/scenes")) return "assets/scenes";
+  return fs::path(TAUT_SOURCE_DIR) / "assets" / "scenes";
+}
+
+// Progress on stderr: rewritten in place on a terminal, else a line every few seconds (logs stay short).
+class Progress {
+ public:
+  Progress(std::string what, int total) : what_(std::move(what)), total_(total), tty_(isatty(STDERR_FILENO)) {}
+  void update(int done, double elapsed) {
+    const auto now = std::chrono::steady_clock::now();
+    const double since = std::chrono::duration<double>(now - last_).count();
+    if (since < (tty_ ? 0.2 : 5.0) && done > 1) return;
+    last_ = now;
+    std::fprintf(stderr, "%s%s: step %d/%d, %.1f s%s", tty_ ? "\r" : "", what_.c_str(), done, total_, elapsed,
+                 tty_ ? "   " : "\n");
+  }
+  void finish(int done, double elapsed, const std::string& status) {
+    std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %s%s\n", tty_ ? "\r" : "", what_.c_str(), done, total_, elapsed,
+                 status.c_str(), tty_ ? "   " : "");
+  }
+
+ private:
+  std::string what_;
+  int total_;
+  bool tty_;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+int planned_steps(const Scene& scene, const BenchCollisionOptions& opt) {
+  if (opt.steps) return *opt.steps;
+  return opt.quick ? std::min(scene.sim.steps, kQuickSteps) : scene.sim.steps;
+}
+
+// Steps the scene with the given response exactly as `taut run` does, without frames.
+RunResult run_one(const std::string& name, const fs::path& file, const std::string& response,
+                  const BenchCollisionOptions& opt) {
+  RunResult res;
+  res.scene = name;
+  res.response = response;
+  res.file = file.string();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<Progress> progress;
+  try {
+    // loaded afresh per run: the scene script may keep state between on_step calls
+    LoadedScene loaded = load_scene(file.string());
+    Scene& scene = loaded.scene;
+    scene.sim.collisions->response = response;
+    scene.sim.steps = planned_steps(scene, opt);
+    res.steps_planned = scene.sim.steps;
+    progress.emplace(name + " " + response, scene.sim.steps);
+    const Model model = build_model(scene.sim);
+    res.triangles = int(model.tris.size());
+    State state = initial_state(model);
+    Stepper stepper(model);
+    for (int i = 0; i < scene.sim.steps; ++i) {
+      if (loaded.script->has_on_step()) loaded.script->on_step(state.t + model.dt, i).apply(model, state);
+      const StepReport r = stepper.step(model, state);
+      const CollisionReport& c = r.collisions;
+      res.rows.push_back({r.step, c.detected, c.iterations, c.remaining, c.zones, c.failsafe, c.solver_iterations,
+                          c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation});
+      progress->update(i + 1, seconds_since(t0));
+    }
+    res.completed = true;
+  } catch (const StepError& e) {
+    res.error = e.what();
+    res.failed_step = e.step;
+  } catch (const std::exception& e) {
+    // a scene script error in on_step, or a failure building the model: the run ends there too
+    res.error = e.what();
+    res.failed_step = int(res.rows.size());
+  }
+  res.wall_s = seconds_since(t0);
+  if (progress)
+    progress->finish(int(res.rows.size()), res.wall_s, res.completed ? "completed" : "failed: " + res.error);
+  return res;
+}
+
+nlohmann::json run_json(const RunResult& r, const std::string& csv) {
+  std::vector<double> coll, coll_contacts, ccd, resp, its_contacts, solver_its;
+  double time_contacts = 0;
+  long iterations = 0;
+  int remaining_total = 0, remaining_max = 0, failsafe_steps = 0, max_flipped = 0, with_contacts = 0;
+  std::optional<double> max_violation;
+  for (const Row& s : r.rows) {
+    const double t = s.ccd_s + s.response_s;
+    coll.push_back(t);
+    ccd.push_back(s.ccd_s);
+    resp.push_back(s.response_s);
+    solver_its.push_back(s.solver_iterations);
+    if (s.detected > 0) {
+      ++with_contacts;
+      coll_contacts.push_back(t);
+      its_contacts.push_back(s.iterations);
+      time_contacts += t;
+      iterations += s.iterations;
+    }
+    remaining_total += s.remaining;
+    remaining_max = std::max(remaining_max, s.remaining);
+    failsafe_steps += s.failsafe;
+    max_flipped = std::max(max_flipped, s.flipped);
+    if (s.violation) max_violation = std::max(max_violation.value_or(0.0), *s.violation);
+  }
+  return {{"scene", r.scene},
+          {"scene_file", r.file},
+          {"response", r.response},
+          {"steps_planned", r.steps_planned},
+          {"steps", int(r.rows.size())},
+          {"triangles", r.triangles},
+          {"completed", r.completed},
+          {"error", r.error.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.error)},
+          {"failed_step", r.failed_step ? nlohmann::json(*r.failed_step) : nlohmann::json(nullptr)},
+          {"steps_with_contacts", with_contacts},
+          {"iterations_per_step", stat_or_null(its_contacts, false)},
+          {"time_per_iteration_s", iterations > 0 ? number_or_null(time_contacts / double(iterations)) : nullptr},
+          {"collision_s_per_step", stat_or_null(coll, false)},
+          {"collision_s_per_step_median", stat_or_null(coll, true)},
+          {"collision_s_per_step_with_contacts", stat_or_null(coll_contacts, false)},
+          {"collision_s_per_step_with_contacts_median", stat_or_null(coll_contacts, true)},
+          {"ccd_s_per_step", stat_or_null(ccd, false)},
+          {"response_s_per_step", stat_or_null(resp, false)},
+          {"remaining_total", remaining_total},
+          {"remaining_max", remaining_max},
+          {"failsafe_steps", failsafe_steps},
+          {"max_flipped", max_flipped},
+          {"max_strain_violation", max_violation ? number_or_null(*max_violation) : nullptr},
+          {"solver_iterations_per_step", stat_or_null(solver_its, false)},
+          {"wall_s", r.wall_s},
+          {"trace_csv", csv}};
+}
+
+bool write_trace(const fs::path& path, const RunResult& r) {
+  std::ofstream f(path);
+  f << "step,detected,iterations,remaining,zones,failsafe,solver_iterations,ccd_s,response_s,flipped\n";
+  char buf[256];
+  for (const Row& s : r.rows) {
+    std::snprintf(buf, sizeof buf, "%d,%d,%d,%d,%d,%d,%d,%.6e,%.6e,%d\n", s.step, s.detected, s.iterations, s.remaining,
+                  s.zones, int(s.failsafe), s.solver_iterations, s.ccd_s, s.response_s, s.flipped);
+    f << buf;
+  }
+  return bool(f);
+}
+
+// a / b where both are numbers and b is not 0
+nlohmann::json ratio(const nlohmann::json& a, const nlohmann::json& b) {
+  if (!a.is_number() || !b.is_number() || b.get<double>() == 0) return nullptr;
+  return number_or_null(a.get<double>() / b.get<double>());
+}
+
+std::string fmt(const nlohmann::json& v, const char* f) {
+  if (!v.is_number()) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v.get<double>());
+  return buf;
+}
+
+std::string quoted(const std::string& a) {
+  std::string q = "'";
+  for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+}  // namespace
+
+int bench_collision(const BenchCollisionOptions& opt) {
+  const char* me = "taut bench collision";
+  const fs::path dir = opt.scenes_dir.empty() ? default_scenes_dir() : fs::path(opt.scenes_dir);
+  const std::vector<std::string>& names = opt.scenes.empty() ? kDefaultScenes : opt.scenes;
+  // bad input is found before the first (long) run: every scene exists and handles collisions
+  std::vector<fs::path> files;
+  for (const std::string& n : names) {
+    const fs::path p = scene_path(n, dir);
+    if (!fs::is_regular_file(p)) {
+      std::fprintf(stderr, "%s: scene %s: no such file %s\n", me, n.c_str(), p.string().c_str());
+      return 2;
+    }
+    try {
+      const LoadedScene s = load_scene(p.string());
+      if (!s.scene.sim.collisions) {
+        std::fprintf(stderr, "%s: scene %s (%s) has no collisions (no 'collisions' table, no obstacles)\n", me,
+                     n.c_str(), p.string().c_str());
+        return 2;
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: scene %s: %s\n", me, n.c_str(), e.what());
+      return 2;
+    }
+    files.push_back(p);
+  }
+  const fs::path out(opt.out);
+  std::error_code ec;
+  fs::create_directories(out / "traces", ec);
+  if (ec) {
+    std::fprintf(stderr, "%s: %s: %s\n", me, opt.out.c_str(), ec.message().c_str());
+    return 2;
+  }
+
+  nlohmann::json j = {{"bench", "collision"},
+                      {"machine", machine_description()},
+                      {"command", opt.command},
+                      {"quick", opt.quick},
+                      {"steps_override", opt.steps ? nlohmann::json(*opt.steps) : nlohmann::json(nullptr)},
+                      {"responses", kResponses}};
+  j["runs"] = nlohmann::json::array();
+  j["comparison"] = nlohmann::json::array();
+  bool sdp_failed = false;
+  for (size_t k = 0; k < names.size(); ++k) {
+    // a path given as --scene is named by its stem in the results
+    const std::string name = files[k].stem().string();
+    std::map<std::string, nlohmann::json> by;
+    for (const std::string& response : kResponses) {
+      const RunResult r = run_one(name, files[k], response, opt);
+      if (response == "sdp" && !r.completed) sdp_failed = true;
+      const std::string csv = "traces/" + name + "_" + response + ".csv";
+      if (!write_trace(out / csv, r)) {
+        std::fprintf(stderr, "%s: cannot write %s\n", me, (out / csv).string().c_str());
+        return 1;
+      }
+      by[response] = run_json(r, csv);
+      j["runs"].push_back(by[response]);
+    }
+    const auto& s = by["sdp"];
+    const auto& i = by["iiz"];
+    const bool both = s["completed"].get<bool>() && i["completed"].get<bool>();
+    j["comparison"].push_back(
+        {{"scene", name},
+         {"both_completed", both},
+         {"iterations_ratio", both ? ratio(i["iterations_per_step"], s["iterations_per_step"]) : nullptr},
+         {"speedup", both ? ratio(i["collision_s_per_step"], s["collision_s_per_step"]) : nullptr},
+         {"speedup_with_contacts",
+          both ? ratio(i["collision_s_per_step_with_contacts"], s["collision_s_per_step_with_contacts"]) : nullptr}});
+  }
+  const fs::path json_path = out / "bench.json";
+  try {
+    write_json(json_path.string(), j);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", me, e.what());
+    return 1;
+  }
+
+  std::printf("%-18s %-4s %7s %6s %8s %8s %10s %10s %9s %8s %8s  %s\n", "scene", "resp", "steps", "tris", "contact",
+              "it/step", "s/it", "coll s/st", "remain", "failsafe", "flipped", "status");
+  for (const auto& r : j["runs"])
+    std::printf("%-18s %-4s %7d %6d %8d %8s %10s %10s %9d %8d %8d  %s\n", r["scene"].get<std::string>().c_str(),
+                r["response"].get<std::string>().c_str(), r["steps"].get<int>(), r["triangles"].get<int>(),
+                r["steps_with_contacts"].get<int>(), fmt(r["iterations_per_step"], "%.2f").c_str(),
+                fmt(r["time_per_iteration_s"], "%.3g").c_str(), fmt(r["collision_s_per_step"], "%.3g").c_str(),
+                r["remaining_total"].get<int>(), r["failsafe_steps"].get<int>(), r["max_flipped"].get<int>(),
+                r["completed"].get<bool>() ? "completed" : ("failed at step " + r["failed_step"].dump()).c_str());
+  for (const auto& c : j["comparison"])
+    std::printf("%s: iiz/sdp iterations per step %s, collision time per step %s\n",
+                c["scene"].get<std::string>().c_str(), fmt(c["iterations_ratio"], "%.2fx").c_str(),
+                fmt(c["speedup"], "%.2fx").c_str());
+
+  if (opt.plots) {
+    const fs::path script = out / "plot_collision.py";
+    std::ofstream(script) << kPlotCollisionScript;
+    // Debian's interpreter, which sees python3-matplotlib, as `taut bench strain` does
+    const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+    const std::string cmd = python + " " + quoted(script.string()) + " " + quoted(opt.out);
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0) {
+      std::fprintf(stderr, "%s: plotting failed (%s exited %d); bench.json and the traces are written\n", me,
+                   cmd.c_str(), rc);
+      return 1;
+    }
+  }
+  std::printf("%s\n", json_path.c_str());
+  return sdp_failed ? 1 : 0;
+}
+
+}  // namespace taut

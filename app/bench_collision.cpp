@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
+#include <stdexcept>
 
 #include "app/bench.hpp"
 #include "app/plot_collision_script.hpp"
@@ -135,6 +136,9 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
       if (loaded.script->has_on_step()) loaded.script->on_step(state.t + model.dt, i).apply(model, state);
       const StepReport r = stepper.step(model, state);
       const CollisionReport& c = r.collisions;
+      // the comparison means nothing if the override did not reach the collision stage
+      if (c.active && c.solver != response)
+        throw std::runtime_error("the collision stage ran response '" + c.solver + "', not '" + response + "'");
       res.rows.push_back({r.step, c.detected, c.iterations, c.remaining, c.zones, c.failsafe, c.solver_iterations,
                           c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation});
       progress->update(i + 1, seconds_since(t0));

@@ -196,6 +196,57 @@ assert b["scaling"]["exponent"] > 0
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
 
+# the collision benchmark (docs/bench.md): its help, bad input, then the pipeline on few steps
+"$taut" bench collision --help >"$tmp/bchelp" 2>&1; rc=$?
+check "taut bench collision --help exits 0" status_is $rc 0
+for flag in --out --quick --scene --scenes-dir --steps --no-plots --threads; do
+  check "taut bench collision --help documents $flag" contains "$tmp/bchelp" "$flag"
+done
+"$taut" bench collision --out "$tmp/bc_bad" --scenes-dir "$tmp/noscenes" --scene ball_hits_cloth >"$tmp/err" 2>&1; rc=$?
+check "bench collision with a missing scene exits 2" status_is $rc 2
+check "... naming the path" contains "$tmp/err" "$tmp/noscenes/ball_hits_cloth.lua"
+"$taut" bench collision --out "$tmp/bc_bad" --scene "$tmp/tiny.lua" --steps 1 >"$tmp/err" 2>&1; rc=$?
+check "bench collision of a scene without collisions exits 2" status_is $rc 2
+check "... naming the scene" contains "$tmp/err" "tiny.*has no collisions"
+# a small sheet dropped onto a resting ball: contacts within a few steps, in well under a second
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { size = {0.2, 0.2}, resolution = {4, 4}, center = {0, 0.153, 0}, plane = "xz" } } },\n  obstacles = { { name = "ball", sphere = { radius = 0.15 }, position = {0, 0, 0} } },\n  collisions = { thickness = 2e-3 }, render = false }\n' >"$tmp/drop.lua"
+"$taut" bench collision --out "$tmp/bc" --scene ball_hits_cloth --scene "$tmp/drop.lua" --steps 3 --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "taut bench collision --steps 3 exits 0" status_is $rc 0
+check "... printing a table" contains "$tmp/out" "ball_hits_cloth *iiz"
+check "... and progress on stderr" contains "$tmp/err" "ball_hits_cloth sdp: step 3/3"
+python3 - "$tmp/bc" <<'PY' && r=0 || r=1
+import csv, json, os, sys
+d = sys.argv[1]
+b = json.load(open(os.path.join(d, "bench.json")))
+assert b["bench"] == "collision" and b["machine"] and "bench collision" in b["command"], b
+keys = ("scene", "response", "steps", "triangles", "completed", "error", "failed_step", "steps_with_contacts",
+        "iterations_per_step", "time_per_iteration_s", "collision_s_per_step", "collision_s_per_step_median",
+        "collision_s_per_step_with_contacts", "collision_s_per_step_with_contacts_median", "ccd_s_per_step",
+        "response_s_per_step", "remaining_total", "remaining_max", "failsafe_steps", "max_flipped",
+        "max_strain_violation", "solver_iterations_per_step", "wall_s", "trace_csv")
+runs = {(r["scene"], r["response"]): r for r in b["runs"]}
+assert sorted(runs) == [(s, p) for s in ("ball_hits_cloth", "drop") for p in ("iiz", "sdp")], sorted(runs)
+for r in b["runs"]:
+    for k in keys:
+        assert k in r, k
+    assert r["completed"] and r["error"] is None and r["steps"] == 3, r
+    assert r["collision_s_per_step"] > 0 and r["wall_s"] > 0, r
+    rows = list(csv.DictReader(open(os.path.join(d, r["trace_csv"]))))
+    assert len(rows) == 3 and list(rows[0]) == ["step", "detected", "iterations", "remaining", "zones", "failsafe",
+                                                "solver_iterations", "ccd_s", "response_s", "flipped"], rows
+    assert r["steps_with_contacts"] == sum(int(x["detected"]) > 0 for x in rows), r
+assert runs[("ball_hits_cloth", "sdp")]["triangles"] == 8192
+drop = runs[("drop", "sdp")]
+assert drop["steps_with_contacts"] > 0 and drop["iterations_per_step"] >= 1 and drop["time_per_iteration_s"] > 0, drop
+assert [c["scene"] for c in b["comparison"]] == ["ball_hits_cloth", "drop"], b["comparison"]
+for c in b["comparison"]:
+    assert c["both_completed"] and c["speedup"] > 0, c
+assert b["comparison"][1]["iterations_ratio"] > 0, b["comparison"]
+for s in ("ball_hits_cloth", "drop"):
+    assert os.path.getsize(os.path.join(d, "plots", s + ".png")) > 0, s
+PY
+check "... and bench.json, traces and plots of the documented form" status_is $r 0
+
 # taut snapshot: references written by --update match, a changed one fails with a diff
 "$taut" snapshot --help >"$tmp/snaphelp" 2>&1; rc=$?
 check "taut snapshot --help exits 0" status_is $rc 0

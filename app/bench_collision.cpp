@@ -267,6 +267,12 @@ int bench_collision(const BenchCollisionOptions& opt) {
       std::fprintf(stderr, "%s: scene %s: %s\n", me, n.c_str(), e.what());
       return 2;
     }
+    // results and traces are named by the stem: two scenes of one stem would overwrite each other
+    for (const fs::path& f : files)
+      if (f.stem() == p.stem()) {
+        std::fprintf(stderr, "%s: scene %s is given twice (%s, %s)\n", me, p.stem().c_str(), f.c_str(), p.c_str());
+        return 2;
+      }
     files.push_back(p);
   }
   const fs::path out(opt.out);
@@ -348,6 +354,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
     }
   }
   std::printf("%s\n", json_path.c_str());
+  if (sdp_failed) std::fprintf(stderr, "%s: an sdp run failed (see the table and bench.json's errors)\n", me);
   return sdp_failed ? 1 : 0;
 }
 

@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 FLOOR = 1e-6  # s: log axis; a step without collision time is drawn here
 
@@ -47,6 +48,7 @@ def main(d):
         a1.set_yscale("log")
         a1.set_ylabel("collision time per step (s): detection + response")
         a2.set_ylabel("detect/project iterations (x: fail-safe)")
+        a2.yaxis.set_major_locator(MaxNLocator(integer=True))
         for a in (a1, a2):
             a.set_xlabel("step")
             a.grid(True, which="both", alpha=0.3)

@@ -208,6 +208,8 @@ check "... naming the path" contains "$tmp/err" "$tmp/noscenes/ball_hits_cloth.l
 "$taut" bench collision --out "$tmp/bc_bad" --scene "$tmp/tiny.lua" --steps 1 >"$tmp/err" 2>&1; rc=$?
 check "bench collision of a scene without collisions exits 2" status_is $rc 2
 check "... naming the scene" contains "$tmp/err" "tiny.*has no collisions"
+"$taut" bench collision --out "$tmp/bc_bad" --scene ball_hits_cloth --scene "$src/assets/scenes/ball_hits_cloth.lua" >"$tmp/err" 2>&1; rc=$?
+check "bench collision of one scene twice exits 2" status_is $rc 2
 # a small sheet dropped onto a resting ball: contacts within a few steps, in well under a second
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { size = {0.2, 0.2}, resolution = {4, 4}, center = {0, 0.153, 0}, plane = "xz" } } },\n  obstacles = { { name = "ball", sphere = { radius = 0.15 }, position = {0, 0, 0} } },\n  collisions = { thickness = 2e-3 }, render = false }\n' >"$tmp/drop.lua"
 "$taut" bench collision --out "$tmp/bc" --scene ball_hits_cloth --scene "$tmp/drop.lua" --steps 3 --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
@@ -246,6 +248,20 @@ for s in ("ball_hits_cloth", "drop"):
     assert os.path.getsize(os.path.join(d, "plots", s + ".png")) > 0, s
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
+
+# a run that fails mid-way is recorded; a failed sdp run makes the exit status 1
+sed 's/render = false }/render = false,\n  on_step = function(t, step) if step == 2 then error("boom") end end }/' "$tmp/drop.lua" >"$tmp/boom.lua"
+"$taut" bench collision --out "$tmp/bcf" --scene "$tmp/boom.lua" --steps 4 --no-plots >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "bench collision with a failing sdp run exits 1" status_is $rc 1
+python3 - "$tmp/bcf/bench.json" <<'PY' && r=0 || r=1
+import json, sys
+b = json.load(open(sys.argv[1]))
+assert [r["response"] for r in b["runs"]] == ["sdp", "iiz"], b["runs"]
+for r in b["runs"]:
+    assert not r["completed"] and "boom" in r["error"] and r["failed_step"] == 2 and r["steps"] == 2, r
+assert b["comparison"][0]["both_completed"] is False and b["comparison"][0]["speedup"] is None, b["comparison"]
+PY
+check "... recording both runs' error and step" status_is $r 0
 
 # taut snapshot: references written by --update match, a changed one fails with a diff
 "$taut" snapshot --help >"$tmp/snaphelp" 2>&1; rc=$?

@@ -134,6 +134,9 @@ struct CollisionDef {
   int max_iterations = 30;       // detect/project iterations before the rigid-impact-zone fail-safe
   bool failsafe = true;          // after max_iterations: rigid impact zones (else the step fails)
   bool allow_remaining = false;  // a step that ends with contacts is an error unless this is set
+  // sdp: project with the strain constraints too (the paper's one projection); false leaves them
+  // to the strain stage and projects contacts with their determinants only
+  bool with_strain = true;
 };
 
 struct NewtonSettings {

@@ -511,7 +511,7 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
 void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a table {response, thickness, self, ...}", -1);
-  r.keys(-1, path, {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining"});
+  r.keys(-1, path, {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining", "with_strain"});
   if (r.string(-1, "response", path, c.response) && c.response != "sdp" && c.response != "iiz") {
     rawfield(L, -1, "response");
     r.expected(Reader::join(path, "response"), "\"sdp\" or \"iiz\"", -1);
@@ -523,6 +523,7 @@ void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) 
       -1, "max_iterations", path, c.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
   r.boolean(-1, "failsafe", path, c.failsafe);
   r.boolean(-1, "allow_remaining", path, c.allow_remaining);
+  r.boolean(-1, "with_strain", path, c.with_strain);
 }
 
 void read_render(const Reader& r, const std::string& path, RenderDef& d) {

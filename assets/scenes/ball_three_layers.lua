@@ -34,7 +34,7 @@ return {
   pins = { corners("front"), corners("middle"), corners("back") },
 
   obstacles = {
-    { name = "ball", sphere = { radius = 0.15 }, position = {0, 0.95, -0.4}, velocity = {0, -0.8, 1.5} },
+    { name = "ball", sphere = { radius = 0.15 }, position = {0, 0.95, -0.4}, velocity = {0, -0.5, 1.0} },
   },
 
   collisions = { response = "sdp", thickness = 2e-3 },

@@ -292,13 +292,26 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
   if (!(L > 0)) return std::nullopt;
   const double det = D.determinant();
   if (std::abs(det) < 1e-6 * L * L * L) return std::nullopt;  // nearly flat at the start: no side to keep
+  // The frame: from the start, with the pair moved apart along its normal until the row holds
+  // with room to spare. For a flat pair the subset (R^T F + F^T R) / 2 >= 0 is thin, and with the
+  // start's own frame it may not reach as far as the row asks; with this frame the moved-apart
+  // configuration meets both, so the pair alone is always feasible.
+  double h0 = 0;
+  for (int k = 0; k < 4; ++k) h0 += c.w[k] * c.normal.dot(s[k]);
+  const double push = std::max(0.0, 1.5 * c.gap - h0);
+  const int moved = c.kind == Contact::Kind::VertexFace ? 1 : 2;  // the vertex, or the first edge
+  std::array<Vec3, 4> f = s;
+  for (int k = 0; k < moved; ++k) f[k] += push * c.normal;
+  Mat3 Df;
+  for (int k = 0; k < 3; ++k) Df.col(k) = f[k + 1] - f[0];
+  if (Df.determinant() * det <= 0) return std::nullopt;  // moving apart crossed the plane: no frame fits both
   if (det < 0) {
     std::swap(order[1], order[2]);
-    D.col(0).swap(D.col(1));
+    Df.col(0).swap(Df.col(1));
   }
   ProjElement e = tet_element({0, 0, 0, 0}, Mat3::Identity() / L, 0.0, std::numeric_limits<double>::infinity());
   e.upper = false;
-  e.frame = polar_rotation(D / L);
+  e.frame = polar_rotation(Df / L);
   e.fixed_frame = true;
   return e;
 }
@@ -363,23 +376,30 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
   // failed is not tried again in the same step.
   Points xs;
   SolveReport sr;
-  const char* dropped[] = {"", "determinant constraints dropped", "determinant and strain constraints dropped"};
-  std::vector<ProjElement> strain_elements(p.elements.begin(), p.elements.begin() + long(first_det));
+  const std::vector<ProjElement> all_elements = p.elements;
+  struct Level {
+    bool strain, det;
+    const char* note;
+  };
+  const Level levels[] = {{true, true, ""},
+                          {false, true, "strain constraints left to the strain stage"},
+                          {false, false, "strain and determinant constraints dropped"}};
+  const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
+  int tried = -1;  // the element set of the last attempt: 2 * strain + det
   for (; level_ < 3; ++level_) {
-    if (level_ == 1) {
-      if (p.elements.size() == first_det) continue;  // no determinants to drop
-      p.elements = strain_elements;
-    }
-    if (level_ == 2) {
-      if (p.elements.empty()) continue;
-      p.elements.clear();
-    }
+    const Level& lv = levels[level_];
+    const int set = 2 * (lv.strain && has_strain) + (lv.det && has_det);
+    if (set == tried) continue;  // the same problem as the level before
+    tried = set;
+    p.elements.clear();
+    if (set & 2) p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
+    if (set & 1) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
     int zones = 0;
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
     if (accepted(sr.status)) {
-      if (level_ > 0) r.message = std::string(dropped[level_]) + " from iteration " + std::to_string(r.iterations);
+      if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);
       break;
     }
   }
@@ -481,7 +501,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const auto start = clock_type::now();
   r = CollisionReport{};
   r.active = true;
-  level_ = 0;
+  level_ = def_.with_strain ? 0 : 1;
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};

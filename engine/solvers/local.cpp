@@ -168,12 +168,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         z.rows.push_back(row);
       }
       Points xz;
-      const auto tz = std::chrono::steady_clock::now();
       SolveReport zr = project(z, solver, s, xz);
-      if (std::getenv("TAUT_DEBUG_LOCAL"))
-        std::fprintf(stderr, "local pass %d zone %zu elements %d points %zu rows: %s %d it %d rounds %.3f s\n", pass,
-                     elems.size(), m, z.rows.size(), to_string(zr.status), zr.iterations, zr.rounds,
-                     std::chrono::duration<double>(std::chrono::steady_clock::now() - tz).count());
       out.iterations += zr.iterations;
       if (zr.status == SolveStatus::Infeasible) {
         // Held neighbours can make a zone infeasible that a larger one is not (a compressed patch

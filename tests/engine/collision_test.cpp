@@ -174,12 +174,6 @@ RunResult run(const SimDef& def, int steps) {
   RunResult out;
   for (int i = 0; i < steps; ++i) {
     const StepReport r = stepper.step(model, s);
-    if (std::getenv("TAUT_TEST_VERBOSE"))
-      std::fprintf(stderr, "step %d: strain %s it %d zones %d viol %.2e | coll det %d it %d zones %d rem %d fs %d solver_it %d ccd %.3f resp %.3f %s\n", i,
-                   to_string(r.limiting.status), r.limiting.iterations, r.limiting.zones, r.limiting.max_violation,
-                   r.collisions.detected, r.collisions.iterations, r.collisions.zones, r.collisions.remaining,
-                   int(r.collisions.failsafe), r.collisions.solver_iterations, r.collisions.ccd_s,
-                   r.collisions.response_s, r.collisions.message.c_str());
     REQUIRE(r.collisions.active);
     out.steps_with_contacts += r.collisions.detected > 0;
     out.iterations += r.collisions.iterations;

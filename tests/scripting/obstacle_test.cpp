@@ -245,7 +245,7 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   // collisions
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
              StartsWith(at + "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
-                             "max_iterations, failsafe, allow_remaining)"));
+                             "max_iterations, failsafe, allow_remaining, with_strain)"));
   CHECK_THAT(error_in(d, edited("response = \"iiz\"", "response = \"lcp\"")),
              StartsWith(at + "16: collisions.response: expected \"sdp\" or \"iiz\", got 'lcp'"));
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thickness = 0")),

@@ -100,10 +100,10 @@ enum class ShapeKind { Sphere, Box, Capsule, Hull, Mesh };
 
 struct ShapeDef {
   ShapeKind kind = ShapeKind::Sphere;
-  double radius = 0.1;            // m: sphere, capsule
-  Vec3 size{0.2, 0.2, 0.2};       // m: box, full side lengths along the body axes
-  double length = 0.5;            // m: capsule, distance between its two cap centres, along the body y axis
-  FileMeshDef file;               // hull (the convex hull of the file's vertices) and mesh, in body coordinates
+  double radius = 0.1;       // m: sphere, capsule
+  Vec3 size{0.2, 0.2, 0.2};  // m: box, full side lengths along the body axes
+  double length = 0.5;       // m: capsule, distance between its two cap centres, along the body y axis
+  FileMeshDef file;          // hull (the convex hull of the file's vertices) and mesh, in body coordinates
 };
 
 // Where an obstacle's body frame is: world = R * body + t.
@@ -199,9 +199,9 @@ struct PinGroup {
 
 struct ObstacleInfo {
   std::string name;
-  ShapeDef shape;  // shape.file.mesh holds the imported mesh (hull, mesh)
-  bool convex = true;  // sphere, box, capsule, hull: libccd; mesh: triangle CCD
-  TriMesh body;        // body coordinates: the mesh itself (mesh, hull) or a tessellation for drawing
+  ShapeDef shape;           // shape.file.mesh holds the imported mesh (hull, mesh)
+  bool convex = true;       // sphere, box, capsule, hull: libccd; mesh: triangle CCD
+  TriMesh body;             // body coordinates: the mesh itself (mesh, hull) or a tessellation for drawing
   double bound_radius = 0;  // m: every point of the shape is within this of the body origin
   Pose pose0;               // at t = 0
   Vec3 velocity = Vec3::Zero(), angular_velocity = Vec3::Zero();

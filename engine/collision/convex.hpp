@@ -12,10 +12,10 @@ namespace taut {
 // A convex shape in body coordinates, described by its support function.
 struct ConvexBody {
   ShapeKind kind = ShapeKind::Sphere;
-  double radius = 0;           // sphere, capsule
-  Vec3 half = Vec3::Zero();    // box half sides
-  double half_length = 0;      // capsule: half the distance between its cap centres (along y)
-  std::vector<Vec3> points;    // hull: the vertices whose convex hull is the shape
+  double radius = 0;         // sphere, capsule
+  Vec3 half = Vec3::Zero();  // box half sides
+  double half_length = 0;    // capsule: half the distance between its cap centres (along y)
+  std::vector<Vec3> points;  // hull: the vertices whose convex hull is the shape
 };
 // Throws std::invalid_argument for a non-convex obstacle (a mesh).
 ConvexBody convex_body(const ObstacleInfo& o);

@@ -88,16 +88,15 @@ CollisionGeometry collision_geometry(const Model& model) {
   return g;
 }
 
-std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry& g, const Points& x0,
-                                     const Points& x1, const std::vector<Pose>& p0, const std::vector<Pose>& p1,
+std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry& g, const Points& x0, const Points& x1,
+                                     const std::vector<Pose>& p0, const std::vector<Pose>& p1,
                                      const DetectOptions& opt) {
   std::vector<Contact> out;
   const SweptMesh cloth{x0, x1, g.tris, g.edges};
   CcdOptions co;
   co.thickness = opt.threshold;
   auto arr = [](const Points& x, int a, int b, int c, int d) {
-    return std::array<Vec3, 4>{x.row(a).transpose(), x.row(b).transpose(), x.row(c).transpose(),
-                               x.row(d).transpose()};
+    return std::array<Vec3, 4>{x.row(a).transpose(), x.row(b).transpose(), x.row(c).transpose(), x.row(d).transpose()};
   };
   auto movable = [&](std::initializer_list<int> vs) {
     for (int v : vs)
@@ -196,8 +195,8 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       std::array<Vec3, 4> s1{Vec3(x1.row(v)), Vec3(o1.row(a)), Vec3(o1.row(b)), Vec3(o1.row(d))};
       const CcdResult h = vertex_face_ccd(s0, s1, co);
       if (!h.hit) return std::nullopt;
-      return vf_contact(h, {sim_point(v), obstacle_point(o0, o1, a), obstacle_point(o0, o1, b), obstacle_point(o0, o1, d)},
-                        K);
+      return vf_contact(
+          h, {sim_point(v), obstacle_point(o0, o1, a), obstacle_point(o0, o1, b), obstacle_point(o0, o1, d)}, K);
     });
     narrow(int(c.fv.size()), out, [&](int i) -> std::optional<Contact> {
       const int v = c.fv[i].vertex;  // obstacle vertex against a cloth face
@@ -319,7 +318,7 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
 }  // namespace
 
 SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, const Points& target,
-                                   const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
+                                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
   const int n = model.num_vertices();
   ProjectionProblem p;
   p.mass = model.mass;
@@ -408,8 +407,8 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
   return sr.status;
 }
 
-SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& target, const std::vector<Contact>& contacts,
-                                   Points& x, CollisionReport& r) {
+SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& target,
+                                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
   // Harmon et al. 2008: each impact zone (the pairs' points, merged through shared points) is
   // projected onto its pairs' linear constraints, nothing else
   ProjectionProblem p;
@@ -422,7 +421,8 @@ SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& targ
   const SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
   r.zones += zones;
   r.solver_iterations += sr.iterations;
-  if (sr.status != SolveStatus::Optimal) r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;
+  if (sr.status != SolveStatus::Optimal)
+    r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;
   if (accepted(sr.status)) x = xs;
   return sr.status;
 }
@@ -513,7 +513,8 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     r.ccd_s += since(t);
     if (found.empty()) break;
     if (it == def_.max_iterations) {
-      why = std::to_string(found.size()) + " contacts left after " + std::to_string(def_.max_iterations) + " iterations";
+      why =
+          std::to_string(found.size()) + " contacts left after " + std::to_string(def_.max_iterations) + " iterations";
       pending = std::move(found);
       break;
     }

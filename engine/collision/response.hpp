@@ -20,24 +20,24 @@ namespace taut {
 // What the collision stage did in one step (report.json "collisions").
 struct CollisionReport {
   bool active = false;
-  std::string solver;          // the response: sdp or iiz
-  int detected = 0;            // contacts found, over all iterations
-  int iterations = 0;          // detect/project iterations that found contacts (0: nothing to do)
-  int remaining = 0;           // contacts an independent pass over the whole step finds afterwards
-  int zones = 0;               // impact zones projected, over all iterations
-  bool failsafe = false;       // rigid impact zones were used
-  int failsafe_zones = 0;      // rigid zones at the end of the fail-safe
-  int solver_iterations = 0;   // projection solver iterations, over all zones and iterations
-  double ccd_s = 0;            // s: detection (including the final pass)
-  double response_s = 0;       // s: projection and fail-safe
-  std::string error;           // set when the step cannot go on (the stepper raises it)
-  std::string message;         // detail (fail-safe, solver status)
+  std::string solver;         // the response: sdp or iiz
+  int detected = 0;           // contacts found, over all iterations
+  int iterations = 0;         // detect/project iterations that found contacts (0: nothing to do)
+  int remaining = 0;          // contacts an independent pass over the whole step finds afterwards
+  int zones = 0;              // impact zones projected, over all iterations
+  bool failsafe = false;      // rigid impact zones were used
+  int failsafe_zones = 0;     // rigid zones at the end of the fail-safe
+  int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
+  double ccd_s = 0;           // s: detection (including the final pass)
+  double response_s = 0;      // s: projection and fail-safe
+  std::string error;          // set when the step cannot go on (the stepper raises it)
+  std::string message;        // detail (fail-safe, solver status)
 };
 
 // One side of a contact: a simulated vertex, or a point of an obstacle (a constant of the step).
 struct ContactPoint {
-  int vertex = -1;              // global vertex index, or -1
-  Vec3 start = Vec3::Zero();    // obstacle point: where it is at the start and at the end of the step
+  int vertex = -1;            // global vertex index, or -1
+  Vec3 start = Vec3::Zero();  // obstacle point: where it is at the start and at the end of the step
   Vec3 end = Vec3::Zero();
 };
 
@@ -47,9 +47,9 @@ struct Contact {
   std::array<ContactPoint, 4> p;  // VF: vertex, face corners; EE: a0 a1 b0 b1; plane: p[0] only
   std::array<double, 4> w{};      // VF: 1, -a1, -a2, -a3; EE: a0, a1, -a2, -a3; plane: 1
   Vec3 normal = Vec3::Zero();
-  double gap = 0;                 // m (a plane's offset)
-  double t = 0;                   // contact time in the step (planes: 0)
-  int obstacle = -1;              // the obstacle involved, or -1 (cloth against cloth)
+  double gap = 0;     // m (a plane's offset)
+  double t = 0;       // contact time in the step (planes: 0)
+  int obstacle = -1;  // the obstacle involved, or -1 (cloth against cloth)
 };
 
 struct DetectOptions {
@@ -60,13 +60,13 @@ struct DetectOptions {
 
 // Everything detection needs that does not change over a run.
 struct CollisionGeometry {
-  Tris tris;             // every mesh's surface, global vertex indices
+  Tris tris;  // every mesh's surface, global vertex indices
   Edges edges;
   std::vector<char> pinned;
   struct Obstacle {
     bool convex = true;
-    ConvexBody body;     // convex
-    Tris tris;           // mesh: its triangles and edges
+    ConvexBody body;  // convex
+    Tris tris;        // mesh: its triangles and edges
     Edges edges;
   };
   std::vector<Obstacle> obstacles;
@@ -75,8 +75,8 @@ CollisionGeometry collision_geometry(const Model& model);
 
 // Contacts along x0 -> x1 with the obstacles moving from p0 to p1. Pairs whose simulated points
 // are all pinned are left out (nothing can move them).
-std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry& g, const Points& x0,
-                                     const Points& x1, const std::vector<Pose>& p0, const std::vector<Pose>& p1,
+std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry& g, const Points& x0, const Points& x1,
+                                     const std::vector<Pose>& p0, const std::vector<Pose>& p1,
                                      const DetectOptions& opt);
 
 // The linear row of a contact (constant points folded into its bound).
@@ -87,15 +87,15 @@ class CollisionHandler {
   explicit CollisionHandler(const Model& model);
   // x0: positions at the start of the step; x: the end positions so far (after integration and
   // strain limiting), replaced by collision-free ones. Fills r.error when the step cannot go on.
-  void handle(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0,
-              const std::vector<Pose>& p1, CollisionReport& r);
+  void handle(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0, const std::vector<Pose>& p1,
+              CollisionReport& r);
 
  private:
   // Both return the projection's status; x is only written when it is optimal or ran out of passes.
-  SolveStatus project_sdp(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
-                   Points& x, CollisionReport& r);
+  SolveStatus project_sdp(const Model& model, const Points& x0, const Points& target,
+                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r);
   SolveStatus project_iiz(const Model& model, const Points& target, const std::vector<Contact>& contacts, Points& x,
-                   CollisionReport& r);
+                          CollisionReport& r);
   bool failsafe(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0,
                 const std::vector<Pose>& p1, std::vector<Contact> contacts, CollisionReport& r);
   CollisionDef def_;

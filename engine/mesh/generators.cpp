@@ -12,9 +12,12 @@ namespace {
 
 Vec3 plane_point(Plane p, double a, double b) {
   switch (p) {
-    case Plane::XY: return {a, b, 0.0};
-    case Plane::XZ: return {a, 0.0, b};
-    case Plane::YZ: return {0.0, a, b};
+    case Plane::XY:
+      return {a, b, 0.0};
+    case Plane::XZ:
+      return {a, 0.0, b};
+    case Plane::YZ:
+      return {0.0, a, b};
   }
   return {a, b, 0.0};
 }
@@ -80,13 +83,9 @@ TriMesh make_box_surface(const Vec3& size) {
   return m;
 }
 
-int grid_vertex_count(const GridDef& d) {
-  return (d.resolution[0] + 1) * (d.resolution[1] + 1);
-}
+int grid_vertex_count(const GridDef& d) { return (d.resolution[0] + 1) * (d.resolution[1] + 1); }
 
-int box_vertex_count(const BoxDef& d) {
-  return (d.resolution[0] + 1) * (d.resolution[1] + 1) * (d.resolution[2] + 1);
-}
+int box_vertex_count(const BoxDef& d) { return (d.resolution[0] + 1) * (d.resolution[1] + 1) * (d.resolution[2] + 1); }
 
 TriMesh make_grid(const GridDef& d) {
   const int nx = d.resolution[0], ny = d.resolution[1];

@@ -14,18 +14,18 @@ enum class Plane { XY, XZ, YZ };
 // Vertex (i, j) has index j * (resolution[0] + 1) + i; i runs along the plane's first axis,
 // j along its second, from the minimum corner.
 struct GridDef {
-  Vec2 size{1.0, 1.0};             // m, along the plane's first and second axis
+  Vec2 size{1.0, 1.0};                    // m, along the plane's first and second axis
   std::array<int, 2> resolution{32, 32};  // cells
-  Vec3 center{0.0, 0.0, 0.0};      // m
+  Vec3 center{0.0, 0.0, 0.0};             // m
   Plane plane = Plane::XY;
 };
 
 // A box of `resolution` cells, each cube cut into six tetrahedra around its main diagonal.
 // Vertex (i, j, k) has index (k * (ny + 1) + j) * (nx + 1) + i.
 struct BoxDef {
-  Vec3 size{1.0, 0.2, 0.2};        // m
+  Vec3 size{1.0, 0.2, 0.2};                 // m
   std::array<int, 3> resolution{10, 2, 2};  // cells
-  Vec3 center{0.0, 0.0, 0.0};      // m
+  Vec3 center{0.0, 0.0, 0.0};               // m
 };
 
 struct TriMesh {

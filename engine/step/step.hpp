@@ -22,8 +22,8 @@ struct State {
   // own motion when the step starts and nothing set it)
   std::vector<Pose> obstacles, obstacle_target;
   std::vector<char> obstacle_scripted;
-  double t = 0;   // s
-  int step = 0;   // steps taken
+  double t = 0;  // s
+  int step = 0;  // steps taken
 };
 
 State initial_state(const Model& model);

@@ -56,14 +56,17 @@ TEST_CASE("convex support functions of the shapes", "[collision]") {
   c.radius = 0.1;
   c.half_length = 0.4;
   CHECK((convex_support(c, Vec3(0, -1, 0)) - Vec3(0, -0.5, 0)).norm() < 1e-15);
-  CHECK((convex_support(c, Vec3(1, 0.01, 0)) - Vec3(0.1 * Vec3(1, 0.01, 0).normalized().x(), 0.4 + 0.1 * Vec3(1, 0.01, 0).normalized().y(), 0)).norm() < 1e-15);
+  CHECK((convex_support(c, Vec3(1, 0.01, 0)) -
+         Vec3(0.1 * Vec3(1, 0.01, 0).normalized().x(), 0.4 + 0.1 * Vec3(1, 0.01, 0).normalized().y(), 0))
+            .norm() < 1e-15);
   ConvexBody b;
   b.kind = ShapeKind::Box;
   b.half = {1, 2, 3};
   CHECK((convex_support(b, Vec3(-1, 1, -1)) - Vec3(-1, 2, -3)).norm() == 0);
 }
 
-TEST_CASE("convex swept test never misses a sampled contact (sphere, box, capsule; moving and turning)", "[collision]") {
+TEST_CASE("convex swept test never misses a sampled contact (sphere, box, capsule; moving and turning)",
+          "[collision]") {
   // Ground truth by dense sampling of the step: the triangle's corners move linearly, the body
   // along the slerp of its poses. The sphere's exact distance is known in closed form; for the
   // box and capsule we test corner-only contacts (a corner within the margin of the shape).

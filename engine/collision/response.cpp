@@ -45,9 +45,9 @@ ContactPoint obstacle_point(const Points& o0, const Points& o1, int i) {
   return p;
 }
 
-Vec3 at(const ContactPoint& p, const Points& x, bool end) {
-  if (p.vertex >= 0) return x.row(p.vertex).transpose();
-  return end ? p.end : p.start;
+// where a contact point is at the start of the step
+Vec3 start_position(const ContactPoint& p, const Points& x0) {
+  return p.vertex >= 0 ? Vec3(x0.row(p.vertex).transpose()) : p.start;
 }
 
 // the narrow phase of a list of candidate pairs, in parallel, keeping the order of the candidates
@@ -284,7 +284,7 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
   for (int k = from; k < 4; ++k)
     if (std::abs(c.w[k]) < kInteriorWeight) return std::nullopt;
   std::array<Vec3, 4> s;
-  for (int k = 0; k < 4; ++k) s[k] = at(c.p[k], x0, false);
+  for (int k = 0; k < 4; ++k) s[k] = start_position(c.p[k], x0);
   Mat3 D;
   for (int k = 0; k < 3; ++k) D.col(k) = s[k + 1] - s[0];
   const double L = D.colwise().norm().mean();

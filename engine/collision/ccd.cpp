@@ -285,4 +285,40 @@ CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>
   return ccd(x0, x1, opt, false);
 }
 
+double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 d = b - a;
+  const double dd = d.squaredNorm();
+  const double s = dd > 0 ? std::clamp((p - a).dot(d) / dd, 0.0, 1.0) : 0.0;
+  return (p - (a + s * d)).norm();
+}
+
+double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  // Inside the face's prism the distance is the one to its plane; anywhere else the nearest
+  // point lies on the boundary. A (nearly) flat triangle has only its boundary.
+  const double edges =
+      std::min({point_segment_distance(p, a, b), point_segment_distance(p, b, c), point_segment_distance(p, c, a)});
+  const Vec3 n = (b - a).cross(c - a);
+  const double nn = n.squaredNorm();
+  if (!(nn > 1e-24 * std::pow((b - a).squaredNorm() + (c - a).squaredNorm(), 2))) return edges;
+  const Vec3 q = p - a;
+  const double u = (b - a).cross(q).dot(n) / nn;  // weight of c
+  const double v = q.cross(c - a).dot(n) / nn;    // weight of b
+  if (u >= 0 && v >= 0 && u + v <= 1) return std::min(edges, std::abs(q.dot(n)) / std::sqrt(nn));
+  return edges;
+}
+
+double segment_segment_distance(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1) {
+  // the lines' closest points when both fall within the segments; otherwise the minimum is on
+  // the boundary of the parameter square, a point against a segment
+  const double ends = std::min({point_segment_distance(a0, b0, b1), point_segment_distance(a1, b0, b1),
+                                point_segment_distance(b0, a0, a1), point_segment_distance(b1, a0, a1)});
+  const Vec3 da = a1 - a0, db = b1 - b0, r = a0 - b0;
+  const double A = da.squaredNorm(), B = da.dot(db), C = db.squaredNorm(), D = da.dot(r), E = db.dot(r);
+  const double det = A * C - B * B;
+  if (!(det > 1e-12 * A * C)) return ends;  // parallel or degenerate
+  const double s = (B * E - C * D) / det, t = (A * E - B * D) / det;
+  if (s < 0 || s > 1 || t < 0 || t > 1) return ends;
+  return std::min(ends, (a0 + s * da - (b0 + t * db)).norm());
+}
+
 }  // namespace taut

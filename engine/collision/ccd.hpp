@@ -28,4 +28,9 @@ struct CcdResult {
 CcdResult vertex_face_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt = {});
 CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt = {});
 
+// Euclidean distances (degenerate triangles and segments included), for pairs that start close.
+double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b);
+double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+double segment_segment_distance(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1);
+
 }  // namespace taut

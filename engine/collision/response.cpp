@@ -60,6 +60,20 @@ void narrow(int n, std::vector<Contact>& out, Make&& make) {
     if (h) out.push_back(*h);
 }
 
+// A pair that starts closer than twice the threshold is a contact only if it comes within half
+// its starting distance. Otherwise every iteration would find it again at t = 0 whatever the
+// response does (a row can push the pair out to the gap by the end of the step, not at its start).
+CcdResult pair_ccd(bool vf, const std::array<Vec3, 4>& s0, const std::array<Vec3, 4>& s1, const CcdOptions& co) {
+  const CcdResult h = vf ? vertex_face_ccd(s0, s1, co) : edge_edge_ccd(s0, s1, co);
+  if (!h.hit || !(co.thickness > 0)) return h;
+  const double d0 =
+      vf ? point_triangle_distance(s0[0], s0[1], s0[2], s0[3]) : segment_segment_distance(s0[0], s0[1], s0[2], s0[3]);
+  if (!(d0 > 0) || d0 >= 2 * co.thickness) return h;
+  CcdOptions near = co;
+  near.thickness = d0 / 2;
+  return vf ? vertex_face_ccd(s0, s1, near) : edge_edge_ccd(s0, s1, near);
+}
+
 }  // namespace
 
 CollisionGeometry collision_geometry(const Model& model) {
@@ -127,7 +141,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       const int v = c.vf[i].vertex, a = g.tris(c.vf[i].face, 0), b = g.tris(c.vf[i].face, 1),
                 d = g.tris(c.vf[i].face, 2);
       if (!movable({v, a, b, d})) return std::nullopt;
-      const CcdResult h = vertex_face_ccd(arr(x0, v, a, b, d), arr(x1, v, a, b, d), co);
+      const CcdResult h = pair_ccd(true, arr(x0, v, a, b, d), arr(x1, v, a, b, d), co);
       if (!h.hit) return std::nullopt;
       return vf_contact(h, {sim_point(v), sim_point(a), sim_point(b), sim_point(d)}, -1);
     });
@@ -135,7 +149,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       const auto [a, b] = g.edges[c.ee[i].a];
       const auto [e, f] = g.edges[c.ee[i].b];
       if (!movable({a, b, e, f})) return std::nullopt;
-      const CcdResult h = edge_edge_ccd(arr(x0, a, b, e, f), arr(x1, a, b, e, f), co);
+      const CcdResult h = pair_ccd(false, arr(x0, a, b, e, f), arr(x1, a, b, e, f), co);
       if (!h.hit) return std::nullopt;
       return ee_contact(h, {sim_point(a), sim_point(b), sim_point(e), sim_point(f)}, -1);
     });
@@ -163,8 +177,14 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
           a0[j] = x0.row(g.tris(f, j)).transpose();
           a1[j] = x1.row(g.tris(f, j)).transpose();
         }
-        if (convex_swept_hit(go.body, p0[k], p1[k], a0, a1, opt.threshold))
-          planes[i] = convex_plane(go.body, p0[k], p1[k], a0, opt.gap);
+        if (!convex_swept_hit(go.body, p0[k], p1[k], a0, a1, opt.threshold)) continue;
+        const ConvexPlane plane = convex_plane(go.body, p0[k], p1[k], a0, opt.gap);
+        // as pair_ccd: a triangle that starts close counts if it comes within half its start gap
+        const double g0 = plane.start_gap;
+        if (opt.threshold > 0 && g0 > 0 && g0 < 2 * opt.threshold &&
+            !convex_swept_hit(go.body, p0[k], p1[k], a0, a1, g0 / 2))
+          continue;
+        planes[i] = plane;
       }
       for (size_t i = 0; i < near.size(); ++i) {
         if (!planes[i]) continue;
@@ -193,7 +213,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       const int a = go.tris(c.vf[i].face, 0), b = go.tris(c.vf[i].face, 1), d = go.tris(c.vf[i].face, 2);
       std::array<Vec3, 4> s0{Vec3(x0.row(v)), Vec3(o0.row(a)), Vec3(o0.row(b)), Vec3(o0.row(d))};
       std::array<Vec3, 4> s1{Vec3(x1.row(v)), Vec3(o1.row(a)), Vec3(o1.row(b)), Vec3(o1.row(d))};
-      const CcdResult h = vertex_face_ccd(s0, s1, co);
+      const CcdResult h = pair_ccd(true, s0, s1, co);
       if (!h.hit) return std::nullopt;
       return vf_contact(
           h, {sim_point(v), obstacle_point(o0, o1, a), obstacle_point(o0, o1, b), obstacle_point(o0, o1, d)}, K);
@@ -204,7 +224,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       if (!movable({a, b, d})) return std::nullopt;
       std::array<Vec3, 4> s0{Vec3(o0.row(v)), Vec3(x0.row(a)), Vec3(x0.row(b)), Vec3(x0.row(d))};
       std::array<Vec3, 4> s1{Vec3(o1.row(v)), Vec3(x1.row(a)), Vec3(x1.row(b)), Vec3(x1.row(d))};
-      const CcdResult h = vertex_face_ccd(s0, s1, co);
+      const CcdResult h = pair_ccd(true, s0, s1, co);
       if (!h.hit) return std::nullopt;
       return vf_contact(h, {obstacle_point(o0, o1, v), sim_point(a), sim_point(b), sim_point(d)}, K);
     });
@@ -214,7 +234,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       if (!movable({a, b})) return std::nullopt;
       std::array<Vec3, 4> s0{Vec3(x0.row(a)), Vec3(x0.row(b)), Vec3(o0.row(e)), Vec3(o0.row(f))};
       std::array<Vec3, 4> s1{Vec3(x1.row(a)), Vec3(x1.row(b)), Vec3(o1.row(e)), Vec3(o1.row(f))};
-      const CcdResult h = edge_edge_ccd(s0, s1, co);
+      const CcdResult h = pair_ccd(false, s0, s1, co);
       if (!h.hit) return std::nullopt;
       return ee_contact(h, {sim_point(a), sim_point(b), obstacle_point(o0, o1, e), obstacle_point(o0, o1, f)}, K);
     });
@@ -256,6 +276,38 @@ namespace {
 constexpr double kInteriorWeight = 0.1;
 
 bool accepted(SolveStatus s) { return s == SolveStatus::Optimal || s == SolveStatus::IterationLimit; }
+
+// The contacts gathered in a step, by pair: a pair found again unchanged (the same weights,
+// normal and gap) adds nothing but a copy of its row, which only makes the projection worse
+// conditioned.
+using ContactIndex = std::map<std::array<int, 6>, std::vector<int>>;
+void add_new(std::vector<Contact>& all, const std::vector<Contact>& found, ContactIndex& seen) {
+  auto same = [](const Contact& a, const Contact& b) {
+    for (int k = 0; k < 4; ++k)
+      if (std::abs(a.w[k] - b.w[k]) > 1e-12 || (a.p[k].vertex < 0 && a.p[k].end != b.p[k].end)) return false;
+    return (a.normal - b.normal).cwiseAbs().maxCoeff() <= 1e-12 && std::abs(a.gap - b.gap) <= 1e-15;
+  };
+  for (const Contact& c : found) {
+    std::vector<int>& list =
+        seen[{int(c.kind), c.obstacle, c.p[0].vertex, c.p[1].vertex, c.p[2].vertex, c.p[3].vertex}];
+    if (std::any_of(list.begin(), list.end(), [&](int i) { return same(all[i], c); })) continue;
+    list.push_back(int(all.size()));
+    all.push_back(c);
+  }
+}
+
+// Whether the contact rows (from `first` on) hold at x. A projection that ran out of passes may
+// leave strain limits unmet (the next step's strain stage goes on from there) but not these: a
+// row short by more than half the gap is found again, the same, by the next detection. One
+// percent of the gap is far inside that and far outside the solver's tolerance.
+bool rows_met(const ProjectionProblem& p, size_t first, const Points& x, double gap) {
+  for (size_t r = first; r < p.rows.size(); ++r) {
+    double v = 0;
+    for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
+    if (v < p.rows[r].lo - 1e-2 * gap) return false;
+  }
+  return true;
+}
 
 // the fixed points of a contact's obstacle side join the problem at their end positions
 int add_fixed_point(ProjectionProblem& p, const Vec3& x) {
@@ -317,8 +369,8 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
 
 }  // namespace
 
-SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, const Points& target,
-                                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
+bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const Points& target,
+                                   const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
   const int n = model.num_vertices();
   ProjectionProblem p;
   p.mass = model.mass;
@@ -352,7 +404,7 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
       p.rows.push_back(row);
     }
   }
-  const size_t first_det = p.elements.size();
+  const size_t first_det = p.elements.size(), first_contact = p.rows.size();
   for (const Contact& c : contacts) {
     p.rows.push_back(contact_row(c));
     if (c.kind == Contact::Kind::Plane) continue;
@@ -370,9 +422,11 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
   // pair (a vertex close to its face) they bound how far the vertex may move in any direction,
   // and with the rows and the strain LMIs they can leave nothing (pairs that turn or slide far
   // in one step, a layer pressed between a ball and another layer). The rows alone separate every
-  // detected pair, so the projection falls back: without the determinants, then without the
-  // strain constraints too (the next step's strain stage restores the limits). A level that
-  // failed is not tried again in the same step.
+  // detected pair, so the projection falls back: without the determinants; then without the
+  // strain constraints but with the determinants; then with the rows alone. Strain goes last:
+  // the next step's strain stage must restore the limits from a start that breaks them, and its
+  // frames from such a start may admit nothing. A level that failed (infeasible, a numerical
+  // failure, or contact rows still unmet when its passes ran out) is not tried again in the step.
   Points xs;
   SolveReport sr;
   const std::vector<ProjElement> all_elements = p.elements;
@@ -381,11 +435,13 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
     const char* note;
   };
   const Level levels[] = {{true, true, ""},
+                          {true, false, "determinant constraints dropped"},
                           {false, true, "strain constraints left to the strain stage"},
                           {false, false, "strain and determinant constraints dropped"}};
   const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
   int tried = -1;  // the element set of the last attempt: 2 * strain + det
-  for (; level_ < 3; ++level_) {
+  bool ok = false;
+  for (; level_ < 4; ++level_) {
     const Level& lv = levels[level_];
     const int set = 2 * (lv.strain && has_strain) + (lv.det && has_det);
     if (set == tried) continue;  // the same problem as the level before
@@ -397,18 +453,23 @@ SolveStatus CollisionHandler::project_sdp(const Model& model, const Points& x0, 
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
-    if (accepted(sr.status)) {
+    ok = accepted(sr.status) && rows_met(p, first_contact, xs, def_.thickness);
+    if (ok) {
       if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);
       break;
     }
   }
-  if (!accepted(sr.status)) r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;
-  if (accepted(sr.status)) x = xs.topRows(n);
-  return sr.status;
+  if (!ok) {
+    r.message = "projection " + std::string(to_string(sr.status)) + ": " +
+                (accepted(sr.status) ? "contact constraints unmet (" + sr.message + ")" : sr.message);
+    return false;
+  }
+  x = xs.topRows(n);
+  return true;
 }
 
-SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& target,
-                                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
+bool CollisionHandler::project_iiz(const Model& model, const Points& target, const std::vector<Contact>& contacts,
+                                   Points& x, CollisionReport& r) {
   // Harmon et al. 2008: each impact zone (the pairs' points, merged through shared points) is
   // projected onto its pairs' linear constraints, nothing else
   ProjectionProblem p;
@@ -418,13 +479,17 @@ SolveStatus CollisionHandler::project_iiz(const Model& model, const Points& targ
   for (const Contact& c : contacts) p.rows.push_back(contact_row(c));
   int zones = 0;
   Points xs;
-  const SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
+  SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
   r.zones += zones;
   r.solver_iterations += sr.iterations;
+  if (accepted(sr.status) && !rows_met(p, 0, xs, def_.thickness)) {
+    r.message = "projection " + std::string(to_string(sr.status)) + ": contact constraints unmet (" + sr.message + ")";
+    return false;
+  }
   if (sr.status != SolveStatus::Optimal)
     r.message = std::string("projection ") + to_string(sr.status) + ": " + sr.message;
   if (accepted(sr.status)) x = xs;
-  return sr.status;
+  return accepted(sr.status);
 }
 
 bool CollisionHandler::failsafe(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0,
@@ -501,11 +566,12 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const auto start = clock_type::now();
   r = CollisionReport{};
   r.active = true;
-  level_ = def_.with_strain ? 0 : 1;
+  level_ = def_.with_strain ? 0 : 2;
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};
   std::vector<Contact> all, pending;
+  ContactIndex seen;
   std::string why;  // why the loop ended with contacts
   for (int it = 0;; ++it) {
     const auto t = clock_type::now();
@@ -520,10 +586,10 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     }
     r.detected += int(found.size());
     r.iterations += 1;
-    all.insert(all.end(), found.begin(), found.end());
-    const SolveStatus st =
+    add_new(all, found, seen);
+    const bool ok =
         def_.response == "iiz" ? project_iiz(model, target, all, x, r) : project_sdp(model, x0, target, all, x, r);
-    if (!accepted(st)) {  // no projection meets every constraint: the fail-safe takes over from here
+    if (!ok) {  // no projection meets every constraint: the fail-safe takes over from here
       why = r.message + " in iteration " + std::to_string(r.iterations);
       const auto t2 = clock_type::now();
       pending = detect_contacts(model, geom_, x0, x, p0, p1, det);

@@ -91,11 +91,12 @@ class CollisionHandler {
               CollisionReport& r);
 
  private:
-  // Both return the projection's status; x is only written when it is optimal or ran out of passes.
-  SolveStatus project_sdp(const Model& model, const Points& x0, const Points& target,
-                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r);
-  SolveStatus project_iiz(const Model& model, const Points& target, const std::vector<Contact>& contacts, Points& x,
-                          CollisionReport& r);
+  // Both return whether x was replaced by a projection that meets every contact row (one that ran
+  // out of passes may leave strain limits unmet).
+  bool project_sdp(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
+                   Points& x, CollisionReport& r);
+  bool project_iiz(const Model& model, const Points& target, const std::vector<Contact>& contacts, Points& x,
+                   CollisionReport& r);
   bool failsafe(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0,
                 const std::vector<Pose>& p1, std::vector<Contact> contacts, CollisionReport& r);
   CollisionDef def_;

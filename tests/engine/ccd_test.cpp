@@ -289,3 +289,43 @@ TEST_CASE("bvh: the same candidates as brute force", "[bvh]") {
     CHECK(ob.ee == obr.ee);
   }
 }
+
+TEST_CASE("distances: point-triangle and segment-segment against dense sampling", "[ccd]") {
+  // The sampled minimum is never below the exact distance (beyond rounding, 1e-12), and exceeds it
+  // by at most the sampling step times the largest extent: the nearest sample is that close to the
+  // true nearest point.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  auto rnd = [&] { return Vec3(u(rng), u(rng), u(rng)); };
+  const int N = 150;
+  for (int c = 0; c < 300; ++c) {
+    Vec3 p = rnd(), a = rnd(), b = rnd(), d = rnd();
+    if (c % 10 == 1) d = a + 0.3 * (b - a);  // a flat triangle; for the segments, a meeting point
+    if (c % 10 == 2) b = a;                  // a repeated corner; a zero-length segment
+    if (c % 10 == 3) d = p + (b - a);        // parallel segments
+    const double ext = std::max({(b - a).norm(), (d - a).norm(), (d - b).norm(), (d - p).norm()});
+    const double tri = point_triangle_distance(p, a, b, d);
+    double best = INFINITY;
+    for (int i = 0; i <= N; ++i)
+      for (int j = 0; i + j <= N; ++j) {
+        const double s = double(i) / N, t = double(j) / N;
+        best = std::min(best, (p - (a + s * (b - a) + t * (d - a))).norm());
+      }
+    INFO("case " << c);
+    CHECK(best >= tri - 1e-12);
+    CHECK(best <= tri + 2.0 * ext / N);
+    const double seg = segment_segment_distance(a, b, p, d);
+    best = INFINITY;
+    for (int i = 0; i <= N; ++i)
+      for (int j = 0; j <= N; ++j) {
+        const double s = double(i) / N, t = double(j) / N;
+        best = std::min(best, (a + s * (b - a) - (p + t * (d - p))).norm());
+      }
+    CHECK(best >= seg - 1e-12);
+    CHECK(best <= seg + 2.0 * ext / N);
+  }
+  // touching: zero
+  CHECK(point_triangle_distance(Vec3(0.2, 0.2, 0), T0, T1, T2) == Approx(0).margin(1e-15));
+  CHECK(segment_segment_distance(Vec3(0, 0, 0), Vec3(1, 1, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)) ==
+        Approx(0).margin(1e-15));
+}

@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <random>
 
+#include "engine/collision/ccd.hpp"
 #include "engine/collision/convex.hpp"
 #include "engine/collision/response.hpp"
 #include "engine/measure/strain.hpp"
@@ -11,23 +12,6 @@
 using namespace taut;
 
 namespace {
-
-// distance from a point to a triangle
-double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  // minimise over barycentric coordinates by sampling the edges and the interior projection
-  const Vec3 n = (b - a).cross(c - a).normalized();
-  const Vec3 q = p - n.dot(p - a) * n;
-  const Vec3 e0 = b - a, e1 = c - a, w = q - a;
-  const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1), d20 = w.dot(e0), d21 = w.dot(e1);
-  const double den = d00 * d11 - d01 * d01;
-  const double v = (d11 * d20 - d01 * d21) / den, u = (d00 * d21 - d01 * d20) / den;
-  if (v >= 0 && u >= 0 && u + v <= 1) return (p - q).norm();
-  auto seg = [&](const Vec3& s0, const Vec3& s1) {
-    const double t = std::clamp((p - s0).dot(s1 - s0) / (s1 - s0).squaredNorm(), 0.0, 1.0);
-    return (p - (s0 + t * (s1 - s0))).norm();
-  };
-  return std::min({seg(a, b), seg(b, c), seg(c, a)});
-}
 
 Pose pose(const Vec3& t, const Vec3& axis, double angle) {
   Pose p;
@@ -234,5 +218,47 @@ TEST_CASE("two cloths falling on a box obstacle mesh: no crossing, no remaining 
     CHECK(r.max_remaining == 0);
     // the determinant constraints are what keeps triangles from turning over; iiz has none
     if (std::string(response) == "sdp") CHECK(r.max_flipped == 0);
+  }
+}
+
+TEST_CASE("a pair that starts within the threshold is a contact only if it comes closer", "[collision]") {
+  // Without this rule such a pair is found again at t = 0 in every iteration, whatever the
+  // response does, and the loop runs into the fail-safe (it did, in ball_hits_cloth).
+  const double th = 2e-3;
+  const DetectOptions opt{th / 2, th, true};
+  SECTION("cloth over a sphere") {
+    SimDef def = falling_cloth(16, 0.3 + 0.4 * th);
+    ObstacleDef ball;
+    ball.name = "ball";
+    ball.shape.kind = ShapeKind::Sphere;
+    ball.shape.radius = 0.3;
+    def.obstacles.push_back(ball);
+    const Model model = build_model(def);
+    const CollisionGeometry g = collision_geometry(model);
+    const std::vector<Pose> poses{model.obstacles[0].pose0};
+    const Points x0 = model.X;
+    // at rest 0.8 mm above the ball: inside the 1 mm threshold, but not approaching
+    CHECK(detect_contacts(model, g, x0, x0, poses, poses, opt).empty());
+    // moving down to 0.3 mm: within half the start distance (0.4 mm)
+    Points x1 = x0;
+    x1.col(1).array() -= 0.25 * th;
+    CHECK(!detect_contacts(model, g, x0, x1, poses, poses, opt).empty());
+  }
+  SECTION("two cloths") {
+    SimDef def = falling_cloth(8, 0.5);
+    MeshDef upper = def.meshes[0];
+    upper.name = "upper";
+    upper.grid.center = {0.01, 0.5 + 0.4 * th, 0.02};
+    def.meshes.push_back(upper);
+    const Model model = build_model(def);
+    const CollisionGeometry g = collision_geometry(model);
+    const Points x0 = model.X;
+    CHECK(detect_contacts(model, g, x0, x0, {}, {}, opt).empty());
+    Points x1 = x0;  // the upper sheet comes down to 0.3 mm
+    for (int v = model.meshes[1].first_vertex; v < x1.rows(); ++v) x1(v, 1) -= 0.25 * th;
+    const std::vector<Contact> found = detect_contacts(model, g, x0, x1, {}, {}, opt);
+    CHECK(!found.empty());
+    // and the final check (threshold 0) finds nothing: they never touch
+    CHECK(detect_contacts(model, g, x0, x1, {}, {}, DetectOptions{0, 0, true}).empty());
   }
 }

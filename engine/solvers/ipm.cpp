@@ -459,6 +459,21 @@ bool IpmSolver::assemble_and_factor() {
   }
   const auto tf = std::chrono::steady_clock::now();
   with_serial_library([&] { llt_.factorize(N_); });
+  if (llt_.info() != Eigen::Success) {
+    // Rows and cones close to their boundary weigh up to about 1e16 times the masses, and the
+    // rounding of such sums can leave the assembled matrix indefinite. A shift of the diagonal far
+    // below those weights restores a factorisation; the direction it gives is slightly off, which
+    // the iteration absorbs (its residuals are computed afresh from the iterate every time).
+    double dmax = 0;
+    for (int u = 0; u < 3 * nshared_; ++u) dmax = std::max(dmax, val[diag_slot_[u]]);
+    double shifted = 0;
+    for (const double rel : {1e-12, 1e-10, 1e-8}) {
+      for (int u = 0; u < 3 * nshared_; ++u) val[diag_slot_[u]] += (rel - shifted) * dmax;
+      shifted = rel;
+      with_serial_library([&] { llt_.factorize(N_); });
+      if (llt_.info() == Eigen::Success) break;
+    }
+  }
   prof_[6] += seconds_since(tf);
   return llt_.info() == Eigen::Success;
 }

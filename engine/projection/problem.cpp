@@ -1,6 +1,5 @@
 #include "engine/projection/problem.hpp"
 
-#include <Eigen/SVD>
 #include <cmath>
 #include <stdexcept>
 
@@ -89,31 +88,11 @@ Mat3 polar_rotation(const Mat3& F) {
   return U * V.transpose();
 }
 
-namespace {
-
-// A flipped cloth triangle (its normal against its start normal, DESIGN.md section 2) has a
-// tetrahedron with its auxiliary point that the plain polar frame can put right by carrying the
-// light auxiliary point over to the triangle's new side, leaving the triangle flipped for good.
-// Its frame takes the reflection in the triangle's plane instead, along the weaker in-plane
-// direction, with the third axis on the start normal's side.
-Mat3 flipped_triangle_frame(const Mat3& F) {
-  Eigen::JacobiSVD<Mat32> svd(Mat32(F.leftCols<2>()), Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat32 U = svd.matrixU().leftCols<2>();
-  U.col(1) = -U.col(1);
-  const Mat32 Q = U * svd.matrixV().transpose();
-  Mat3 R;
-  R << Q, Q.col(0).cross(Q.col(1));
-  return R;
-}
-
-}  // namespace
-
 double update_frames(ProjectionProblem& p, const Points& x) {
   double change = 0;
   for (auto& e : p.elements) {
     if (e.fixed_frame) continue;
-    const Mat3 F = element_F(e, x);
-    const Mat3 R = e.triangle && check_element(e, x).flipped ? flipped_triangle_frame(F) : polar_rotation(F);
+    const Mat3 R = polar_rotation(element_F(e, x));
     change = std::max(change, (R - e.frame).norm());
     e.frame = R;
   }

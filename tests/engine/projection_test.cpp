@@ -323,3 +323,27 @@ TEST_CASE("projection: glue holds two vertices of a strain-limited cloth apart a
   d.materials[0].strain_limits.reset();
   CHECK_THROWS_AS(build_model(d), DefinitionError);
 }
+
+TEST_CASE("projection: triangles folded over within one step are turned back", "[projection]") {
+  // The sheet's upper half is folded flat onto the lower half and stretched by 3% (inside the
+  // limits): its triangles' normals point along -z, against the start normal +z, so they count as
+  // flipped (DESIGN.md section 2), and the projection must turn every one of them back.
+  Model model = sheet_model(8, 8, 0.95, 1.05);
+  Points cand = model.X;
+  const double mid = model.X.col(1).mean();
+  for (int i = 0; i < cand.rows(); ++i)
+    if (model.X(i, 1) > mid) {
+      cand(i, 1) = mid - 1.03 * (model.X(i, 1) - mid);
+      cand(i, 0) *= 1.03;
+    }
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  REQUIRE(check_problem(p, p.target).flipped > 0);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.flipped == 0);
+  CHECK(c.max_violation < 1e-6);  // the solver's tolerance is 1e-8 on the residuals
+}

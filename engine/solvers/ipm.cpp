@@ -154,7 +154,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 class IpmSolver final : public ProjectionSolver {
  public:
-  explicit IpmSolver(const SolverSettings& s) : settings_(s) {}
+  explicit IpmSolver(const SolverSettings& s) : settings_(s) {
+    // a factorisation that fails is retried with a shift (assemble_and_factor) and reported in
+    // the solve's status; CHOLMOD's own warning on stderr would only repeat it, once per try
+    llt_.cholmod().print = 0;
+  }
   std::string name() const override { return "ipm"; }
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
 
@@ -755,12 +759,11 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       if (p.elements[k].lower) ok = lo_[k].scale() && ok;
     }
     prof_[2] += seconds_since(tA);
+    if (!ok) return finish(SolveStatus::NumericalFailure, "scaling failed at iteration " + std::to_string(it));
     tA = std::chrono::steady_clock::now();
-    ok = ok && assemble_and_factor();
+    ok = assemble_and_factor();
     prof_[3] += seconds_since(tA);
-    if (!ok)
-      return finish(SolveStatus::NumericalFailure,
-                    "scaling or factorisation failed at iteration " + std::to_string(it));
+    if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
     const double mu = gap / std::max(degree, 1);
 
     const double cap = 1.0 / 0.99;  // a step of 0.99 of this is a full step

@@ -79,6 +79,10 @@ Stepper::Stepper(const Model& model) : integrator_(model) {
                      }});
   stages_.push_back({"measure", [this](const Model& m, State& s, StepReport& r) {
                        measure_strain(m, s.x, ref_normals_, tri_strain_, tet_strain_, r.strain);
+                       if (r.strain.max_violation.value_or(0.0) <= kValidViolation && r.strain.flipped == 0) {
+                         valid_ = s.x;
+                         valid_step_ = s.step;
+                       }
                      }});
 }
 
@@ -87,7 +91,14 @@ void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
   for (auto& l : limiters_) {
     const MeshInfo& mi = model.meshes[l.mesh];
     const StrainLimitingDef& def = model.materials[mi.material].limiting;
-    ProjectionProblem p = strain_problem(model, l.mesh, x0_, candidate_, def.aux_mass);
+    // A step that starts outside the limits or with triangles turned over (after a collision
+    // projection that had to leave the strain constraints out) takes its reference, the normals
+    // that say which triangles are flipped and the fallback frames, from the last configuration
+    // that met the limits, if that is recent. With static pins that configuration is feasible
+    // for its own frames, where the frames of a start that breaks the limits may admit nothing,
+    // and a triangle the collision projection turned over is turned back.
+    const bool recent = valid_.rows() == x0_.rows() && state.step - valid_step_ <= kValidSteps;
+    ProjectionProblem p = strain_problem(model, l.mesh, recent ? valid_ : x0_, candidate_, def.aux_mass);
     Points x;
     SolveReport sr;
     int zones = 0;

@@ -109,6 +109,11 @@ class Stepper {
   std::vector<Limiter> limiters_;
   BackwardEuler integrator_;
   Points x0_, candidate_, ref_normals_;
+  // the end of the last step that met every strain limit with nothing flipped (see limit_strain)
+  Points valid_;
+  int valid_step_ = 0;  // the step count (State::step) valid_ was taken at
+  static constexpr double kValidViolation = 1e-6;
+  static constexpr int kValidSteps = 10;  // older than this, a cloth may have turned since
   std::vector<ElementStrain> tri_strain_, tet_strain_;
 };
 

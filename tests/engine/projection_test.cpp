@@ -347,3 +347,27 @@ TEST_CASE("projection: triangles folded over within one step are turned back", "
   CHECK(c.flipped == 0);
   CHECK(c.max_violation < 1e-6);  // the solver's tolerance is 1e-8 on the residuals
 }
+
+TEST_CASE("projection: a step that starts turned over is set right against the last valid one", "[projection][step]") {
+  // What a collision projection without strain constraints can leave: a vertex carried past its
+  // neighbours, its triangles turned over and far outside the limits. With that start as the
+  // reference (its normals, its frames as the fallback) the strain projection admits nothing
+  // (ipm infeasible); with the last step that met the limits, it is solved, and the triangles
+  // come back to the side they had there.
+  const SimDef d = hanging_cloth_def(0.95, 1.05, 5.0);
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  for (int k = 0; k < 5; ++k) REQUIRE(stepper.step(model, st).strain.flipped == 0);
+  const Points valid = st.x;
+  const int v = 4 * 9 + 4;  // the centre of the 9 x 9 grid
+  const Vec3 across = st.x.row(v + 1) - st.x.row(v);
+  st.x.row(v) += 1.6 * across.transpose();
+  const StepReport r = stepper.step(model, st);
+  REQUIRE(r.limiting.status == SolveStatus::Optimal);
+  CHECK(*r.strain.max_violation < 1e-6);
+  const Points n0 = triangle_normals(model, valid), n1 = triangle_normals(model, st.x);
+  int turned = 0;
+  for (int t = 0; t < n0.rows(); ++t) turned += n0.row(t).dot(n1.row(t)) <= 0 ? 1 : 0;
+  CHECK(turned == 0);
+}

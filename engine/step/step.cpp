@@ -97,7 +97,8 @@ void Stepper::limit_strain(const Model& model, State& state, LimitReport& r) {
     // that met the limits, if that is recent. With static pins that configuration is feasible
     // for its own frames, where the frames of a start that breaks the limits may admit nothing,
     // and a triangle the collision projection turned over is turned back.
-    const bool recent = valid_.rows() == x0_.rows() && state.step - valid_step_ <= kValidSteps;
+    const bool recent =
+        valid_.rows() == x0_.rows() && state.step >= valid_step_ && state.step - valid_step_ <= kValidSteps;
     ProjectionProblem p = strain_problem(model, l.mesh, recent ? valid_ : x0_, candidate_, def.aux_mass);
     Points x;
     SolveReport sr;

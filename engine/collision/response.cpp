@@ -301,11 +301,8 @@ void add_new(std::vector<Contact>& all, const std::vector<Contact>& found, Conta
 // row short by more than half the gap is found again, the same, by the next detection. One
 // percent of the gap is far inside that and far outside the solver's tolerance.
 bool rows_met(const ProjectionProblem& p, size_t first, const Points& x, double gap) {
-  for (size_t r = first; r < p.rows.size(); ++r) {
-    double v = 0;
-    for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
-    if (v < p.rows[r].lo - 1e-2 * gap) return false;
-  }
+  for (size_t r = first; r < p.rows.size(); ++r)
+    if (row_value(p.rows[r], x) < p.rows[r].lo - 1e-2 * gap) return false;
   return true;
 }
 
@@ -479,7 +476,7 @@ bool CollisionHandler::project_iiz(const Model& model, const Points& target, con
   for (const Contact& c : contacts) p.rows.push_back(contact_row(c));
   int zones = 0;
   Points xs;
-  SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
+  const SolveReport sr = project_local(p, *solver_, settings_, local_, xs, &zones);
   r.zones += zones;
   r.solver_iterations += sr.iterations;
   if (accepted(sr.status) && !rows_met(p, 0, xs, def_.thickness)) {

@@ -38,6 +38,12 @@ double projection_objective(const ProjectionProblem& p, const Points& x) {
   return (p.mass.array() * (x - p.target).rowwise().squaredNorm().array()).sum();
 }
 
+double row_value(const LinearRow& r, const Points& x) {
+  double v = 0;
+  for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
+  return v;
+}
+
 ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
   ProblemCheck c;
   for (const auto& e : p.elements) {
@@ -46,8 +52,7 @@ ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
     c.flipped += ec.flipped ? 1 : 0;
   }
   for (const auto& r : p.rows) {
-    double v = 0;
-    for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
+    const double v = row_value(r, x);
     c.max_row_violation = std::max({c.max_row_violation, r.lo - v, v - r.hi});
   }
   c.objective = projection_objective(p, x);

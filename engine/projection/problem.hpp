@@ -76,6 +76,8 @@ struct ProblemCheck {
   double objective = 0;          // sum m_i |x_i - x*_i|^2
 };
 ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
+// sum_k coef_k . x_point_k, the value a row bounds
+double row_value(const LinearRow& r, const Points& x);
 double projection_objective(const ProjectionProblem& p, const Points& x);
 
 // Throws std::invalid_argument naming the first inconsistency (sizes, indices, limits).

@@ -175,11 +175,6 @@ class IpmSolver final : public ProjectionSolver {
       if (free_[e.v[a]] >= 0) F += dx.segment<3>(3 * free_[e.v[a]]) * e.G.row(a);
     return F;
   }
-  double row_value(const LinearRow& r, const Points& x) const {
-    double v = 0;
-    for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
-    return v;
-  }
   double row_delta(const LinearRow& r, const Eigen::VectorXd& dx) const {
     double v = 0;
     for (const auto& t : r.terms)

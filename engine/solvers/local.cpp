@@ -57,13 +57,8 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       const ElementCheck c = check_element(p.elements[k], x);
       if (c.violation > detect || c.flipped) seeds.push_back(k);
     }
-    double row_violation = 0;
-    for (const auto& r : p.rows) {
-      double v = 0;
-      for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
-      row_violation = std::max({row_violation, r.lo - v, v - r.hi});
-    }
     const ProblemCheck c = check_problem(p, x);
+    const double row_violation = c.max_row_violation;
     out.trace.push_back({elapsed(), c.max_violation, c.flipped, c.objective, row_violation, 0, 0, pass});
     if (seeds.empty() && row_violation <= detect) {
       out.status = SolveStatus::Optimal;
@@ -96,8 +91,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     // violated rows pull their points' elements in, and join their points into one zone
     std::vector<int> violated_rows;
     for (int r = 0; r < int(p.rows.size()); ++r) {
-      double v = 0;
-      for (const auto& t : p.rows[r].terms) v += t.coef.dot(x.row(t.point).transpose());
+      const double v = row_value(p.rows[r], x);
       if (!p.rows[r].terms.empty() && (forced_row[r] || p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)) {
         violated_rows.push_back(r);
         for (const auto& t : p.rows[r].terms)

@@ -225,8 +225,7 @@ double AugmentedLagrangian::pass(const double* u, double* grad, Pass mode) {
     value += elem_value_[e];
   }
   for (size_t r = 0; r < p_.rows.size(); ++r) {
-    double v = 0.0;
-    for (const auto& t : p_.rows[r].terms) v += t.coef.dot(x_.row(t.point).transpose());
+    const double v = row_value(p_.rows[r], x_);
     row_value_[r] = v;
     stats_.max_row_violation = std::max({stats_.max_row_violation, p_.rows[r].lo - v, v - p_.rows[r].hi});
   }

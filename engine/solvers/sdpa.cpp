@@ -96,12 +96,6 @@ double lmi_violation(const ProjElement& e, const Mat3& F) {
   return v;
 }
 
-double row_value(const LinearRow& r, const Points& x) {
-  double v = 0;
-  for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());
-  return v;
-}
-
 double row_violation(const LinearRow& r, double value) { return std::max({0.0, r.lo - value, value - r.hi}); }
 
 const char* phase_name(SDPA::PhaseType ph) {

@@ -146,6 +146,14 @@ SimDef falling_cloth(int n, double y) {
   return def;
 }
 
+ObstacleDef ball_obstacle(double radius) {
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.kind = ShapeKind::Sphere;
+  ball.shape.radius = radius;
+  return ball;
+}
+
 struct RunResult {
   int steps_with_contacts = 0;
   int max_remaining = 0;
@@ -177,11 +185,7 @@ TEST_CASE("cloth falling on a sphere stays outside it (sdp and iiz)", "[collisio
   for (const char* response : {"sdp", "iiz"}) {
     SimDef def = falling_cloth(16, 0.35);
     def.collisions->response = response;
-    ObstacleDef ball;
-    ball.name = "ball";
-    ball.shape.kind = ShapeKind::Sphere;
-    ball.shape.radius = 0.3;
-    def.obstacles.push_back(ball);
+    def.obstacles.push_back(ball_obstacle(0.3));
     const Model model = build_model(def);
     Stepper stepper(model);
     State s = initial_state(model);
@@ -228,11 +232,7 @@ TEST_CASE("a pair that starts within the threshold is a contact only if it comes
   const DetectOptions opt{th / 2, th, true};
   SECTION("cloth over a sphere") {
     SimDef def = falling_cloth(16, 0.3 + 0.4 * th);
-    ObstacleDef ball;
-    ball.name = "ball";
-    ball.shape.kind = ShapeKind::Sphere;
-    ball.shape.radius = 0.3;
-    def.obstacles.push_back(ball);
+    def.obstacles.push_back(ball_obstacle(0.3));
     const Model model = build_model(def);
     const CollisionGeometry g = collision_geometry(model);
     const std::vector<Pose> poses{model.obstacles[0].pose0};

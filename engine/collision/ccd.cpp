@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace taut {
@@ -273,6 +274,22 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
   }
   r.alpha = vf ? std::array<double, 4>{1, 1 - u - v, u, v} : std::array<double, 4>{1 - u, u, 1 - v, v};
   r.normal = contact_normal(q, r.t, u, v, scale);
+  if (q.d > 0) {
+    // A pair found within the thickness, still apart: the direction between its nearest points
+    // at the contact time is the one that separates it. The cross product of two nearly parallel
+    // edges (stacked layers) may lie almost in the cloth's plane, and a row along it would push
+    // the layers sideways, stretching them, instead of apart.
+    std::array<Vec3, 4> at;
+    for (int k = 0; k < 4; ++k) at[k] = (1 - r.t) * x0[k] + r.t * x1[k];
+    const Closest c = vf ? point_triangle_closest(at[0], at[1], at[2], at[3])
+                         : segment_segment_closest(at[0], at[1], at[2], at[3]);
+    if (c.distance > 0.1 * q.d) {
+      const Vec3 side1 = vf ? at[0] : Vec3(c.w[0] * at[0] + c.w[1] * at[1]);
+      const Vec3 side2 = vf ? Vec3(c.w[0] * at[1] + c.w[1] * at[2] + c.w[2] * at[3]) : Vec3(c.w[2] * at[2] + c.w[3] * at[3]);
+      r.normal = (side1 - side2) / c.distance;
+      r.alpha = vf ? std::array<double, 4>{1, c.w[0], c.w[1], c.w[2]} : c.w;
+    }
+  }
   return r;
 }
 
@@ -285,40 +302,85 @@ CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>
   return ccd(x0, x1, opt, false);
 }
 
-double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+namespace {
+
+// parameter s in [0, 1] of the point of segment ab closest to p
+double segment_param(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 d = b - a;
   const double dd = d.squaredNorm();
-  const double s = dd > 0 ? std::clamp((p - a).dot(d) / dd, 0.0, 1.0) : 0.0;
-  return (p - (a + s * d)).norm();
+  return dd > 0 ? std::clamp((p - a).dot(d) / dd, 0.0, 1.0) : 0.0;
 }
 
-double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  // Inside the face's prism the distance is the one to its plane; anywhere else the nearest
-  // point lies on the boundary. A (nearly) flat triangle has only its boundary.
-  const double edges =
-      std::min({point_segment_distance(p, a, b), point_segment_distance(p, b, c), point_segment_distance(p, c, a)});
+}  // namespace
+
+double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const double s = segment_param(p, a, b);
+  return (p - (a + s * (b - a))).norm();
+}
+
+Closest point_triangle_closest(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  // Inside the face's prism the nearest point is the projection on its plane; anywhere else it
+  // lies on the boundary. A (nearly) flat triangle has only its boundary.
+  Closest best;
+  best.distance = std::numeric_limits<double>::infinity();
+  const std::array<Vec3, 3> corner{a, b, c};
+  for (int k = 0; k < 3; ++k) {
+    const Vec3& e0 = corner[k];
+    const Vec3& e1 = corner[(k + 1) % 3];
+    const double s = segment_param(p, e0, e1);
+    const double d = (p - (e0 + s * (e1 - e0))).norm();
+    if (d < best.distance) {
+      best.distance = d;
+      best.w = {0, 0, 0, 0};
+      best.w[k] = 1 - s;
+      best.w[(k + 1) % 3] = s;
+    }
+  }
   const Vec3 n = (b - a).cross(c - a);
   const double nn = n.squaredNorm();
-  if (!(nn > 1e-24 * std::pow((b - a).squaredNorm() + (c - a).squaredNorm(), 2))) return edges;
+  if (!(nn > 1e-24 * std::pow((b - a).squaredNorm() + (c - a).squaredNorm(), 2))) return best;
   const Vec3 q = p - a;
   const double u = (b - a).cross(q).dot(n) / nn;  // weight of c
   const double v = q.cross(c - a).dot(n) / nn;    // weight of b
-  if (u >= 0 && v >= 0 && u + v <= 1) return std::min(edges, std::abs(q.dot(n)) / std::sqrt(nn));
-  return edges;
+  const double d = std::abs(q.dot(n)) / std::sqrt(nn);
+  if (u >= 0 && v >= 0 && u + v <= 1 && d < best.distance) {
+    best.distance = d;
+    best.w = {1 - u - v, v, u, 0};
+  }
+  return best;
 }
 
-double segment_segment_distance(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1) {
+double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  return point_triangle_closest(p, a, b, c).distance;
+}
+
+Closest segment_segment_closest(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1) {
   // the lines' closest points when both fall within the segments; otherwise the minimum is on
   // the boundary of the parameter square, a point against a segment
-  const double ends = std::min({point_segment_distance(a0, b0, b1), point_segment_distance(a1, b0, b1),
-                                point_segment_distance(b0, a0, a1), point_segment_distance(b1, a0, a1)});
+  Closest best;
+  best.distance = std::numeric_limits<double>::infinity();
+  auto consider = [&](double s, double t) {
+    const double d = (a0 + s * (a1 - a0) - (b0 + t * (b1 - b0))).norm();
+    if (d < best.distance) {
+      best.distance = d;
+      best.w = {1 - s, s, 1 - t, t};
+    }
+  };
+  consider(0, segment_param(a0, b0, b1));
+  consider(1, segment_param(a1, b0, b1));
+  consider(segment_param(b0, a0, a1), 0);
+  consider(segment_param(b1, a0, a1), 1);
   const Vec3 da = a1 - a0, db = b1 - b0, r = a0 - b0;
   const double A = da.squaredNorm(), B = da.dot(db), C = db.squaredNorm(), D = da.dot(r), E = db.dot(r);
   const double det = A * C - B * B;
-  if (!(det > 1e-12 * A * C)) return ends;  // parallel or degenerate
+  if (!(det > 1e-12 * A * C)) return best;  // parallel or degenerate
   const double s = (B * E - C * D) / det, t = (A * E - B * D) / det;
-  if (s < 0 || s > 1 || t < 0 || t > 1) return ends;
-  return std::min(ends, (a0 + s * da - (b0 + t * db)).norm());
+  if (s >= 0 && s <= 1 && t >= 0 && t <= 1) consider(s, t);
+  return best;
+}
+
+double segment_segment_distance(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1) {
+  return segment_segment_closest(a0, a1, b0, b1).distance;
 }
 
 }  // namespace taut

@@ -29,6 +29,14 @@ CcdResult vertex_face_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 
 CcdResult edge_edge_ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt = {});
 
 // Euclidean distances (degenerate triangles and segments included), for pairs that start close.
+// The closest forms also give the weights of the nearest points: point-triangle w[0..2] on the
+// corners a, b, c (w[3] = 0); segment-segment 1 - s, s on a0, a1 and 1 - t, t on b0, b1.
+struct Closest {
+  double distance = 0;
+  std::array<double, 4> w{};
+};
+Closest point_triangle_closest(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+Closest segment_segment_closest(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1);
 double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b);
 double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
 double segment_segment_distance(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1);

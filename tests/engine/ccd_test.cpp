@@ -53,6 +53,32 @@ TEST_CASE("ccd: a moving triangle sweeps a resting point", "[ccd]") {
   CHECK(r.normal.isApprox(Vec3(0, 0, -1), 1e-9));  // the point starts below the triangle
 }
 
+TEST_CASE("ccd: a pair found within the thickness gets the direction between its nearest points", "[ccd]") {
+  // Two nearly parallel edges of stacked layers, the upper one tilted a little out of the layer and
+  // less in it: their cross product, (0, -2e-4, 1e-4) normalised, lies mostly in the layers'
+  // plane. The pair comes within the thickness with the upper edge straight above the lower one,
+  // so the separating direction is -z (from B to A), with the weights of the points above each
+  // other.
+  const Vec3 a0(0, 0, 0), a1(1, 0, 0);
+  const Vec3 b0(0.1, 0, 0.01), b1(0.9, 1e-4, 0.0102);
+  const Vec3 down(0, 0, -0.02);
+  CcdOptions o;
+  o.thickness = 2e-3;
+  const CcdResult r = edge_edge_ccd({a0, a1, b0, b1}, {a0, a1, b0 + down, b1 + down}, o);
+  REQUIRE(r.hit);
+  CHECK(r.normal.z() < -0.999);
+  const Vec3 pa = r.alpha[0] * a0 + r.alpha[1] * a1;
+  // at the contact time the pair is the thickness apart along the normal (the time is within
+  // its tolerance of the earliest contact)
+  const Vec3 bt0 = b0 + r.t * down, bt1 = b1 + r.t * down;
+  const double h = r.normal.dot(pa - (r.alpha[2] * bt0 + r.alpha[3] * bt1));
+  CHECK(h == Approx(2e-3).margin(1e-4));
+  // a vertex over a face, found at the thickness: the face's normal, as before
+  const CcdResult v = vf({0.2, 0.2, 0.01}, {0.2, 0.2, -0.01}, 2e-3);
+  REQUIRE(v.hit);
+  CHECK(v.normal.isApprox(Vec3(0, 0, 1), 1e-9));
+}
+
 TEST_CASE("ccd: edges crossing, parallel, collinear", "[ccd]") {
   Vec3 a0(0, 0, 0), a1(1, 0, 0);
   CcdResult r = edge_edge_ccd({a0, a1, {0.5, -1, 1}, {0.5, 1, 1}}, {a0, a1, {0.5, -1, -1}, {0.5, 1, -1}});
@@ -323,6 +349,13 @@ TEST_CASE("distances: point-triangle and segment-segment against dense sampling"
       }
     CHECK(best >= seg - 1e-12);
     CHECK(best <= seg + 2.0 * ext / N);
+    // the closest forms' weights name points that are that far apart
+    const Closest ct = point_triangle_closest(p, a, b, d), cs = segment_segment_closest(a, b, p, d);
+    CHECK(ct.distance == Approx(tri).margin(1e-14));
+    CHECK((p - (ct.w[0] * a + ct.w[1] * b + ct.w[2] * d)).norm() == Approx(tri).margin(1e-12));
+    CHECK(ct.w[0] + ct.w[1] + ct.w[2] == Approx(1).margin(1e-12));
+    CHECK(std::min({ct.w[0], ct.w[1], ct.w[2]}) >= -1e-12);
+    CHECK((cs.w[0] * a + cs.w[1] * b - cs.w[2] * p - cs.w[3] * d).norm() == Approx(seg).margin(1e-12));
   }
   // touching: zero
   CHECK(point_triangle_distance(Vec3(0.2, 0.2, 0), T0, T1, T2) == Approx(0).margin(1e-15));

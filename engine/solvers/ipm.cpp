@@ -16,6 +16,11 @@
 namespace taut {
 namespace {
 
+// Per-element loops run in parallel above 256 elements. Collision zones of 1,000 to 2,000
+// elements (ball_three_layers) took 23% less time than with the earlier 2,000; thresholds from 64
+// to 1,000 measured the same.
+bool parallel_loop(std::size_t elements) { return elements > 256; }
+
 // Allocator for the per-element arrays (tens of MB at 10k elements). On a VM a first-touch page
 // fault costs microseconds, and 4 KiB pages made allocating them 0.2 s of a 1.3 s solve at 9,600
 // triangles; 2 MiB pages (transparent huge pages on request) take that to a few ms.
@@ -351,7 +356,7 @@ void IpmSolver::residuals(const Points& x) {
   for (int i = 0; i < p.num_points(); ++i)
     if (free_[i] >= 0) rx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
   const long ne = long(p.elements.size());
-#pragma omp parallel for schedule(static) if (ne > 2000)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
     const auto& e = p.elements[k];
     const Mat3 F = F_of(e, x);
@@ -372,7 +377,7 @@ bool IpmSolver::assemble_and_factor() {
   const ProjectionProblem& p = *prob_;
   const long ne = long(p.elements.size());
   bool ok = true;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(&& : ok)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(&& : ok)
   for (long k = 0; k < ne; ++k) {
     const auto& e = p.elements[k];
     const ElemLocal& L = local_[k];
@@ -586,7 +591,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   for (int i = 0; i < p.num_points(); ++i)
     if (!p.fixed[i]) mass_free += p.mass[i];
       // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
-#pragma omp parallel for schedule(static) if (ne > 2000)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < long(ne); ++k) {
     const auto& e = p.elements[k];
     const Mat3 F = F_of(e, x);
@@ -655,7 +660,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     prof_[0] += seconds_since(tA);
     // measures of progress
     double gap = 0, pres2 = 0;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : gap, pres2)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : gap, pres2)
     for (long k = 0; k < long(ne); ++k) {
       const auto& e = p.elements[k];
       if (e.upper) {
@@ -700,7 +705,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     {
       double cz = 0;
       Eigen::VectorXd atz = mdx - rx_;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : cz)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : cz)
       for (long k = 0; k < long(ne); ++k) {
         const auto& e = p.elements[k];
         Mat3 Ff = Mat3::Zero();
@@ -748,7 +753,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     // scaling and normal equations
     tA = std::chrono::steady_clock::now();
     bool ok = true;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(&& : ok)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(&& : ok)
     for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper) ok = up_[k].scale() && ok;
       if (p.elements[k].lower) ok = lo_[k].scale() && ok;
@@ -765,7 +770,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     auto solve_with_D = [&]() {
       // rhs = -rx + A^T H (D + rs)
       rhs = -rx_;
-#pragma omp parallel for schedule(static) if (ne > 2000)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
       for (long k = 0; k < long(ne); ++k) {
         const auto& e = p.elements[k];
         Mat6 U = Mat6::Zero();
@@ -784,7 +789,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       solve_direction(rhs, dx);
       prof_[5] += seconds_since(tB);
       double step = cap;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(min : step)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(min : step)
       for (long k = 0; k < long(ne); ++k) {
         const auto& e = p.elements[k];
         const Mat3 dF = dF_of(e, dx);
@@ -818,7 +823,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     tA = std::chrono::steady_clock::now();
     const double alpha_a = std::min(1.0, solve_with_D());
     double gap_a = 0;
-#pragma omp parallel for schedule(static) if (ne > 2000) reduction(+ : gap_a)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : gap_a)
     for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper)
         gap_a += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
@@ -828,7 +833,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
     const double sigma = std::pow(std::clamp(gap_a / std::max(gap, 1e-300), 0.0, 1.0), 3);
     // corrector
-#pragma omp parallel for schedule(static) if (ne > 2000)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper) up_[k].corrector(sigma * mu);
       if (p.elements[k].lower) lo_[k].corrector(sigma * mu);
@@ -844,7 +849,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) x.row(i) += alpha * dx.segment<3>(3 * free_[i]).transpose();
-#pragma omp parallel for schedule(static) if (ne > 2000)
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper) {
         up_[k].s += alpha * up_[k].ds;

@@ -281,11 +281,12 @@ CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, cons
     // the layers sideways, stretching them, instead of apart.
     std::array<Vec3, 4> at;
     for (int k = 0; k < 4; ++k) at[k] = (1 - r.t) * x0[k] + r.t * x1[k];
-    const Closest c = vf ? point_triangle_closest(at[0], at[1], at[2], at[3])
-                         : segment_segment_closest(at[0], at[1], at[2], at[3]);
+    const Closest c =
+        vf ? point_triangle_closest(at[0], at[1], at[2], at[3]) : segment_segment_closest(at[0], at[1], at[2], at[3]);
     if (c.distance > 0.1 * q.d) {
       const Vec3 side1 = vf ? at[0] : Vec3(c.w[0] * at[0] + c.w[1] * at[1]);
-      const Vec3 side2 = vf ? Vec3(c.w[0] * at[1] + c.w[1] * at[2] + c.w[2] * at[3]) : Vec3(c.w[2] * at[2] + c.w[3] * at[3]);
+      const Vec3 side2 =
+          vf ? Vec3(c.w[0] * at[1] + c.w[1] * at[2] + c.w[2] * at[3]) : Vec3(c.w[2] * at[2] + c.w[3] * at[3]);
       r.normal = (side1 - side2) / c.distance;
       r.alpha = vf ? std::array<double, 4>{1, c.w[0], c.w[1], c.w[2]} : c.w;
     }

@@ -19,8 +19,10 @@ struct CcdResult {
   bool hit = false;
   double t = 1;                   // earliest contact time, a lower bound
   std::array<double, 4> alpha{};  // VF: 1, a1, a2, a3 (q_i - sum a q_jkl); EE: a0, a1, a2, a3
-  Vec3 normal = Vec3::Zero();     // unit; n . (side 1 - side 2) >= 0 at t = 0
-  long boxes = 0;                 // boxes examined (cost)
+  // unit; n . (side 1 - side 2) >= 0 at t = 0, or, for a pair found within the thickness and
+  // still apart at t, the direction from side 2 to side 1 between their nearest points at t
+  Vec3 normal = Vec3::Zero();
+  long boxes = 0;  // boxes examined (cost)
 };
 
 // x0/x1: the four vertices at the start/end of the step, in the order

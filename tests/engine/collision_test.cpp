@@ -262,3 +262,58 @@ TEST_CASE("a pair that starts within the threshold is a contact only if it comes
     CHECK(detect_contacts(model, g, x0, x1, {}, {}, DetectOptions{0, 0, true}).empty());
   }
 }
+
+TEST_CASE("sdp: a sheet pushed through another one is separated with the strain constraints kept", "[collision]") {
+  // Two stacked sheets of the same grid, held along their borders, the upper one tilted slightly
+  // out of the plane (1 mrad) and less within it (0.1 mrad), as deformed layers are: their edges
+  // are nearly parallel, and the cross product of two such edges lies almost in the sheets' plane.
+  // The upper sheet's candidate bulges 15 mm down in the middle, through the lower one. Rows
+  // along the direction between the pairs' nearest points push the sheets apart. Rows along the
+  // cross products push them sideways, which the borders and strain limits do not allow: with
+  // those, the projection was infeasible even with the rows alone, and the fail-safe left 327
+  // contacts.
+  SimDef def = falling_cloth(10, 0.0);
+  def.materials[0].strain_limits = {{0.99, 1.01}};  // 1 mm on a 10 cm edge
+  MeshDef upper = def.meshes[0];
+  upper.name = "upper";
+  upper.grid.center = {0, 0.01, 0};
+  def.meshes.push_back(upper);
+  const Model flat = build_model(def);
+  for (int m = 0; m < 2; ++m) {
+    PinDef pin;
+    pin.name = "border" + std::to_string(m);
+    pin.mesh = m;
+    const MeshInfo& mi = flat.meshes[m];
+    for (int v = 0; v < mi.num_vertices; ++v) {
+      const Vec3 p = flat.X.row(mi.first_vertex + v).transpose();
+      if (std::max(std::abs(p.x()), std::abs(p.z())) > 0.5 - 1e-9) pin.vertices.push_back(v);
+    }
+    def.pins.push_back(pin);
+  }
+  const Model model = build_model(def);
+  Points x0 = model.X;
+  const Mat3 tilt =
+      (Eigen::AngleAxisd(1e-3, Vec3::UnitZ()) * Eigen::AngleAxisd(1e-4, Vec3::UnitY())).toRotationMatrix();
+  const int first = model.meshes[1].first_vertex;
+  const Vec3 c(0, 0.01, 0);
+  for (int v = first; v < x0.rows(); ++v) x0.row(v) = (c + tilt * (Vec3(x0.row(v)) - c)).transpose();
+  Points x = x0;
+  for (int v = first; v < x.rows(); ++v) {
+    const double u = 2 * x0(v, 0), w = 2 * x0(v, 2);
+    x(v, 1) -= 0.015 * std::max(0.0, 1 - u * u) * std::max(0.0, 1 - w * w);
+  }
+  CollisionHandler handler(model);
+  CollisionReport r;
+  handler.handle(model, x0, x, {}, {}, r);
+  INFO(r.message << " / " << r.error);
+  REQUIRE(r.error.empty());
+  CHECK(r.detected > 0);
+  CHECK(r.remaining == 0);
+  CHECK(!r.failsafe);
+  CHECK(r.message.empty());  // no fallback level
+  std::vector<ElementStrain> tris, tets;
+  StrainStats stats;
+  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
+  CHECK(stats.flipped == 0);
+  CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
+}

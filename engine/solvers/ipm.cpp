@@ -163,6 +163,17 @@ class IpmSolver final : public ProjectionSolver {
     // a factorisation that fails is retried with a shift (assemble_and_factor) and reported in
     // the solve's status; CHOLMOD's own warning on stderr would only repeat it, once per try
     llt_.cholmod().print = 0;
+    // Supernodal only where the factor is dense enough to pay for it: CHOLMOD chooses per
+    // analysis, supernodal when flops / nnz(L) reach the switch (its default is 40). Collision
+    // zones of stacked layers (ratios 20 to 120, median 57) factor 1.5 times faster simplicial;
+    // one sheet of 8k triangles (118) takes the same either way, the 1,920-tet bar (98) and a
+    // sheet of 32k triangles (232) half the time supernodal. Both give LL^T, so a factorisation
+    // that is not positive definite fails in the same way.
+    auto& c = llt_.cholmod();
+    c.supernodal = CHOLMOD_AUTO;
+    c.supernodal_switch = 80;
+    c.final_asis = 0;
+    c.final_ll = 1;
   }
   std::string name() const override { return "ipm"; }
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
@@ -217,7 +228,7 @@ class IpmSolver final : public ProjectionSolver {
   std::vector<std::vector<int>> row_slot_;  // per row: 3 slots per (i, j) term pair
   std::vector<int> diag_slot_;              // per shared unknown: its diagonal slot
   Eigen::SparseMatrix<double> N_;
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
   // iterate

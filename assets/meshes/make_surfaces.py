@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Writes two surfaces of revolution about the y axis, open at both ends, every triangle
 counter-clockwise seen from outside (the side away from the axis):
-  funnel.obj: a cone frustum, radius 0.4 m at y = 0.4 m narrowing to 0.12 m at y = 0, then a
-              neck of radius 0.12 m down to y = -0.2 m (48 segments, 12 rings: the funnel scene's obstacle);
+  funnel.obj: a cone frustum, radius 0.55 m at y = 0.4 m narrowing to 0.2 m at y = 0, then a
+              neck of radius 0.2 m down to y = -0.2 m (48 segments, 12 rings: the funnel scene's
+              obstacle; its mouth is wider than the scene's cloth, whose corners are 0.495 m from
+              the axis, so the cloth never hangs over the open rim);
   tube.obj:   a cylinder of radius 0.2 m from y = 0 to y = 0.6 m (64 segments, 24 rings: the
               mannequin scene's cloth).
 Run from this directory: ./make_surfaces.py"""
@@ -31,7 +33,7 @@ def revolve(profile, segments, path, header):
             f.write("f %d %d %d\n" % (t[0] + 1, t[1] + 1, t[2] + 1))
 
 
-funnel = [(0.4 - (0.4 - 0.12) * k / 8, 0.4 - 0.4 * k / 8) for k in range(9)] + [(0.12, -0.2 * k / 3) for k in range(1, 4)]
+funnel = [(0.55 - (0.55 - 0.2) * k / 8, 0.4 - 0.4 * k / 8) for k in range(9)] + [(0.2, -0.2 * k / 3) for k in range(1, 4)]
 revolve(funnel, 48, "funnel.obj", "# funnel: written by make_surfaces.py\n")
 tube = [(0.2, 0.6 - 0.6 * k / 24) for k in range(25)]
 revolve(tube, 64, "tube.obj", "# tube: written by make_surfaces.py\n")

@@ -1,8 +1,13 @@
 -- After the paper's Table 1 ("funnel"): a falling ball pushes three layers through a funnel.
 -- Three sheets of 800 triangles, 1.5 cm apart, lie over the mouth of a fixed funnel (a triangle
--- mesh obstacle, assets/meshes/funnel.obj from make_surfaces.py: radius 0.4 m at the top, 0.12 m
--- at the neck); a ball of radius 0.1 m comes down at 1 m/s and drives them into the neck.
+-- mesh obstacle, assets/meshes/funnel.obj from make_surfaces.py: radius 0.55 m at the top, 0.2 m
+-- at the neck); a ball of radius 0.1 m comes down at 1 m/s and drives them through the neck.
 -- Strain limits [0.9, 1.1]; 0.8 s.
+-- The mouth is wider than the sheets (their corners are 0.495 m from the axis), so they fall in
+-- whole instead of draping over the open rim, and the neck leaves the layers 10 cm around the
+-- ball to fold in. With a 0.4 m mouth and a 0.12 m neck (2 cm around the ball) the 3.5 cm
+-- triangles could not fold within their limits and the full run failed at step 60; see
+-- docs/collisions.md for the variants measured.
 local layer = function(name, y)
   return { name = name, material = "cotton",
            grid = { size = {0.7, 0.7}, resolution = {20, 20}, center = {0, y, 0}, plane = "xz" } }

@@ -364,6 +364,31 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
   return e;
 }
 
+// The sdp projection's levels, tried in order within a step (see project_sdp).
+enum class StrainSet { None = 0, NoFlip = 1, Full = 2 };
+struct SdpLevel {
+  StrainSet strain;
+  bool det;
+  const char* note;
+};
+const std::vector<SdpLevel>& sdp_levels() {
+  static const std::vector<SdpLevel> levels = {{StrainSet::Full, true, ""},
+                                               {StrainSet::Full, false, "determinant constraints dropped"},
+                                               {StrainSet::NoFlip, true, "strain limits relaxed to no inversion"},
+                                               {StrainSet::None, true, "strain constraints left to the strain stage"},
+                                               {StrainSet::None, false, "strain and determinant constraints dropped"}};
+  return levels;
+}
+// the first level without strain constraints (where a response without them starts)
+int first_level_without_strain() {
+  const auto& levels = sdp_levels();
+  for (size_t k = 0; k < levels.size(); ++k)
+    if (levels[k].strain == StrainSet::None) return int(k);
+  return int(levels.size());
+}
+// the no-inversion level's lower limit, as a fraction of the element's own
+constexpr double kNoFlipFraction = 0.1;
+
 }  // namespace
 
 bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const Points& target,
@@ -419,32 +444,33 @@ bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const P
   // pair (a vertex close to its face) they bound how far the vertex may move in any direction,
   // and with the rows and the strain LMIs they can leave nothing (pairs that turn or slide far
   // in one step, a layer pressed between a ball and another layer). The rows alone separate every
-  // detected pair, so the projection falls back: without the determinants; then without the
-  // strain constraints but with the determinants; then with the rows alone. Strain goes last:
-  // the next step's strain stage must restore the limits from a start that breaks them, and its
-  // frames from such a start may admit nothing. A level that failed (infeasible, a numerical
-  // failure, or contact rows still unmet when its passes ran out) is not tried again in the step.
+  // detected pair, so the projection falls back: without the determinants; then with the strain
+  // limits relaxed to "no element turns over" (each element's lower LMI alone, at a tenth of its
+  // lower limit), with the determinants; then without strain constraints; then with the rows
+  // alone. Strain goes last: the next step's strain stage must restore the limits from a start
+  // that breaks them, and its frames from such a start may admit nothing. A level that failed
+  // (infeasible, a numerical failure, or contact rows still unmet when its passes ran out) is not
+  // tried again in the step.
   Points xs;
   SolveReport sr;
   const std::vector<ProjElement> all_elements = p.elements;
-  struct Level {
-    bool strain, det;
-    const char* note;
-  };
-  const Level levels[] = {{true, true, ""},
-                          {true, false, "determinant constraints dropped"},
-                          {false, true, "strain constraints left to the strain stage"},
-                          {false, false, "strain and determinant constraints dropped"}};
+  std::vector<ProjElement> no_flip(all_elements.begin(), all_elements.begin() + long(first_det));
+  for (ProjElement& e : no_flip) {
+    e.upper = false;
+    e.s_min = std::max(e.s_min, 0.0) * kNoFlipFraction;
+  }
   const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
+  const auto& levels = sdp_levels();
   int tried = -1;  // the element set of the last attempt: 2 * strain + det
   bool ok = false;
-  for (; level_ < 4; ++level_) {
-    const Level& lv = levels[level_];
-    const int set = 2 * (lv.strain && has_strain) + (lv.det && has_det);
+  for (; level_ < int(levels.size()); ++level_) {
+    const SdpLevel& lv = levels[size_t(level_)];
+    const int set = 2 * (has_strain ? int(lv.strain) : 0) + (lv.det && has_det);
     if (set == tried) continue;  // the same problem as the level before
     tried = set;
     p.elements.clear();
-    if (set & 2) p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
+    if (set >= 4) p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
+    if (set / 2 == 1) p.elements.insert(p.elements.end(), no_flip.begin(), no_flip.end());
     if (set & 1) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
     int zones = 0;
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);
@@ -563,7 +589,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const auto start = clock_type::now();
   r = CollisionReport{};
   r.active = true;
-  level_ = def_.with_strain ? 0 : 2;
+  level_ = def_.with_strain ? 0 : first_level_without_strain();
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};

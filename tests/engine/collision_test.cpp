@@ -317,3 +317,46 @@ TEST_CASE("sdp: a sheet pushed through another one is separated with the strain 
   CHECK(stats.flipped == 0);
   CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
 }
+
+TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {
+  // A sheet held along its border, limits [0.99, 1.01], with a ball coming up through it from 1 cm
+  // below to 9 cm above its plane: covering the ball stretches the sheet by more than 1%, so no
+  // projection meets the contacts within the limits. The level that keeps only each triangle's
+  // lower LMI (at a tenth of its limit) meets the rows without turning any triangle over, and its
+  // compression stays above that bound.
+  SimDef def = falling_cloth(12, 0.0);
+  def.materials[0].strain_limits = {{0.99, 1.01}};
+  const Model flat = build_model(def);
+  PinDef pin;
+  pin.name = "border";
+  for (int v = 0; v < flat.meshes[0].num_vertices; ++v) {
+    const Vec3 p = flat.X.row(v).transpose();
+    if (std::max(std::abs(p.x()), std::abs(p.z())) > 0.5 - 1e-9) pin.vertices.push_back(v);
+  }
+  def.pins.push_back(pin);
+  def.obstacles.push_back(ball_obstacle(0.3));
+  const Model model = build_model(def);
+  const Points x0 = model.X;
+  Points x = x0;
+  std::vector<Pose> p0(1), p1(1);
+  p0[0].t = Vec3(0, -0.31, 0);
+  p1[0].t = Vec3(0, -0.21, 0);
+  CollisionHandler handler(model);
+  CollisionReport r;
+  handler.handle(model, x0, x, p0, p1, r);
+  INFO(r.message << " / " << r.error);
+  REQUIRE(r.error.empty());
+  CHECK(r.detected > 0);
+  CHECK(r.remaining == 0);
+  CHECK(!r.failsafe);
+  CHECK(r.message.rfind("strain limits relaxed to no inversion", 0) == 0);
+  std::vector<ElementStrain> tris, tets;
+  StrainStats stats;
+  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
+  CHECK(stats.flipped == 0);
+  CHECK(*stats.max_violation > 0.01);      // the limits do not hold (the sheet covers the ball)
+  CHECK(stats.min_sigma >= 0.099 - 1e-6);  // the no-inversion bound, to the solver's tolerance
+  // every free vertex outside the ball at the end of the step (rows ask for 2 mm)
+  for (int v = 0; v < x.rows(); ++v)
+    if (!model.pinned[v]) CHECK((Vec3(x.row(v)) - p1[0].t).norm() >= 0.3 + 2e-3 - 1e-6);
+}

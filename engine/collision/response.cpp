@@ -457,11 +457,11 @@ bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const P
   std::vector<ProjElement> no_flip(all_elements.begin(), all_elements.begin() + long(first_det));
   for (ProjElement& e : no_flip) {
     e.upper = false;
-    e.s_min = std::max(e.s_min, 0.0) * kNoFlipFraction;
+    e.s_min *= kNoFlipFraction;  // s_min > 0 (validated), so det F > 0 is kept
   }
   const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
   const auto& levels = sdp_levels();
-  int tried = -1;  // the element set of the last attempt: 2 * strain + det
+  int tried = -1;  // the element set of the last attempt: 2 * StrainSet + det
   bool ok = false;
   for (; level_ < int(levels.size()); ++level_) {
     const SdpLevel& lv = levels[size_t(level_)];

@@ -166,9 +166,9 @@ class IpmSolver final : public ProjectionSolver {
     // Supernodal only where the factor is dense enough to pay for it: CHOLMOD chooses per
     // analysis, supernodal when flops / nnz(L) reach the switch (its default is 40). Collision
     // zones of stacked layers (ratios 20 to 120, median 57) factor 1.5 times faster simplicial;
-    // one sheet of 8k triangles (118) takes the same either way, the 1,920-tet bar (98) and a
-    // sheet of 32k triangles (232) half the time supernodal. Both give LL^T, so a factorisation
-    // that is not positive definite fails in the same way.
+    // one sheet of 8k triangles (118) takes the same either way, the 1,920-tet bar (98) two
+    // thirds of the time supernodal and a sheet of 32k triangles (232) half. Both give LL^T, so a
+    // factorisation that is not positive definite fails in the same way.
     auto& c = llt_.cholmod();
     c.supernodal = CHOLMOD_AUTO;
     c.supernodal_switch = 80;

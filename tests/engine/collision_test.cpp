@@ -154,6 +154,19 @@ ObstacleDef ball_obstacle(double radius) {
   return ball;
 }
 
+// The border of a unit sheet from falling_cloth (mesh `m` of `flat`), as a pin group.
+PinDef border_pin(const Model& flat, int m) {
+  PinDef pin;
+  pin.name = "border" + std::to_string(m);
+  pin.mesh = m;
+  const MeshInfo& mi = flat.meshes[m];
+  for (int v = 0; v < mi.num_vertices; ++v) {
+    const Vec3 p = flat.X.row(mi.first_vertex + v).transpose();
+    if (std::max(std::abs(p.x()), std::abs(p.z())) > 0.5 - 1e-9) pin.vertices.push_back(v);
+  }
+  return pin;
+}
+
 struct RunResult {
   int steps_with_contacts = 0;
   int max_remaining = 0;
@@ -279,17 +292,7 @@ TEST_CASE("sdp: a sheet pushed through another one is separated with the strain 
   upper.grid.center = {0, 0.01, 0};
   def.meshes.push_back(upper);
   const Model flat = build_model(def);
-  for (int m = 0; m < 2; ++m) {
-    PinDef pin;
-    pin.name = "border" + std::to_string(m);
-    pin.mesh = m;
-    const MeshInfo& mi = flat.meshes[m];
-    for (int v = 0; v < mi.num_vertices; ++v) {
-      const Vec3 p = flat.X.row(mi.first_vertex + v).transpose();
-      if (std::max(std::abs(p.x()), std::abs(p.z())) > 0.5 - 1e-9) pin.vertices.push_back(v);
-    }
-    def.pins.push_back(pin);
-  }
+  for (int m = 0; m < 2; ++m) def.pins.push_back(border_pin(flat, m));
   const Model model = build_model(def);
   Points x0 = model.X;
   const Mat3 tilt =
@@ -326,14 +329,7 @@ TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns 
   // compression stays above that bound.
   SimDef def = falling_cloth(12, 0.0);
   def.materials[0].strain_limits = {{0.99, 1.01}};
-  const Model flat = build_model(def);
-  PinDef pin;
-  pin.name = "border";
-  for (int v = 0; v < flat.meshes[0].num_vertices; ++v) {
-    const Vec3 p = flat.X.row(v).transpose();
-    if (std::max(std::abs(p.x()), std::abs(p.z())) > 0.5 - 1e-9) pin.vertices.push_back(v);
-  }
-  def.pins.push_back(pin);
+  def.pins.push_back(border_pin(build_model(def), 0));
   def.obstacles.push_back(ball_obstacle(0.3));
   const Model model = build_model(def);
   const Points x0 = model.X;

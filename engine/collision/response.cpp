@@ -454,11 +454,6 @@ bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const P
   Points xs;
   SolveReport sr;
   const std::vector<ProjElement> all_elements = p.elements;
-  std::vector<ProjElement> no_flip(all_elements.begin(), all_elements.begin() + long(first_det));
-  for (ProjElement& e : no_flip) {
-    e.upper = false;
-    e.s_min *= kNoFlipFraction;  // s_min > 0 (validated), so det F > 0 is kept
-  }
   const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
   const auto& levels = sdp_levels();
   int tried = -1;  // the element set of the last attempt: 2 * StrainSet + det
@@ -470,7 +465,13 @@ bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const P
     tried = set;
     p.elements.clear();
     if (set >= 4) p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
-    if (set / 2 == 1) p.elements.insert(p.elements.end(), no_flip.begin(), no_flip.end());
+    if (set / 2 == 1)
+      for (size_t k = 0; k < first_det; ++k) {
+        ProjElement e = all_elements[k];
+        e.upper = false;
+        e.s_min *= kNoFlipFraction;  // s_min > 0 (validated), so det F > 0 is kept
+        p.elements.push_back(e);
+      }
     if (set & 1) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
     int zones = 0;
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);

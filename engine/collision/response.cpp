@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <map>
 #include <numeric>
 #include <optional>
@@ -365,27 +366,22 @@ std::optional<ProjElement> determinant_element(const Contact& c, const Points& x
 }
 
 // The sdp projection's levels, tried in order within a step (see project_sdp).
-enum class StrainSet { None = 0, NoFlip = 1, Full = 2 };
+enum class StrainSet { None, NoFlip, Full };
 struct SdpLevel {
   StrainSet strain;
   bool det;
   const char* note;
 };
-const std::vector<SdpLevel>& sdp_levels() {
-  static const std::vector<SdpLevel> levels = {{StrainSet::Full, true, ""},
-                                               {StrainSet::Full, false, "determinant constraints dropped"},
-                                               {StrainSet::NoFlip, true, "strain limits relaxed to no inversion"},
-                                               {StrainSet::None, true, "strain constraints left to the strain stage"},
-                                               {StrainSet::None, false, "strain and determinant constraints dropped"}};
-  return levels;
-}
-// the first level without strain constraints (where a response without them starts)
-int first_level_without_strain() {
-  const auto& levels = sdp_levels();
-  for (size_t k = 0; k < levels.size(); ++k)
-    if (levels[k].strain == StrainSet::None) return int(k);
-  return int(levels.size());
-}
+constexpr SdpLevel kLevels[] = {{StrainSet::Full, true, ""},
+                                {StrainSet::Full, false, "determinant constraints dropped"},
+                                {StrainSet::NoFlip, true, "strain limits relaxed to no inversion"},
+                                {StrainSet::None, true, "strain constraints left to the strain stage"},
+                                {StrainSet::None, false, "strain and determinant constraints dropped"}};
+constexpr int kNumLevels = int(std::size(kLevels));
+// where a response without strain constraints starts
+constexpr int kFirstLevelWithoutStrain = 3;
+static_assert(kLevels[kFirstLevelWithoutStrain].strain == StrainSet::None &&
+              kLevels[kFirstLevelWithoutStrain - 1].strain != StrainSet::None);
 // the no-inversion level's lower limit, as a fraction of the element's own
 constexpr double kNoFlipFraction = 0.1;
 
@@ -455,24 +451,25 @@ bool CollisionHandler::project_sdp(const Model& model, const Points& x0, const P
   SolveReport sr;
   const std::vector<ProjElement> all_elements = p.elements;
   const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
-  const auto& levels = sdp_levels();
-  int tried = -1;  // the element set of the last attempt: 2 * StrainSet + det
+  std::optional<std::pair<StrainSet, bool>> tried;  // the element set of the last attempt
   bool ok = false;
-  for (; level_ < int(levels.size()); ++level_) {
-    const SdpLevel& lv = levels[size_t(level_)];
-    const int set = 2 * (has_strain ? int(lv.strain) : 0) + (lv.det && has_det);
-    if (set == tried) continue;  // the same problem as the level before
-    tried = set;
+  for (; level_ < kNumLevels; ++level_) {
+    const SdpLevel& lv = kLevels[level_];
+    const StrainSet strain = has_strain ? lv.strain : StrainSet::None;
+    const bool det = lv.det && has_det;
+    if (tried == std::make_pair(strain, det)) continue;  // the same problem as the level before
+    tried = std::make_pair(strain, det);
     p.elements.clear();
-    if (set >= 4) p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
-    if (set / 2 == 1)
+    if (strain == StrainSet::Full)
+      p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
+    if (strain == StrainSet::NoFlip)
       for (size_t k = 0; k < first_det; ++k) {
         ProjElement e = all_elements[k];
         e.upper = false;
         e.s_min *= kNoFlipFraction;  // s_min > 0 (validated), so det F > 0 is kept
         p.elements.push_back(e);
       }
-    if (set & 1) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
+    if (det) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
     int zones = 0;
     sr = project_local(p, *solver_, settings_, local_, xs, &zones);
     r.zones += zones;
@@ -590,7 +587,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const auto start = clock_type::now();
   r = CollisionReport{};
   r.active = true;
-  level_ = def_.with_strain ? 0 : first_level_without_strain();
+  level_ = def_.with_strain ? 0 : kFirstLevelWithoutStrain;
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};

@@ -61,10 +61,13 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     inertia += model.mass[i] / (2 * h * h) * (x.row(i) - xhat_.row(i)).squaredNorm();
     damping += alpha_[i] * model.mass[i] / (2 * h) * (x.row(i) - x0_.row(i)).squaredNorm();
   }
-  double elastic = 0;
   const int nt = int(model.tris.size()), nk = int(model.tets.size()), nh = int(model.hinges.size());
-#pragma omp parallel for reduction(+ : elastic) schedule(static) if (nt + nk > kParallelElements)
+  // Per-element energies, summed in element order afterwards: an OpenMP reduction's per-thread
+  // partial sums made the energy the line search compares depend on the number of threads.
+  energy_.assign(size_t(nt + nk), 0.0);
+#pragma omp parallel for schedule(static) if (nt + nk > kParallelElements)
   for (int e = 0; e < nt; ++e) {
+    double& elastic = energy_[size_t(e)];
     const TriElement& el = model.tris[e];
     Vec3 q[3];
     gather(x, el.v, q);
@@ -81,8 +84,9 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
       }
     }
   }
-#pragma omp parallel for reduction(+ : elastic) schedule(static) if (nt + nk > kParallelElements)
+#pragma omp parallel for schedule(static) if (nt + nk > kParallelElements)
   for (int e = 0; e < nk; ++e) {
+    double& elastic = energy_[size_t(nt + e)];
     const TetElement& el = model.tets[e];
     Vec3 q[4];
     gather(x, el.v, q);
@@ -100,6 +104,8 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
       }
     }
   }
+  double elastic = 0;
+  for (const double u : energy_) elastic += u;
   for (int e = 0; e < nh; ++e) {
     Vec3 q[4];
     gather(x, model.hinges[e].v, q);

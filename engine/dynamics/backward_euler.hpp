@@ -45,6 +45,7 @@ class BackwardEuler {
   Points x0_, xhat_;
   double h_ = 0;
   // per-element local derivatives of U + D at the current iterate
+  std::vector<double> energy_;  // per triangle, then per tetrahedron
   std::vector<Vec9> tri_g_;
   std::vector<Mat9> tri_H_, tri_K0_;
   std::vector<Vec12> tet_g_;

@@ -153,6 +153,16 @@ struct RowSide {
   double s, z, rs, D, ds, dz;
 };
 
+// Sums in element order, whatever the number of threads that filled v. An OpenMP reduction adds
+// per-thread partial sums, so its rounding depended on the thread count (and the order in which
+// threads finish is unspecified); near the limits of a scene that changed a run's course.
+template <class V>
+double ordered_sum(const V& v) {
+  double t = 0;
+  for (const double a : v) t += a;
+  return t;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -240,6 +250,8 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<MatS> Nc_, Nps_;
   BigVector<Eigen::LLT<MatS>> Ppv_;
   BigVector<Mat3> gF_;
+  // per-element shares of the sums over elements, added in element order (ordered_sum)
+  BigVector<double> part_a_, part_b_;
 
  public:
   double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
@@ -670,19 +682,21 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     residuals(x);
     prof_[0] += seconds_since(tA);
     // measures of progress
-    double gap = 0, pres2 = 0;
-#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : gap, pres2)
+    part_a_.assign(ne, 0.0);
+    part_b_.assign(ne, 0.0);
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
       const auto& e = p.elements[k];
       if (e.upper) {
-        gap += (up_[k].s.cwiseProduct(up_[k].z)).sum();
-        pres2 += up_[k].rs.squaredNorm();
+        part_a_[k] += (up_[k].s.cwiseProduct(up_[k].z)).sum();
+        part_b_[k] += up_[k].rs.squaredNorm();
       }
       if (e.lower) {
-        gap += (lo_[k].s.cwiseProduct(lo_[k].z)).sum();
-        pres2 += lo_[k].rs.squaredNorm();
+        part_a_[k] += (lo_[k].s.cwiseProduct(lo_[k].z)).sum();
+        part_b_[k] += lo_[k].rs.squaredNorm();
       }
     }
+    double gap = ordered_sum(part_a_), pres2 = ordered_sum(part_b_);
     for (const auto& sd : sides_) {
       gap += sd.s * sd.z;
       pres2 += (sd.rs / diam) * (sd.rs / diam);
@@ -714,10 +728,11 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     // certificate of primal infeasibility: z >= 0 with A^T z ~ 0 and <C, z> < 0
     {
-      double cz = 0;
       Eigen::VectorXd atz = mdx - rx_;
-#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : cz)
+      part_a_.assign(ne, 0.0);
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
       for (long k = 0; k < long(ne); ++k) {
+        double& cz = part_a_[k];
         const auto& e = p.elements[k];
         Mat3 Ff = Mat3::Zero();
         for (int a = 0; a < 4; ++a)
@@ -729,6 +744,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           cz += (lo_[k].z.cwiseProduct(lower_map(e.frame, Ff) - e.s_min * Mat3::Identity())).sum();
         }
       }
+      double cz = ordered_sum(part_a_);
       for (const auto& sd : sides_) {
         double fixed_part = 0;
         for (const auto& t : p.rows[sd.row].terms)
@@ -833,14 +849,15 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     for (auto& sd : sides_) sd.D = -sd.s;
     tA = std::chrono::steady_clock::now();
     const double alpha_a = std::min(1.0, solve_with_D());
-    double gap_a = 0;
-#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(+ : gap_a)
+    part_a_.assign(ne, 0.0);
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
       if (p.elements[k].upper)
-        gap_a += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
+        part_a_[k] += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
       if (p.elements[k].lower)
-        gap_a += ((lo_[k].s + alpha_a * lo_[k].ds).cwiseProduct(lo_[k].z + alpha_a * lo_[k].dz)).sum();
+        part_a_[k] += ((lo_[k].s + alpha_a * lo_[k].ds).cwiseProduct(lo_[k].z + alpha_a * lo_[k].dz)).sum();
     }
+    double gap_a = ordered_sum(part_a_);
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
     const double sigma = std::pow(std::clamp(gap_a / std::max(gap, 1e-300), 0.0, 1.0), 3);
     // corrector

@@ -1,6 +1,9 @@
 // Backward Euler: settling, energy behaviour and stiff stability.
 #include <catch2/catch.hpp>
 
+#include <omp.h>
+
+#include "engine/dynamics/backward_euler.hpp"
 #include "engine/step/step.hpp"
 
 using namespace taut;
@@ -173,4 +176,27 @@ TEST_CASE("scripted pins move the cloth", "[step]") {
     CHECK(s.x(v, 0) == Approx(model.X(v, 0) + 0.05));
     CHECK(s.v(v, 0) == Approx(5.0));
   }
+}
+
+TEST_CASE("backward Euler gives the same bits with one thread and with three", "[step]") {
+  // 20,402 triangles: the per-element loops run in parallel (above 20,000). The elastic energy
+  // that the line search compares is summed in element order, whatever the threads' shares.
+  const Model model = build_model(sheet_def(101, 0.01, 0));
+  REQUIRE(model.tris.size() > 20000);
+  State s = initial_state(model);
+  s.x.col(0) *= 1.2;  // stretched, so that the elastic energy dominates the objective
+  const int before = omp_get_max_threads();
+  auto solve_with = [&](int threads) {
+    omp_set_num_threads(threads);
+    BackwardEuler be(model);
+    Points x = s.x;
+    const NewtonReport r = be.solve(model, s.x, s.v, s.x, x);
+    REQUIRE(r.failure.empty());
+    return std::make_pair(x, r.objective);
+  };
+  const auto [x1, f1] = solve_with(1);
+  const auto [x3, f3] = solve_with(3);
+  omp_set_num_threads(before);
+  CHECK(f1 == f3);
+  CHECK((x1 - x3).cwiseAbs().maxCoeff() == 0.0);
 }

@@ -2,6 +2,8 @@
 // local mode and a strain-limited cloth in the step (issue: strain limiting by SDP).
 #include <catch2/catch.hpp>
 
+#include <omp.h>
+
 #include <random>
 
 #include "engine/dynamics/energies.hpp"
@@ -195,6 +197,30 @@ TEST_CASE("projection: the paper's Fig. 2 sheet compressed lengthwise, ipm flips
   const ProblemCheck c = check_problem(p, x);
   CHECK(c.flipped == 0);
   CHECK(c.max_violation == Approx(r.max_violation));
+}
+
+TEST_CASE("projection: ipm gives the same bits with one thread and with three", "[projection]") {
+  // 400 triangles: ipm's per-element loops run in parallel (above 256). Its sums over elements
+  // are added in element order, so the threads' share of the work changes no rounding.
+  Model model = sheet_model(20, 10, 0.99, 1.01, 2.0, 1.0);
+  const Points cand = scaled(model.X, 0.5, 1.0);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  REQUIRE(p.elements.size() > 256);
+  SolverSettings s;
+  const int before = omp_get_max_threads();
+  auto solve_with = [&](int threads) {
+    omp_set_num_threads(threads);
+    auto ipm = make_ipm_solver(s);
+    Points x;
+    const SolveReport r = project(p, *ipm, s, x);
+    REQUIRE(r.status == SolveStatus::Optimal);
+    return std::make_pair(x, r.iterations);
+  };
+  const auto [x1, it1] = solve_with(1);
+  const auto [x3, it3] = solve_with(3);
+  omp_set_num_threads(before);
+  CHECK(it1 == it3);
+  CHECK((x1 - x3).cwiseAbs().maxCoeff() == 0.0);
 }
 
 TEST_CASE("projection: local mode ends within the limits and matches global on one zone", "[projection]") {

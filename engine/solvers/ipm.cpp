@@ -220,6 +220,7 @@ class IpmSolver final : public ProjectionSolver {
       if (free_[e.v[a]] >= 0) out.segment<3>(3 * free_[e.v[a]]) += scale * gF * e.G.row(a).transpose();
   }
   void residuals(const Points& x);
+  void certificate_forces(std::vector<double>& out) const;
   bool assemble_and_factor();
   void solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx);
 
@@ -373,6 +374,31 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
 }
 
 // Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
+// The certificate's A^T z on the fixed points, relative to the largest single constraint's force.
+void IpmSolver::certificate_forces(std::vector<double>& out) const {
+  const ProjectionProblem& p = *prob_;
+  Points f = Points::Zero(p.num_points(), 3);
+  double scale = 0;
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    const ProjElement& e = p.elements[k];
+    const Mat3 gF = element_adjoint(k, &up_[k].z, &lo_[k].z);
+    for (int a = 0; a < 4; ++a) {
+      const Vec3 g = gF * e.G.row(a).transpose();
+      scale = std::max(scale, g.norm());
+      if (p.fixed[e.v[a]]) f.row(e.v[a]) += g.transpose();
+    }
+  }
+  for (const auto& sd : sides_)
+    for (const auto& t : p.rows[sd.row].terms) {
+      const Vec3 g = sd.z * sd.sign * t.coef;
+      scale = std::max(scale, g.norm());
+      if (p.fixed[t.point]) f.row(t.point) += g.transpose();
+    }
+  out.assign(size_t(p.num_points()), 0.0);
+  if (scale > 0)
+    for (int i = 0; i < p.num_points(); ++i) out[size_t(i)] = f.row(i).norm() / scale;
+}
+
 void IpmSolver::residuals(const Points& x) {
   const ProjectionProblem& p = *prob_;
   rx_.setZero(3 * nfree_);
@@ -768,6 +794,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           }
           for (const auto& [zk, k] : w)
             if (zk >= 1e-2 * zmax) rep.offending.push_back(k);
+          certificate_forces(rep.certificate_force);
           return finish(SolveStatus::Infeasible, "the constraints cannot all be met (certificate " +
                                                      std::to_string(pcert) + "); " +
                                                      std::to_string(rep.offending.size()) + " element(s) involved");

@@ -164,10 +164,20 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       Points xz;
       SolveReport zr = project(z, solver, s, xz);
       out.iterations += zr.iterations;
-      if (zr.status == SolveStatus::Infeasible) {
-        // Held neighbours can make a zone infeasible that a larger one is not (a compressed patch
-        // with its rim held): grow it by a ring and solve again in the next pass. Only a zone
-        // that holds nothing but pinned points is infeasible for good.
+      // Held neighbours can make a zone infeasible that a larger one is not (a compressed patch
+      // with its rim held): grow it by a ring and solve again in the next pass. Growing frees the
+      // held points, so it can help only where the certificate of infeasibility leans on them;
+      // one that does not (layers pressed together by their contact rows) holds for any larger
+      // zone too, and each larger solve would take as long to prove it again. A zone that holds
+      // nothing but pinned points is infeasible for good as well.
+      bool held_matter = true;
+      if (zr.status == SolveStatus::Infeasible && zr.certificate_force.size() == size_t(m)) {
+        double held = 0;
+        for (int i = nzone; i < m; ++i)
+          if (!p.fixed[global[i]]) held = std::max(held, zr.certificate_force[size_t(i)]);
+        held_matter = held >= ls.held_force_share;
+      }
+      if (zr.status == SolveStatus::Infeasible && held_matter) {
         bool grew = false;
         for (int i = 0; i < nzone; ++i)
           for (int k : touching[global[i]])

@@ -18,6 +18,9 @@ struct LocalSettings {
   // then takes a few passes instead of one per ring)
   int rings = 1;
   int ring_factor = 1;
+  // an infeasible zone grows only when its certificate puts at least this share of its largest
+  // single force on a held (not pinned) point (SolveReport::certificate_force)
+  double held_force_share = 1e-2;
 };
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones

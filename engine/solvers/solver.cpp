@@ -118,6 +118,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
         out.status = r.status;
         out.message = r.message;
         out.offending = r.offending;
+        out.certificate_force = r.certificate_force;
         out.objective = r.objective;
         out.max_violation = r.max_violation;
         out.flipped = r.flipped;

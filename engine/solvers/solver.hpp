@@ -33,6 +33,11 @@ struct SolveReport {
   double max_violation = 0;
   int flipped = 0;
   std::vector<int> offending;  // infeasible: elements (indices into the problem) that cannot be met
+  // infeasible (ipm): per point, the force that the certificate of infeasibility puts on it where
+  // it is fixed (0 where it is free), relative to the largest force that any one constraint of
+  // the certificate puts on a point. Freeing a point can help only where this is not ~0. Empty
+  // when the solver does not say.
+  std::vector<double> certificate_force;
   std::string message;         // human-readable detail for a status other than optimal
   std::vector<TracePoint> trace;
 };

@@ -164,12 +164,12 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       Points xz;
       SolveReport zr = project(z, solver, s, xz);
       out.iterations += zr.iterations;
-      // Held neighbours can make a zone infeasible that a larger one is not (a compressed patch
-      // with its rim held): grow it by a ring and solve again in the next pass. Growing frees the
-      // held points, so it can help only where the certificate of infeasibility leans on them;
-      // one that does not (layers pressed together by their contact rows) holds for any larger
-      // zone too, and each larger solve would take as long to prove it again. A zone that holds
-      // nothing but pinned points is infeasible for good as well.
+      // Held points (the other points of rows that reach into the zone) can make a zone
+      // infeasible that a larger one is not: grow it and solve again in the next pass. Growing
+      // frees the held points, so it can help only where the certificate of infeasibility leans
+      // on them; one that does not (layers pressed together by their contact rows) holds for any
+      // larger zone too, and each larger solve would take as long to prove it again. A zone that
+      // holds nothing but pinned points is infeasible for good as well.
       bool held_matter = true;
       if (zr.status == SolveStatus::Infeasible && zr.certificate_force.size() == size_t(m)) {
         double held = 0;

@@ -38,7 +38,7 @@ struct SolveReport {
   // the certificate puts on a point. Freeing a point can help only where this is not ~0. Empty
   // when the solver does not say.
   std::vector<double> certificate_force;
-  std::string message;         // human-readable detail for a status other than optimal
+  std::string message;  // human-readable detail for a status other than optimal
   std::vector<TracePoint> trace;
 };
 

@@ -4,6 +4,7 @@
 
 #include <omp.h>
 
+#include <limits>
 #include <random>
 
 #include "engine/dynamics/energies.hpp"
@@ -273,6 +274,63 @@ TEST_CASE("projection: local mode solves a violated glue row among elements with
   CHECK(c.max_row_violation <= 10 * s.tolerance);
   CHECK(c.max_violation <= 10 * s.tolerance);
   CHECK(c.flipped == 0);
+}
+
+TEST_CASE("projection: local mode grows an infeasible zone whose held points are what make it so", "[projection]") {
+  // An 8x8 sheet at rest. A row asks vertices i and j, neighbours along x, to be 4% further apart
+  // (the limits allow 5%); two more rows hold i at its distance from k, and j at its distance
+  // from m, with k and m at the ends of that grid line. The first zone (around i and j) holds k
+  // and m where they are, so it is infeasible; grown, k and m move with i and j and it is not.
+  Model model = sheet_model(8, 8, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 4 * 9 + 4, j = i + 1, k = 4 * 9, m = 4 * 9 + 8;  // (4, 4), (5, 4), (0, 4), (8, 4)
+  const Vec3 n = Vec3::UnitX();
+  auto along = [&](int a, int b) { return n.dot((model.X.row(a) - model.X.row(b)).transpose()); };
+  const double h = -along(i, j), band = 1e-6;
+  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), -1.04 * h));
+  p.rows.push_back(glue_row(i, k, n, along(i, k) - band, along(i, k) + band));
+  p.rows.push_back(glue_row(j, m, n, along(j, m) - band, along(j, m) + band));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.max_row_violation <= 10 * s.tolerance);
+  CHECK(c.max_violation <= 10 * s.tolerance);  // LocalSettings::detect_factor x the tolerance
+  // growth is what made it feasible: with none (no share of a force reaches 2), the first zone
+  // is infeasible
+  LocalSettings never;
+  never.held_force_share = 2.0;
+  CHECK(project_local(p, *ipm, s, never, x).status == SolveStatus::Infeasible);
+}
+
+TEST_CASE("projection: local mode does not grow a zone whose infeasibility is its own", "[projection]") {
+  // A glue row asks two neighbouring vertices to be twice their rest distance apart; the strain
+  // limits (at most 1.05) forbid that whatever the rest of the sheet does. The certificate of
+  // infeasibility puts no force on the held points around the zone, so the first pass says so
+  // (before, the zone grew ring by ring until it held the whole sheet).
+  Model model = sheet_model(6, 6, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 3 * 7 + 3, j = i + 1;  // vertex (3, 3) and its neighbour along x
+  const Vec3 n = Vec3::UnitX();
+  const double rest = n.dot((model.X.row(i) - model.X.row(j)).transpose());  // -1/6
+  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), 2 * rest));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x);
+  INFO(r.message);
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(r.rounds == 1);
+  CHECK(x.allFinite());
+  // growing whenever anything is held (a share of 0) takes more passes to the same answer
+  LocalSettings always;
+  always.held_force_share = 0.0;
+  const SolveReport ra = project_local(p, *ipm, s, always, x);
+  CHECK(ra.status == SolveStatus::Infeasible);
+  CHECK(ra.rounds > 1);
 }
 
 // A soft 8x8 cloth (stretch 50 N/m: gravity alone would stretch it beyond 5%) hanging by its two

@@ -373,7 +373,6 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
   return true;
 }
 
-// Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
 // The certificate's A^T z on the fixed points, relative to the largest single constraint's force.
 void IpmSolver::certificate_forces(std::vector<double>& out) const {
   const ProjectionProblem& p = *prob_;
@@ -399,6 +398,7 @@ void IpmSolver::certificate_forces(std::vector<double>& out) const {
     for (int i = 0; i < p.num_points(); ++i) out[size_t(i)] = f.row(i).norm() / scale;
 }
 
+// Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
 void IpmSolver::residuals(const Points& x) {
   const ProjectionProblem& p = *prob_;
   rx_.setZero(3 * nfree_);

@@ -308,15 +308,17 @@ TEST_CASE("projection: local mode grows an infeasible zone whose held points are
 
 TEST_CASE("projection: local mode does not grow a zone whose infeasibility is its own", "[projection]") {
   // A glue row asks two neighbouring vertices to be twice their rest distance apart; the strain
-  // limits (at most 1.05) forbid that whatever the rest of the sheet does. The certificate of
-  // infeasibility puts no force on the held points around the zone, so the first pass says so
-  // (before, the zone grew ring by ring until it held the whole sheet).
+  // limits (at most 1.05) forbid that whatever the rest of the sheet does. A second, slack row
+  // ties i to the far corner k, so the zone holds k. The certificate of infeasibility puts no
+  // force on k, so the first pass says so (before, the zone grew ring by ring until it held the
+  // whole sheet).
   Model model = sheet_model(6, 6, 0.95, 1.05);
   ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
-  const int i = 3 * 7 + 3, j = i + 1;  // vertex (3, 3) and its neighbour along x
+  const int i = 3 * 7 + 3, j = i + 1, k = 0;  // vertices (3, 3), (4, 3) and (0, 0)
   const Vec3 n = Vec3::UnitX();
-  const double rest = n.dot((model.X.row(i) - model.X.row(j)).transpose());  // -1/6
-  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), 2 * rest));
+  auto along = [&](int a, int b) { return n.dot((model.X.row(a) - model.X.row(b)).transpose()); };
+  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), 2 * along(i, j)));
+  p.rows.push_back(glue_row(i, k, n, along(i, k) - 0.2, along(i, k) + 0.2));
   SolverSettings s;
   auto ipm = make_ipm_solver(s);
   Points x;

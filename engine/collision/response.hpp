@@ -105,6 +105,9 @@ class CollisionHandler {
   SolverSettings settings_;
   LocalSettings local_;
   int level_ = 0;  // sdp: how much of the projection this step's iterations keep (see project_sdp)
+  // sdp: the zones of this step's last projection, and the level they were solved at
+  std::vector<char> zones_;
+  int zones_level_ = -1;
 };
 
 }  // namespace taut

@@ -1,5 +1,6 @@
 #include "engine/solvers/local.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <numeric>
 #include <unordered_map>
@@ -20,7 +21,7 @@ struct UnionFind {
 }  // namespace
 
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
-                          const LocalSettings& ls, Points& x, int* zones_out) {
+                          const LocalSettings& ls, Points& x, int* zones_out, std::vector<char>* zone_memory) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   validate(p);
@@ -41,14 +42,17 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   for (int i = 0; i < n; ++i)
     if (p.fixed[i]) x.row(i) = p.target.row(i);
   const double detect = ls.detect_factor * s.tolerance;
+  std::vector<char> in_zone(ne, 0);
+  if (zone_memory)
+    std::copy_n(zone_memory->begin(), std::min(zone_memory->size(), in_zone.size()), in_zone.begin());
   auto done = [&]() -> SolveReport {
     record_result(out, p, x);
     out.wall_s = elapsed();
     if (zones_out) *zones_out = zones_total;
+    if (zone_memory) *zone_memory = in_zone;
     return out;
   };
   out.status = SolveStatus::IterationLimit;
-  std::vector<char> in_zone(ne, 0);
   int rings = std::max(1, ls.rings);
   std::vector<char> forced_row(p.rows.size(), 0);  // rows of a zone that was infeasible with them held
   for (int pass = 0;; ++pass) {

@@ -25,7 +25,14 @@ struct LocalSettings {
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones
 // solved over all passes. The trace has one point per pass, measured on the whole problem.
+//
+// `zone_memory`, when given, carries zones from one call to the next on a problem whose elements
+// keep their indices (more may be appended): per element, whether it is in a zone. Its elements
+// start in zones, so a zone that a new seed reaches is solved at the size an earlier call grew it
+// to, instead of growing there again pass by pass; zones no seed reaches are not solved. On
+// return it holds this call's zones.
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
-                          const LocalSettings& ls, Points& x, int* zones = nullptr);
+                          const LocalSettings& ls, Points& x, int* zones = nullptr,
+                          std::vector<char>* zone_memory = nullptr);
 
 }  // namespace taut

@@ -253,6 +253,47 @@ TEST_CASE("projection: local mode ends within the limits and matches global on o
   CHECK(rg.objective <= rl.objective * (1 + 1e-6));
 }
 
+TEST_CASE("projection: local mode starts from the zones an earlier call grew", "[projection]") {
+  // The stretched corner of the test above, solved twice: the first call grows its zone pass by
+  // pass; the second, given the first one's zones, solves that zone at once and gets the same
+  // positions. A remembered zone that no violation reaches is not solved.
+  Model model = sheet_model(12, 12, 0.95, 1.05);
+  Points cand = model.X;
+  for (int i = 0; i < cand.rows(); ++i)
+    if (model.X(i, 0) > 0.2 && model.X(i, 1) > 0.2) cand(i, 0) += 0.3 * (model.X(i, 0) - 0.2);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  std::vector<char> zones;
+  Points x1, x2;
+  const SolveReport r1 = project_local(p, *ipm, s, LocalSettings{}, x1, nullptr, &zones);
+  REQUIRE(r1.status == SolveStatus::Optimal);
+  REQUIRE(r1.rounds > 1);
+  REQUIRE(zones.size() == p.elements.size());
+  // the far corner is untouched by the first call: remember a zone there too
+  std::vector<char> far(p.elements.size(), 0);
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    bool inside = true;
+    for (int a = 0; a < 3; ++a) {
+      const int v = p.elements[k].v[a];
+      inside = inside && model.X(v, 0) < -0.3 && model.X(v, 1) < -0.3;
+    }
+    far[k] = inside;
+    if (inside) CHECK(zones[k] == 0);
+  }
+  std::vector<char> remembered = zones;
+  for (size_t k = 0; k < far.size(); ++k) remembered[k] = remembered[k] || far[k];
+  const SolveReport r2 = project_local(p, *ipm, s, LocalSettings{}, x2, nullptr, &remembered);
+  INFO(r2.message);
+  REQUIRE(r2.status == SolveStatus::Optimal);
+  CHECK(r2.rounds == 1);
+  CHECK(r2.iterations < r1.iterations);
+  // the same zone with the same held points is the same problem, solved again
+  CHECK((x2 - x1).cwiseAbs().maxCoeff() == 0.0);
+  for (int i = 0; i < model.X.rows(); ++i)
+    if (model.X(i, 0) < -0.3 && model.X(i, 1) < -0.3) CHECK((x2.row(i) - cand.row(i)).norm() == 0.0);
+}
+
 TEST_CASE("projection: local mode solves a violated glue row among elements within their limits", "[projection]") {
   // the sheet at rest meets its limits; a glue row asks two neighbouring vertices to be 2% further
   // apart, which the limits allow: local mode must grow a zone from the row alone

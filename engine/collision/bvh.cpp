@@ -41,6 +41,19 @@ bool shares(const int* a, int na, const int* b, int nb) {
       if (a[i] == b[j]) return true;
   return false;
 }
+// out += the pairs per_item(i, pairs) finds for every i < n, the items shared among threads;
+// sort_all afterwards makes the order independent of how they were shared
+template <class Pair, class F>
+void collect(int n, std::vector<Pair>& out, F&& per_item) {
+#pragma omp parallel if (n >= 1024)
+  {
+    std::vector<Pair> mine;
+#pragma omp for schedule(dynamic, 256) nowait
+    for (int i = 0; i < n; ++i) per_item(i, mine);
+#pragma omp critical(taut_bvh_collect)
+    out.insert(out.end(), mine.begin(), mine.end());
+  }
+}
 void sort_all(Candidates& c) {
   auto vf = [](const VfPair& p, const VfPair& q) { return std::tie(p.vertex, p.face) < std::tie(q.vertex, q.face); };
   auto ee = [](const EePair& p, const EePair& q) { return std::tie(p.a, p.b) < std::tie(q.a, q.b); };
@@ -109,16 +122,18 @@ int Bvh::build(int first, int count, int depth) {
 Candidates self_candidates(const SweptMesh& m, double thickness) {
   Candidates c;
   std::vector<Aabb> vb = vertex_boxes(m, thickness), eb = edge_boxes(m, thickness);
-  Bvh faces(face_boxes(m, thickness));
-  for (int v = 0; v < int(vb.size()); ++v)
+  const Bvh faces(face_boxes(m, thickness));
+  collect(int(vb.size()), c.vf, [&](int v, std::vector<VfPair>& out) {
     faces.query(vb[v], [&](int f) {
-      if (!shares(&v, 1, m.tris.row(f).data(), 3)) c.vf.push_back({v, f});
+      if (!shares(&v, 1, m.tris.row(f).data(), 3)) out.push_back({v, f});
     });
-  Bvh edges(eb);
-  for (int a = 0; a < int(eb.size()); ++a)
+  });
+  const Bvh edges(eb);
+  collect(int(eb.size()), c.ee, [&](int a, std::vector<EePair>& out) {
     edges.query(eb[a], [&](int b) {
-      if (b > a && !shares(m.edges[a].data(), 2, m.edges[b].data(), 2)) c.ee.push_back({a, b});
+      if (b > a && !shares(m.edges[a].data(), 2, m.edges[b].data(), 2)) out.push_back({a, b});
     });
+  });
   sort_all(c);
   return c;
 }
@@ -127,9 +142,15 @@ Candidates obstacle_candidates(const SweptMesh& m, const SweptMesh& o, double th
   Candidates c;
   std::vector<Aabb> mv = vertex_boxes(m, thickness), ov = vertex_boxes(o, thickness), me = edge_boxes(m, thickness);
   Bvh ofaces(face_boxes(o, thickness)), mfaces(face_boxes(m, thickness)), oedges(edge_boxes(o, thickness));
-  for (int v = 0; v < int(mv.size()); ++v) ofaces.query(mv[v], [&](int f) { c.vf.push_back({v, f}); });
-  for (int v = 0; v < int(ov.size()); ++v) mfaces.query(ov[v], [&](int f) { c.fv.push_back({v, f}); });
-  for (int a = 0; a < int(me.size()); ++a) oedges.query(me[a], [&](int b) { c.ee.push_back({a, b}); });
+  collect(int(mv.size()), c.vf, [&](int v, std::vector<VfPair>& out) {
+    ofaces.query(mv[v], [&](int f) { out.push_back({v, f}); });
+  });
+  collect(int(ov.size()), c.fv, [&](int v, std::vector<VfPair>& out) {
+    mfaces.query(ov[v], [&](int f) { out.push_back({v, f}); });
+  });
+  collect(int(me.size()), c.ee, [&](int a, std::vector<EePair>& out) {
+    oedges.query(me[a], [&](int b) { out.push_back({a, b}); });
+  });
   sort_all(c);
   return c;
 }

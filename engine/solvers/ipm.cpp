@@ -703,6 +703,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   int it = 0;
   double best_pcert = std::numeric_limits<double>::infinity();
   int stalls = 0;
+  std::vector<double> pres_hist;  // the primal residual at every iteration
   for (;; ++it) {
     auto tA = std::chrono::steady_clock::now();
     residuals(x);
@@ -728,6 +729,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       pres2 += (sd.rs / diam) * (sd.rs / diam);
     }
     const double pres = std::sqrt(pres2);
+    pres_hist.push_back(pres);
     // dual residual relative to the two terms that must cancel
     Eigen::VectorXd mdx(3 * nfree_);
     for (int i = 0; i < p.num_points(); ++i)
@@ -782,7 +784,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         // size of the coordinates too: a mesh far from the origin is not thereby infeasible
         const double pcert = atz.norm() * (diam + p.target.cwiseAbs().maxCoeff()) / -cz;
         best_pcert = std::min(best_pcert, pcert);
-        if (pcert < 1e-6 && pres > tol) {
+        // A certificate that has settled near 1e-5 without reaching 1e-6 while the primal
+        // residual stands still: the duals grow without bound and the iterate goes nowhere (the
+        // collision zones of layers pressed into a fold, which otherwise ran all 100 iterations,
+        // their certificate between 1e-6 and 1e-4 from iteration 35 on).
+        const bool stalled = it >= 10 && pres > 0.9 * pres_hist[size_t(it - 10)];
+        if ((pcert < 1e-6 || (stalled && pcert < 1e-3)) && pres > tol) {
           // the certificate's support: elements carrying a sizeable share of z
           std::vector<std::pair<double, int>> w;
           double zmax = 0;

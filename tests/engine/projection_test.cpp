@@ -184,6 +184,32 @@ TEST_CASE("projection: pins that force a strain beyond the limits are infeasible
   CHECK(rq.offending.size() == q.elements.size());
 }
 
+TEST_CASE("projection: an infeasible problem near or far from the origin is reported before the iteration limit",
+          "[projection]") {
+  // The pinned sheet of the test above, moved OFFSET metres away: the certificate's measure is
+  // relative to the coordinates, and rounding puts a higher floor under it the farther away the
+  // sheet is (at 1e5 m it settles near 2e-4, where ipm's second test, a primal residual standing
+  // still over 10 iterations, takes it).
+  const double offset = GENERATE(0.0, 1e3, 1e5, 1e7);
+  Model model = sheet_model(4, 4, 0.95, 1.05);
+  Points cand = model.X;
+  const int a = 0, b = int(model.X.rows()) - 1;
+  const Vec3 c = model.X.colwise().mean();
+  for (int v : {a, b}) cand.row(v) = (c + 2.0 * (model.X.row(v).transpose() - c)).transpose();
+  Points start = model.X;
+  for (Points* q : {&cand, &start}) q->col(0).array() += offset;
+  ProjectionProblem p = strain_problem(model, 0, start, cand, 0.01);
+  p.fixed[a] = p.fixed[b] = 1;
+  SolverSettings s = one_round(1e-8);
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = ipm->solve(p, x, false);
+  INFO("offset " << offset << ": " << r.message << " after " << r.iterations << " iterations");
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(r.iterations < s.max_iterations);
+  CHECK(x.allFinite());
+}
+
 TEST_CASE("projection: the paper's Fig. 2 sheet compressed lengthwise, ipm flips nothing", "[projection]") {
   Model model = sheet_model(20, 10, 0.99, 1.01, 2.0, 1.0);
   const Points cand = scaled(model.X, 0.5, 1.0);

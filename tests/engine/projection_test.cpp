@@ -53,6 +53,28 @@ SolverSettings one_round(double tol = 1e-9) {
   return s;
 }
 
+// A 12x12 sheet whose corner region x, y > 0.2 is stretched by 30% along x.
+Points stretched_corner(const Model& model) {
+  Points cand = model.X;
+  for (int i = 0; i < cand.rows(); ++i)
+    if (model.X(i, 0) > 0.2 && model.X(i, 1) > 0.2) cand(i, 0) += 0.3 * (model.X(i, 0) - 0.2);
+  return cand;
+}
+
+// Two opposite corners of a 4x4 sheet with limits [0.95, 1.05] pinned twice as far apart as at
+// rest, everything moved `offset` metres along x: no placement of the rest keeps every triangle
+// within its limits.
+ProjectionProblem pinned_apart(const Model& model, double offset = 0.0) {
+  Points cand = model.X, start = model.X;
+  const int a = 0, b = int(model.X.rows()) - 1;
+  const Vec3 c = model.X.colwise().mean();
+  for (int v : {a, b}) cand.row(v) = (c + 2.0 * (model.X.row(v).transpose() - c)).transpose();
+  for (Points* q : {&cand, &start}) q->col(0).array() += offset;
+  ProjectionProblem p = strain_problem(model, 0, start, cand, 0.01);
+  p.fixed[a] = p.fixed[b] = 1;
+  return p;
+}
+
 }  // namespace
 
 TEST_CASE("projection: F is linear in the points and matches the direct computation", "[projection]") {
@@ -159,15 +181,8 @@ TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projectio
 }
 
 TEST_CASE("projection: pins that force a strain beyond the limits are infeasible", "[projection]") {
-  // two opposite corners of a small sheet pinned twice as far apart as at rest: no placement of
-  // the rest keeps every triangle within [0.95, 1.05]
   Model model = sheet_model(4, 4, 0.95, 1.05);
-  Points cand = model.X;
-  const int a = 0, b = int(model.X.rows()) - 1;
-  const Vec3 c = model.X.colwise().mean();
-  for (int v : {a, b}) cand.row(v) = (c + 2.0 * (model.X.row(v).transpose() - c)).transpose();
-  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
-  p.fixed[a] = p.fixed[b] = 1;
+  ProjectionProblem p = pinned_apart(model);
   SolverSettings s = one_round(1e-8);
   auto ipm = make_ipm_solver(s);
   Points x;
@@ -192,14 +207,7 @@ TEST_CASE("projection: an infeasible problem near or far from the origin is repo
   // still over 10 iterations, takes it).
   const double offset = GENERATE(0.0, 1e3, 1e5, 1e7);
   Model model = sheet_model(4, 4, 0.95, 1.05);
-  Points cand = model.X;
-  const int a = 0, b = int(model.X.rows()) - 1;
-  const Vec3 c = model.X.colwise().mean();
-  for (int v : {a, b}) cand.row(v) = (c + 2.0 * (model.X.row(v).transpose() - c)).transpose();
-  Points start = model.X;
-  for (Points* q : {&cand, &start}) q->col(0).array() += offset;
-  ProjectionProblem p = strain_problem(model, 0, start, cand, 0.01);
-  p.fixed[a] = p.fixed[b] = 1;
+  ProjectionProblem p = pinned_apart(model, offset);
   SolverSettings s = one_round(1e-8);
   auto ipm = make_ipm_solver(s);
   Points x;
@@ -253,9 +261,7 @@ TEST_CASE("projection: ipm gives the same bits with one thread and with three", 
 TEST_CASE("projection: local mode ends within the limits and matches global on one zone", "[projection]") {
   // a sheet with one corner region stretched: local SL zones grow from the violating elements
   Model model = sheet_model(12, 12, 0.95, 1.05);
-  Points cand = model.X;
-  for (int i = 0; i < cand.rows(); ++i)
-    if (model.X(i, 0) > 0.2 && model.X(i, 1) > 0.2) cand(i, 0) += 0.3 * (model.X(i, 0) - 0.2);
+  const Points cand = stretched_corner(model);
   ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
   SolverSettings s;
   auto ipm = make_ipm_solver(s);
@@ -284,9 +290,7 @@ TEST_CASE("projection: local mode starts from the zones an earlier call grew", "
   // pass; the second, given the first one's zones, solves that zone at once and gets the same
   // positions. A remembered zone that no violation reaches is not solved.
   Model model = sheet_model(12, 12, 0.95, 1.05);
-  Points cand = model.X;
-  for (int i = 0; i < cand.rows(); ++i)
-    if (model.X(i, 0) > 0.2 && model.X(i, 1) > 0.2) cand(i, 0) += 0.3 * (model.X(i, 0) - 0.2);
+  const Points cand = stretched_corner(model);
   ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
   SolverSettings s;
   auto ipm = make_ipm_solver(s);

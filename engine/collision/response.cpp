@@ -593,8 +593,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   r = CollisionReport{};
   r.active = true;
   level_ = def_.with_strain ? 0 : kFirstLevelWithoutStrain;
-  zones_.clear();
-  zones_level_ = -1;
+  zones_level_ = -1;  // no zones carried over from the last step (project_sdp clears them)
   r.solver = def_.response;
   const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};

@@ -784,10 +784,11 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         // size of the coordinates too: a mesh far from the origin is not thereby infeasible
         const double pcert = atz.norm() * (diam + p.target.cwiseAbs().maxCoeff()) / -cz;
         best_pcert = std::min(best_pcert, pcert);
-        // A certificate that has settled near 1e-5 without reaching 1e-6 while the primal
-        // residual stands still: the duals grow without bound and the iterate goes nowhere (the
-        // collision zones of layers pressed into a fold, which otherwise ran all 100 iterations,
-        // their certificate between 1e-6 and 1e-4 from iteration 35 on).
+        // Also infeasible: a certificate below 1e-3 that does not reach 1e-6 while the primal
+        // residual falls by less than 10% over 10 iterations: the duals grow without bound and
+        // the iterate goes nowhere (the collision zones of layers pressed into a fold, which
+        // otherwise ran all 100 iterations, their certificate between 1e-6 and 1e-4 from
+        // iteration 35 on).
         const bool stalled = it >= 10 && pres > 0.9 * pres_hist[size_t(it - 10)];
         if ((pcert < 1e-6 || (stalled && pcert < 1e-3)) && pres > tol) {
           // the certificate's support: elements carrying a sizeable share of z

@@ -58,6 +58,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(engine)
+add_subdirectory(bench)
 add_subdirectory(scripting)
 if(TAUT_BUILD_RENDER)
   add_subdirectory(render)

@@ -14,8 +14,11 @@
 
 #include "app/plot_script.hpp"
 #include "app/report.hpp"
-#include "engine/projection/strain.hpp"
-#include "engine/sim.hpp"
+#include "app/util.hpp"
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+#include "engine/step/model.hpp"
+#include "engine/registry.hpp"
 #include "engine/solvers/solver.hpp"
 
 namespace fs = std::filesystem;
@@ -41,18 +44,12 @@ struct Case {
 // A sheet of nx x ny cells (two triangles each) of size w x h in the xy-plane, unit areal density,
 // deformed by (sx, sy) about its centre: the paper's Fig. 2 and Fig. 4 set-ups.
 ProjectionProblem sheet_problem(int nx, int ny, double w, double h, double sx, double sy, double lo, double hi) {
-  SimDef d;
-  MaterialDef m;
-  m.name = "sheet";
-  m.cloth.density = 1.0 / (w * h);  // a unit mass in all
-  m.strain_limits = std::array<double, 2>{lo, hi};
-  d.materials.push_back(m);
-  MeshDef md;
-  md.name = "sheet";
-  md.grid.size = {w, h};
-  md.grid.resolution = {nx, ny};
-  md.grid.plane = Plane::XY;
-  d.meshes.push_back(md);
+  SheetSpec spec;
+  spec.cells = {nx, ny};
+  spec.size = {w, h};
+  spec.density = 1.0 / (w * h);  // a unit mass in all
+  spec.limits = std::array<double, 2>{lo, hi};
+  const SimDef d = sheet_def(spec);
   const Model model = build_model(d);
   Points x = model.X;
   x.col(0) *= sx;
@@ -337,25 +334,7 @@ int bench_strain(const BenchOptions& opt) {
     std::fprintf(stderr, "taut bench strain: %s\n", e.what());
     return 1;
   }
-  if (opt.plots) {
-    const fs::path script = fs::path(opt.out) / "plot_bench.py";
-    std::ofstream(script) << kPlotScript;
-    // Debian's interpreter, which sees python3-matplotlib, before whatever python3 the PATH finds
-    // first (a pyenv shim, say)
-    const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-    auto quoted = [](const std::string& a) {
-      std::string q = "'";
-      for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-      return q + "'";
-    };
-    const std::string cmd = python + " " + quoted(script.string()) + " " + quoted(opt.out);
-    const int rc = std::system(cmd.c_str());
-    if (rc != 0) {
-      std::fprintf(stderr, "taut bench strain: plotting failed (%s exited %d); bench.json and the traces are written\n",
-                   cmd.c_str(), rc);
-      return 1;
-    }
-  }
+  if (opt.plots && run_plot_script("taut bench strain", opt.out, "plot_bench.py", kPlotScript) != 0) return 1;
   std::printf("%s\n", (fs::path(opt.out) / "bench.json").c_str());
   return failed ? 1 : 0;
 }

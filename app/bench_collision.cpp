@@ -1,8 +1,5 @@
 // `taut bench collision`: sdp against iiz on the same scenes, detection and stepping as `taut run`.
-#include <unistd.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +13,8 @@
 #include "app/bench.hpp"
 #include "app/plot_collision_script.hpp"
 #include "app/report.hpp"
+#include "app/simulation.hpp"
+#include "app/util.hpp"
 #include "engine/step/step.hpp"
 #include "scripting/scene.hpp"
 
@@ -28,21 +27,6 @@ const std::vector<std::string> kDefaultScenes = {"ball_hits_cloth", "ball_three_
                                                  "mannequin"};
 const std::vector<std::string> kResponses = {"sdp", "iiz"};
 constexpr int kQuickSteps = 10;
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double mean(const std::vector<double>& v) {
-  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
-}
 
 // A mean or median over no steps is no number: null rather than a misleading 0.
 nlohmann::json stat_or_null(const std::vector<double>& v, bool med) {
@@ -82,30 +66,6 @@ fs::path default_scenes_dir() {
   return fs::path(TAUT_SOURCE_DIR) / "assets" / "scenes";
 }
 
-// Progress on stderr: rewritten in place on a terminal, else a line every few seconds (logs stay short).
-class Progress {
- public:
-  Progress(std::string what, int total) : what_(std::move(what)), total_(total), tty_(isatty(STDERR_FILENO)) {}
-  void update(int done, double elapsed) {
-    const auto now = std::chrono::steady_clock::now();
-    const double since = std::chrono::duration<double>(now - last_).count();
-    if (since < (tty_ ? 0.2 : 5.0) && done > 1) return;
-    last_ = now;
-    std::fprintf(stderr, "%s%s: step %d/%d, %.1f s%s", tty_ ? "\r" : "", what_.c_str(), done, total_, elapsed,
-                 tty_ ? "   " : "\n");
-  }
-  void finish(int done, double elapsed, const std::string& status) {
-    std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %s%s\n", tty_ ? "\r" : "", what_.c_str(), done, total_, elapsed,
-                 status.c_str(), tty_ ? "   " : "");
-  }
-
- private:
-  std::string what_;
-  int total_;
-  bool tty_;
-  std::chrono::steady_clock::time_point last_{};
-};
-
 int planned_steps(const Scene& scene, const BenchCollisionOptions& opt) {
   if (opt.steps) return *opt.steps;
   return opt.quick ? std::min(scene.sim.steps, kQuickSteps) : scene.sim.steps;
@@ -118,31 +78,26 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
   res.scene = name;
   res.response = response;
   res.file = file.string();
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch clock;
   std::optional<Progress> progress;
   try {
     // loaded afresh per run: the scene script may keep state between on_step calls
     LoadedScene loaded = load_scene(file.string());
-    Scene& scene = loaded.scene;
-    scene.sim.collisions->response = response;
-    scene.sim.steps = planned_steps(scene, opt);
-    res.steps_planned = scene.sim.steps;
-    progress.emplace(name + " " + response, scene.sim.steps);
-    const Model model = build_model(scene.sim);
-    res.triangles = int(model.tris.size());
-    State state = initial_state(model);
-    Stepper stepper(model);
-    for (int i = 0; i < scene.sim.steps; ++i) {
-      if (loaded.script->has_on_step()) loaded.script->on_step(state.t + model.dt, i).apply(model, state);
-      const StepReport r = stepper.step(model, state);
+    loaded.scene.sim.collisions->response = response;
+    loaded.scene.sim.steps = planned_steps(loaded.scene, opt);
+    res.steps_planned = loaded.scene.sim.steps;
+    progress.emplace(name + " " + response, res.steps_planned, true, true);
+    Simulation sim(std::move(loaded));
+    res.triangles = int(sim.model().tris.size());
+    sim.run(res.steps_planned, [&](const StepReport& r) {
       const CollisionReport& c = r.collisions;
       // the comparison means nothing if the override did not reach the collision stage
       if (c.active && c.solver != response)
         throw std::runtime_error("the collision stage ran response '" + c.solver + "', not '" + response + "'");
       res.rows.push_back({r.step, c.detected, c.iterations, c.remaining, c.zones, c.failsafe, c.solver_iterations,
                           c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation});
-      progress->update(i + 1, seconds_since(t0));
-    }
+      progress->update(r.step + 1, clock.seconds());
+    });
     res.completed = true;
   } catch (const StepError& e) {
     res.error = e.what();
@@ -152,7 +107,7 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
     res.error = e.what();
     res.failed_step = int(res.rows.size());
   }
-  res.wall_s = seconds_since(t0);
+  res.wall_s = clock.seconds();
   if (progress)
     progress->finish(int(res.rows.size()), res.wall_s, res.completed ? "completed" : "failed: " + res.error);
   return res;
@@ -234,12 +189,6 @@ std::string fmt(const nlohmann::json& v, const char* f) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, v.get<double>());
   return buf;
-}
-
-std::string quoted(const std::string& a) {
-  std::string q = "'";
-  for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return q + "'";
 }
 
 }  // namespace
@@ -340,19 +289,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
                 c["scene"].get<std::string>().c_str(), fmt(c["iterations_ratio"], "%.2fx").c_str(),
                 fmt(c["speedup"], "%.2fx").c_str());
 
-  if (opt.plots) {
-    const fs::path script = out / "plot_collision.py";
-    std::ofstream(script) << kPlotCollisionScript;
-    // Debian's interpreter, which sees python3-matplotlib, as `taut bench strain` does
-    const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-    const std::string cmd = python + " " + quoted(script.string()) + " " + quoted(opt.out);
-    const int rc = std::system(cmd.c_str());
-    if (rc != 0) {
-      std::fprintf(stderr, "%s: plotting failed (%s exited %d); bench.json and the traces are written\n", me,
-                   cmd.c_str(), rc);
-      return 1;
-    }
-  }
+  if (opt.plots && run_plot_script(me, opt.out, "plot_collision.py", kPlotCollisionScript) != 0) return 1;
   std::printf("%s\n", json_path.c_str());
   if (sdp_failed) std::fprintf(stderr, "%s: an sdp run failed (see the table and bench.json's errors)\n", me);
   return sdp_failed ? 1 : 0;

@@ -1,6 +1,5 @@
 // `taut bench render`: how long one heatmap frame with the overlay takes to draw and read back.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,6 +7,7 @@
 
 #include "app/bench.hpp"
 #include "app/report.hpp"
+#include "app/util.hpp"
 #include "render/renderer.hpp"
 
 namespace fs = std::filesystem;
@@ -36,12 +36,6 @@ DrawMesh rippled_sheet(int n) {
       }
     }
   return m;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 }  // namespace
@@ -74,20 +68,20 @@ int bench_render(const BenchRenderOptions& opt) {
   nlohmann::json out = {{"bench", "render"},    {"machine", machine_description()},       {"width", opt.width},
                         {"height", opt.height}, {"triangles", meshes[0].tris.size() / 3}, {"frames", opt.frames}};
   try {
-    const auto t_ctx = std::chrono::steady_clock::now();
+    const Stopwatch t_ctx;
     auto gl = HeadlessContext::create();
     Renderer renderer;
     out["renderer"] = gl->description();
-    out["context_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_ctx).count();
+    out["context_s"] = t_ctx.seconds();
     // the first frame compiles shaders and fills caches; a run pays that once
-    const auto t_first = std::chrono::steady_clock::now();
+    const Stopwatch t_first;
     Image img = renderer.render(meshes, spec, &overlay);
-    out["first_frame_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_first).count();
+    out["first_frame_s"] = t_first.seconds();
     std::vector<double> times;
     for (int f = 0; f < opt.frames; ++f) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const Stopwatch t0;
       img = renderer.render(meshes, spec, &overlay);
-      times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      times.push_back(t0.seconds());
     }
     out["render_s"] = {{"median", median(times)},
                        {"min", *std::min_element(times.begin(), times.end())},

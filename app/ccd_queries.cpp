@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "app/util.hpp"
 #include "engine/collision/ccd.hpp"
 
 namespace taut {
@@ -104,12 +105,7 @@ struct Tally {
     for (double v : ns) s += v;
     return ns.empty() ? 0 : s / double(ns.size());
   }
-  double median() {
-    if (ns.empty()) return 0;
-    std::sort(ns.begin(), ns.end());
-    size_t n = ns.size();
-    return n % 2 ? ns[n / 2] : 0.5 * (ns[n / 2 - 1] + ns[n / 2]);
-  }
+  double median() const { return taut::median(ns); }
   double fp_rate() const {
     long neg = queries - positives;
     return neg ? double(false_positives) / double(neg) : 0;

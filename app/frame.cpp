@@ -5,14 +5,14 @@
 
 namespace taut {
 
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const Stepper& stepper) {
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state) {
   std::vector<DrawMesh> out;
   for (const MeshInfo& mesh : model.meshes) {
     DrawMesh d;
     d.xyz.resize(3 * mesh.num_vertices);
     for (int i = 0; i < mesh.num_vertices; ++i)
       for (int c = 0; c < 3; ++c) d.xyz[3 * i + c] = float(state.x(mesh.first_vertex + i, c));
-    const auto& strain = mesh.kind == MaterialKind::Cloth ? stepper.tri_strain() : stepper.tet_strain();
+    const auto& strain = mesh.kind == MaterialKind::Cloth ? state.tri_strain : state.tet_strain;
     const Eigen::Index nf = mesh.surface.rows();
     d.tris.resize(3 * nf);
     d.strain.resize(nf, 1.0f);

@@ -10,7 +10,7 @@
 namespace taut {
 
 // The simulated meshes with their strain, then every obstacle's body at its pose in `state`.
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const Stepper& stepper);
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state);
 // Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial
 // state, obstacles included).
 FrameSpec frame_spec(const Scene& scene, const Model& model);

@@ -11,6 +11,8 @@
 #include <utility>
 
 #include "app/frame.hpp"
+#include "app/simulation.hpp"
+#include "engine/registry.hpp"
 #include "engine/step/step.hpp"
 #include "render/headless.hpp"
 #include "render/renderer.hpp"
@@ -24,10 +26,7 @@ namespace {
 
 struct Session {
   ReplOptions opt;
-  LoadedScene loaded;
-  std::unique_ptr<Model> model;
-  std::unique_ptr<Stepper> stepper;  // refers to *model
-  State state;
+  std::unique_ptr<Simulation> sim;
   OverlayStats ov;
   bool paused = false;
   OverlayPanel panel;
@@ -36,10 +35,8 @@ struct Session {
   int frames = 0;
   bool printed = false;  // the current command wrote its own line
   bool quit = false;
-  Scene& scene() { return loaded.scene; }
+  Scene& scene() { return sim->scene(); }
 };
-
-const char* const kSolvers[] = {"ipm", "sdpa", "narain"};
 
 // The solver of the first strain-limited material (every material gets the same one from set()).
 std::string current_solver(const Scene& sc) {
@@ -50,21 +47,13 @@ std::string current_solver(const Scene& sc) {
 
 // Rebuilds model and stepper from `def` (a changed copy of the scene's), keeping the state: the
 // stepper sets up its projection solvers from the model once, at construction.
-void rebuild(Session& s, const SimDef& def) {
-  auto model = std::make_unique<Model>(build_model(def));  // throws before anything changed
-  auto stepper = std::make_unique<Stepper>(*model);
-  s.stepper = std::move(stepper);  // the old stepper goes before the model it refers to
-  s.model = std::move(model);
-  s.scene().sim = def;
-  s.stepper->measure(*s.model, s.state, s.ov.strain);
-}
-
 void rebuild_or_explain(Session& s, const SimDef& def, const std::string& key) {
   try {
-    rebuild(s, def);
+    s.sim->rebuild(def);
   } catch (const DefinitionError& e) {
     throw std::runtime_error("set: " + key + ": " + e.what());
   }
+  measure_state(s.sim->model(), s.sim->state(), s.ov.strain);
 }
 
 void set_solver(Session& s, const std::string& solver) {
@@ -74,18 +63,16 @@ void set_solver(Session& s, const std::string& solver) {
 }
 
 void step_once(Session& s) {
-  const State before = s.state;  // a failed step leaves the state as it was
+  const State before = s.sim->state();  // a failed step leaves the state as it was
   try {
-    if (s.loaded.script->has_on_step())
-      s.loaded.script->on_step(s.state.t + s.model->dt, s.state.step).apply(*s.model, s.state);
-    const StepReport r = s.stepper->step(*s.model, s.state);
+    const StepReport r = s.sim->advance();
     s.ov.strain = r.strain;
     s.ov.newton_iterations = r.newton.iterations;
     s.ov.limiting = r.limiting;
     s.ov.collisions = r.collisions;
     s.ov.wall = r.wall;
   } catch (...) {
-    s.state = before;
+    s.sim->state() = before;
     throw;
   }
 }
@@ -115,15 +102,15 @@ Image render(Session& s) {
   s.panel.solver = 0;
   for (size_t i = 0; i < s.panel.solvers.size(); ++i)
     if (s.panel.solvers[i] == current_solver(sc)) s.panel.solver = int(i);
+  const State& state = s.sim->state();
   s.ov.frame = s.frames;
-  s.ov.step = s.state.step;
-  s.ov.t = s.state.t;
+  s.ov.step = state.step;
+  s.ov.t = state.t;
   Overlay overlay = make_overlay(sc, s.ov);
   overlay.panel = &s.panel;
   // every frame: set() may have changed the wireframe, the ground or the heatmap's limits
-  const FrameSpec spec = frame_spec(sc, *s.model);
-  Image img =
-      s.renderer->render(draw_meshes(*s.model, s.state, *s.stepper), spec, sc.render.overlay ? &overlay : nullptr);
+  const FrameSpec spec = frame_spec(sc, s.sim->model());
+  Image img = s.renderer->render(draw_meshes(s.sim->model(), state), spec, sc.render.overlay ? &overlay : nullptr);
   ++s.frames;
   apply_panel(s);
   return img;
@@ -146,8 +133,9 @@ void click(Session& s, const std::string& label) {
 
 void print_stats(Session& s) {
   const StrainStats& st = s.ov.strain;
-  nlohmann::json j = {{"step", s.state.step},
-                      {"t", s.state.t},
+  const State& state = s.sim->state();
+  nlohmann::json j = {{"step", state.step},
+                      {"t", state.t},
                       {"max_sigma", st.max_sigma},
                       {"min_sigma", st.min_sigma},
                       {"max_violation", st.max_violation ? nlohmann::json(*st.max_violation) : nlohmann::json(nullptr)},
@@ -155,7 +143,7 @@ void print_stats(Session& s) {
                       {"newton_iterations", s.ov.newton_iterations},
                       {"paused", s.paused}};
   const LimitReport& l = s.ov.limiting;
-  if (s.state.step > 0 && l.active)
+  if (state.step > 0 && l.active)
     j["strain_limiting"] = {{"solver", l.solver},
                             {"mode", l.mode},
                             {"status", to_string(l.status)},
@@ -257,15 +245,22 @@ int lua_set(lua_State* L) {
     const char* v = lua_type(L, 2) == LUA_TSTRING ? lua_tostring(L, 2) : "";
     const std::string_view sv(v);
     if (k == "solver") {
-      if (sv != kSolvers[0] && sv != kSolvers[1] && sv != kSolvers[2])
-        return fail(L, "set: solver: expected \"ipm\", \"sdpa\" or \"narain\", got %s", luaL_tolstring(L, 2, nullptr));
+      if (!find_strain_solver(sv)) {
+        char known[256];  // copied: no std::string may be alive when fail() jumps
+        std::snprintf(known, sizeof known, "%s", quoted_names(solver_names()).c_str());
+        return fail(L, "set: solver: expected %s, got %s", known, luaL_tolstring(L, 2, nullptr));
+      }
       return guarded(L, [&] { set_solver(s, v); });
     }
-    if (sv != "global" && sv != "local")
-      return fail(L, "set: mode: expected \"global\" or \"local\", got %s", luaL_tolstring(L, 2, nullptr));
+    const StrainModeEntry* mode = find_strain_mode(sv);
+    if (!mode) {
+      char known[256];
+      std::snprintf(known, sizeof known, "%s", quoted_names(strain_mode_names()).c_str());
+      return fail(L, "set: mode: expected %s, got %s", known, luaL_tolstring(L, 2, nullptr));
+    }
     return guarded(L, [&] {
       SimDef def = sc.sim;
-      for (auto& m : def.materials) m.limiting.mode = sv == "global" ? StrainMode::Global : StrainMode::Local;
+      for (auto& m : def.materials) m.limiting.mode = mode->mode;
       rebuild_or_explain(s, def, "mode");
     });
   }
@@ -313,8 +308,7 @@ int repl_command(const ReplOptions& opt) {
   Session s;
   s.opt = opt;
   try {
-    s.loaded = load_scene(opt.scene, opt.limits);
-    s.model = std::make_unique<Model>(build_model(s.scene().sim));
+    s.sim = std::make_unique<Simulation>(load_scene(opt.scene, opt.limits));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taut: %s\n", e.what());
     return 2;
@@ -325,9 +319,8 @@ int repl_command(const ReplOptions& opt) {
     std::fprintf(stderr, "taut: --out %s: cannot create directory: %s\n", opt.out.c_str(), ec.message().c_str());
     return 2;
   }
-  s.stepper = std::make_unique<Stepper>(*s.model);
-  s.state = initial_state(*s.model);
-  s.stepper->measure(*s.model, s.state, s.ov.strain);
+  measure_state(s.sim->model(), s.sim->state(), s.ov.strain);
+  s.panel.solvers = solver_names();
 
   std::string line;
   for (int n = 1; !s.quit && std::getline(std::cin, line); ++n) {

@@ -1,10 +1,13 @@
 #include "app/report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+
+#include "app/util.hpp"
 
 namespace taut {
 
@@ -54,6 +57,54 @@ nlohmann::json step_json(const StepReport& r) {
                        {"solver_iterations", r.collisions.solver_iterations},
                        {"message", r.collisions.message}};
   return j;
+}
+
+void RunSummary::add(const StepReport& r) {
+  step_s_.push_back(r.total);
+  stage_s_.push_back(r.wall);
+  auto finite_or_zero = [](double v) { return std::isfinite(v) ? v : 0.0; };
+  max_sigma_ = std::max(max_sigma_, finite_or_zero(r.strain.max_sigma));
+  min_sigma_ = std::min(min_sigma_, finite_or_zero(r.strain.min_sigma));
+  max_flipped_ = std::max(max_flipped_, r.strain.flipped);
+  newton_total_ += r.newton.iterations;
+  capped_ += r.newton.capped;
+  if (r.strain.max_violation && std::isfinite(*r.strain.max_violation))
+    violation_ = std::max(violation_.value_or(0), *r.strain.max_violation);
+  if (step_s_.size() == 1) {
+    limiting_ = r.limiting.active;
+    limiting_solver_ = r.limiting.solver;
+  }
+  if (limiting_) {
+    limiting_iterations_ += r.limiting.iterations;
+    limiting_rounds_ += r.limiting.rounds;
+    not_optimal_ += r.limiting.status != SolveStatus::Optimal;
+  }
+}
+
+void RunSummary::write(nlohmann::json& summary) const {
+  if (step_s_.empty()) return;
+  double sum = 0;
+  for (double s : step_s_) sum += s;
+  nlohmann::json per_stage = nlohmann::json::object();
+  for (size_t k = 0; k < stage_s_.front().size(); ++k) {
+    std::vector<double> v;
+    for (const auto& st : stage_s_) v.push_back(st[k].seconds);
+    per_stage[stage_s_.front()[k].name] = median(v);
+  }
+  const double n = double(step_s_.size());
+  summary["wall_s"] = {
+      {"steps_total", sum}, {"step_mean", sum / n}, {"step_median", median(step_s_)}, {"stage_median", per_stage}};
+  summary["strain"] = {{"max_sigma", max_sigma_},
+                       {"min_sigma", min_sigma_},
+                       {"max_flipped", max_flipped_},
+                       {"max_violation", violation_ ? nlohmann::json(*violation_) : nlohmann::json(nullptr)}};
+  summary["newton_iterations_mean"] = double(newton_total_) / n;
+  summary["newton_capped_steps"] = capped_;
+  if (limiting_)
+    summary["strain_limiting"] = {{"solver", limiting_solver_},
+                                  {"iterations_mean", double(limiting_iterations_) / n},
+                                  {"rounds_mean", double(limiting_rounds_) / n},
+                                  {"steps_not_optimal", not_optimal_}};
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) {

@@ -1,7 +1,9 @@
 #pragma once
 // report.json: one entry per step and a summary (docs/report.md).
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "engine/step/step.hpp"
 
@@ -11,6 +13,27 @@ nlohmann::json step_json(const StepReport& r);
 nlohmann::json strain_json(const StrainStats& s);
 // Numbers that JSON cannot hold (inf, NaN) become null.
 nlohmann::json number_or_null(double v);
+// The run summary's figures over every step, gathered from the typed step reports as they come
+// (report.json's summary: wall_s, strain, newton_*, strain_limiting).
+class RunSummary {
+ public:
+  void add(const StepReport& r);
+  int steps() const { return int(step_s_.size()); }
+  // The figures above into `summary` (nothing when no step was taken).
+  void write(nlohmann::json& summary) const;
+
+ private:
+  std::vector<double> step_s_;
+  std::vector<std::vector<StageTime>> stage_s_;
+  double max_sigma_ = -1e300, min_sigma_ = 1e300;  // a non-finite sigma counts as 0
+  int max_flipped_ = 0, newton_total_ = 0, capped_ = 0;
+  std::optional<double> violation_;
+  bool limiting_ = false;  // the first step had a strain stage
+  std::string limiting_solver_;
+  long limiting_iterations_ = 0, limiting_rounds_ = 0;
+  int not_optimal_ = 0;
+};
+
 // Writes through a temporary file renamed into place. Throws std::runtime_error.
 void write_json(const std::string& path, const nlohmann::json& j);
 

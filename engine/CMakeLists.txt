@@ -1,5 +1,5 @@
 add_library(taut_engine STATIC
-  sim.cpp
+  step/model.cpp
   blas.cpp
   mesh/generators.cpp
   mesh/import.cpp
@@ -8,8 +8,14 @@ add_library(taut_engine STATIC
   dynamics/backward_euler.cpp
   measure/strain.cpp
   step/step.cpp
+  step/state.cpp
+  step/stage_integrate.cpp
+  step/stage_strain.cpp
+  step/stage_collide.cpp
+  step/stage_finish.cpp
+  step/stage_measure.cpp
   projection/problem.cpp
-  projection/strain.cpp
+  projection/strain_problem.cpp
   solvers/solver.cpp
   solvers/ipm.cpp
   solvers/narain.cpp
@@ -18,7 +24,15 @@ add_library(taut_engine STATIC
   collision/ccd.cpp
   collision/bvh.cpp
   collision/convex.cpp
+  collision/detect.cpp
+  collision/zone_projection.cpp
+  collision/sdp.cpp
+  collision/iiz.cpp
+  collision/failsafe.cpp
   collision/response.cpp
+  projection/contact_problem.cpp
+  solvers/rescued.cpp
+  registry.cpp
 )
 target_include_directories(taut_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(taut_engine PUBLIC Eigen3::Eigen taut::cholmod OpenMP::OpenMP_CXX)

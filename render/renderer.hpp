@@ -41,8 +41,8 @@ struct FrameSpec {
 // when a click lands on one; the caller applies the change.
 struct OverlayPanel {
   bool paused = false, wireframe = false, ground = true;
-  int solver = 0;  // index into solvers (radio buttons)
-  std::vector<std::string> solvers{"ipm", "sdpa", "narain"};
+  int solver = 0;                   // index into solvers (radio buttons)
+  std::vector<std::string> solvers;  // the caller fills it (taut repl: the engine's registry)
   int step_presses = 0;  // "Step" presses the caller has not handled yet
 };
 

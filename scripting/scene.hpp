@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "engine/sim.hpp"
-#include "engine/step/step.hpp"
+#include "engine/step/model.hpp"
+#include "engine/step/state.hpp"
 #include "scripting/sandbox.hpp"
 
 namespace taut {

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "engine/mesh/import.hpp"
+#include "engine/registry.hpp"
 #include "scripting/scene.hpp"
 #include "scripting/source_map.hpp"
 
@@ -232,31 +233,29 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   }
   if (r.field(-1, "strain_limiting")) {
     const std::string p = Reader::join(path, "strain_limiting");
-    const std::string what =
-        "false, or a table {solver = \"ipm\" | \"sdpa\" | \"narain\", mode = \"global\" | \"local\", ...}";
+    auto alternatives = [](const std::vector<std::string>& names) {
+      std::string out;
+      for (const auto& n : names) out += (out.empty() ? "\"" : " | \"") + n + "\"";
+      return out;
+    };
+    const std::string what = "false, or a table {solver = " + alternatives(solver_names()) +
+                             ", mode = " + alternatives(strain_mode_names()) + ", ...}";
     if (lua_isboolean(L, -1)) {
       m.limiting.enabled = lua_toboolean(L, -1);
     } else {
       if (!lua_istable(L, -1)) r.expected(p, what, -1);
       r.keys(-1, p, {"solver", "mode", "aux_mass", "tolerance", "max_iterations", "max_rounds"});
-      if (r.string(-1, "solver", p, m.limiting.solver)) {
-        const auto names = solver_names();
-        if (std::find(names.begin(), names.end(), m.limiting.solver) == names.end()) {
-          std::string known;
-          for (const auto& n : names) known += (known.empty() ? "\"" : ", \"") + n + "\"";
-          rawfield(L, -1, "solver");
-          r.expected(Reader::join(p, "solver"), known, -1);
-        }
+      if (r.string(-1, "solver", p, m.limiting.solver) && !find_strain_solver(m.limiting.solver)) {
+        rawfield(L, -1, "solver");
+        r.expected(Reader::join(p, "solver"), quoted_names(solver_names()), -1);
       }
       std::string mode;
       if (r.string(-1, "mode", p, mode)) {
-        if (mode == "global")
-          m.limiting.mode = StrainMode::Global;
-        else if (mode == "local")
-          m.limiting.mode = StrainMode::Local;
-        else {
+        if (const StrainModeEntry* e = find_strain_mode(mode)) {
+          m.limiting.mode = e->mode;
+        } else {
           rawfield(L, -1, "mode");
-          r.expected(Reader::join(p, "mode"), "\"global\" or \"local\"", -1);
+          r.expected(Reader::join(p, "mode"), quoted_names(strain_mode_names()), -1);
         }
       }
       r.number(-1, "aux_mass", p, m.limiting.aux_mass, positive, "a number > 0 (fraction of the triangle's mass / 3)");
@@ -512,9 +511,9 @@ void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) 
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a table {response, thickness, self, ...}", -1);
   r.keys(-1, path, {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining", "with_strain"});
-  if (r.string(-1, "response", path, c.response) && c.response != "sdp" && c.response != "iiz") {
+  if (r.string(-1, "response", path, c.response) && !find_response(c.response)) {
     rawfield(L, -1, "response");
-    r.expected(Reader::join(path, "response"), "\"sdp\" or \"iiz\"", -1);
+    r.expected(Reader::join(path, "response"), quoted_names(response_names()), -1);
   }
   r.number(
       -1, "thickness", path, c.thickness, [](double v) { return v > 0; }, "a number > 0 (m)");

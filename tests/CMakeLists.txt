@@ -11,21 +11,30 @@ function(taut_test name)
   catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES LABELS "${TAUT_TEST_LABEL}")
 endfunction()
 
-set(TAUT_TEST_LIBS taut_engine)
+# tests mirror the source: tests/engine/<folder>/, tests/scripting/, tests/render/, tests/app/
+set(TAUT_TEST_LIBS taut_engine taut_fixtures)
 set(TAUT_TEST_LABEL engine)
-taut_test(test_engine engine/energies_test.cpp engine/mesh_test.cpp engine/integrator_test.cpp engine/strain_test.cpp
-  engine/narain_test.cpp engine/sdpa_test.cpp engine/projection_test.cpp
-  engine/ccd_test.cpp engine/import_test.cpp engine/collision_test.cpp)
+taut_test(test_engine
+  engine/dynamics/energies_test.cpp engine/dynamics/integrator_test.cpp
+  engine/mesh/mesh_test.cpp engine/mesh/import_test.cpp
+  engine/measure/strain_test.cpp
+  engine/projection/problem_test.cpp
+  engine/solvers/ipm_test.cpp engine/solvers/local_test.cpp engine/solvers/sdpa_test.cpp engine/solvers/narain_test.cpp
+  engine/solvers/contract_test.cpp
+  engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/response_test.cpp
+  engine/step/step_test.cpp)
 
 set(TAUT_TEST_LIBS taut_scripting)
 set(TAUT_TEST_LABEL scripting)
 taut_test(test_scripting scripting/scene_test.cpp scripting/obstacle_test.cpp scripting/sandbox_test.cpp)
 
 if(TAUT_BUILD_RENDER)
-  # frame_test: app/frame.cpp (state to DrawMesh, camera, overlay) on scenes loaded from source
   set(TAUT_TEST_LIBS taut_render taut_scripting)
   set(TAUT_TEST_LABEL render)
-  taut_test(test_render render/render_test.cpp render/frame_test.cpp ${PROJECT_SOURCE_DIR}/app/frame.cpp)
+  taut_test(test_render render/render_test.cpp)
+  # app/frame.cpp (state to DrawMesh, camera, overlay) on scenes loaded from source
+  set(TAUT_TEST_LABEL app)
+  taut_test(test_app app/frame_test.cpp ${PROJECT_SOURCE_DIR}/app/frame.cpp)
 endif()
 
 # the taut command end to end: exit codes, messages, what a run leaves

@@ -5,7 +5,7 @@
 #include <array>
 #include <vector>
 
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 namespace taut {
 

@@ -11,7 +11,7 @@
 #include <memory>
 #include <vector>
 
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 namespace taut {
 

@@ -4,7 +4,7 @@
 #include <optional>
 #include <vector>
 
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 namespace taut {
 

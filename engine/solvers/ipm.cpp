@@ -1,4 +1,5 @@
 #include "engine/solvers/ipm.hpp"
+#include "engine/timer.hpp"
 
 #include "engine/blas.hpp"
 
@@ -163,9 +164,6 @@ double ordered_sum(const V& v) {
   return t;
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 class IpmSolver final : public ProjectionSolver {
  public:
@@ -510,7 +508,7 @@ bool IpmSolver::assemble_and_factor() {
     with_serial_library([&] { llt_.analyzePattern(N_); });
     analysed_ = true;
   }
-  const auto tf = std::chrono::steady_clock::now();
+  const auto tf = Clock::now();
   with_serial_library([&] { llt_.factorize(N_); });
   if (llt_.info() != Eigen::Success) {
     // Rows and cones close to their boundary weigh up to about 1e16 times the masses, and the
@@ -565,7 +563,7 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
 }
 
 SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   SolveReport rep;
   rep.solver = name();
   validate(p);
@@ -606,7 +604,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
 
   bool rebuilt;
   {
-    const auto ts = std::chrono::steady_clock::now();
+    const auto ts = Clock::now();
     rebuilt = setup(p);
     prof_[7] += seconds_since(ts);
   }
@@ -705,7 +703,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   int stalls = 0;
   std::vector<double> pres_hist;  // the primal residual at every iteration
   for (;; ++it) {
-    auto tA = std::chrono::steady_clock::now();
+    auto tA = Clock::now();
     residuals(x);
     prof_[0] += seconds_since(tA);
     // measures of progress
@@ -739,7 +737,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     const double fobj = 0.5 * projection_objective(p, x);
     const double rgap = gap / std::max(fobj, f_floor);
     {
-      tA = std::chrono::steady_clock::now();
+      tA = Clock::now();
       const ProblemCheck c = check_problem(p, x);
       prof_[1] += seconds_since(tA);
       TracePoint tp{seconds_since(t0), c.max_violation, c.flipped, c.objective, pres, dres, rgap, 0};
@@ -813,7 +811,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       return finish(SolveStatus::IterationLimit, "no convergence in " + std::to_string(maxit) + " iterations");
 
     // scaling and normal equations
-    tA = std::chrono::steady_clock::now();
+    tA = Clock::now();
     bool ok = true;
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(&& : ok)
     for (long k = 0; k < long(ne); ++k) {
@@ -822,7 +820,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     prof_[2] += seconds_since(tA);
     if (!ok) return finish(SolveStatus::NumericalFailure, "scaling failed at iteration " + std::to_string(it));
-    tA = std::chrono::steady_clock::now();
+    tA = Clock::now();
     ok = assemble_and_factor();
     prof_[3] += seconds_since(tA);
     if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
@@ -847,7 +845,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         for (const auto& t : p.rows[sd.row].terms)
           if (free_[t.point] >= 0) rhs.segment<3>(3 * free_[t.point]) += y * sd.sign * t.coef;
       }
-      auto tB = std::chrono::steady_clock::now();
+      auto tB = Clock::now();
       solve_direction(rhs, dx);
       prof_[5] += seconds_since(tB);
       double step = cap;
@@ -882,7 +880,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       if (p.elements[k].lower) lo_[k].predictor();
     }
     for (auto& sd : sides_) sd.D = -sd.s;
-    tA = std::chrono::steady_clock::now();
+    tA = Clock::now();
     const double alpha_a = std::min(1.0, solve_with_D());
     part_a_.assign(ne, 0.0);
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))

@@ -5,25 +5,18 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "engine/timer.hpp"
+#include "engine/union_find.hpp"
+
 namespace taut {
 namespace {
-
-struct UnionFind {
-  std::vector<int> parent;
-  explicit UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int find(int a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  }
-  void unite(int a, int b) { parent[find(a)] = find(b); }
-};
 
 }  // namespace
 
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
                           const LocalSettings& ls, Points& x, int* zones_out, std::vector<char>* zone_memory) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const Stopwatch clock;
+  auto elapsed = [&] { return clock.seconds(); };
   validate(p);
   const int n = p.num_points();
   const int ne = int(p.elements.size());

@@ -1,5 +1,7 @@
 #include "engine/solvers/narain.hpp"
 
+#include "engine/timer.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -267,8 +269,6 @@ double AugmentedLagrangian::pass(const double* u, double* grad, Pass mode) {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 // ARCSim's OptOptions defaults (eps_g, eps_f, eps_x) for every sub-solve.
 constexpr double kEpsG = 1e-6, kEpsF = 1e-12, kEpsX = 1e-6;
 // ARCSim's suggested first step of a sub-solve, per unknown.
@@ -284,7 +284,7 @@ struct Run {
   std::vector<double> scratch;
   bool finite = true;
 
-  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start).count(); }
+  double elapsed() const { return seconds_since(start); }
 
   bool same(const double* u, const std::vector<double>& v) const {
     return !v.empty() && std::equal(v.begin(), v.end(), u);
@@ -353,7 +353,7 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
     rep.status = status;
     rep.message = std::move(message);
     record_result(rep, p, x);
-    rep.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+    rep.wall_s = seconds_since(start);
     return rep;
   };
   // NumericalFailure with x = the targets (measured only when the problem is valid)
@@ -363,7 +363,7 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
       if (!x.allFinite()) x.setZero();
       rep.status = SolveStatus::NumericalFailure;
       rep.message = "narain: " + std::move(message);
-      rep.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+      rep.wall_s = seconds_since(start);
       return rep;
     }
     return finish(SolveStatus::NumericalFailure, "narain: " + std::move(message));

@@ -1,4 +1,5 @@
 #include "engine/solvers/sdpa.hpp"
+#include "engine/timer.hpp"
 
 // SDPA 7.3's callable library. Its headers declare `using namespace std` and use unqualified names,
 // so they are included here only, after every other header.
@@ -39,9 +40,7 @@
 namespace taut {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // One block of the F_k: entries F_k(i, j) (0-based, any triangle on input), k = 0 is F_0.
 struct Block {

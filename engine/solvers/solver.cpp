@@ -3,10 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
-#include "engine/blas.hpp"
-#include "engine/solvers/ipm.hpp"
-#include "engine/solvers/narain.hpp"
-#include "engine/solvers/sdpa.hpp"
+#include "engine/timer.hpp"
 
 namespace taut {
 
@@ -31,49 +28,9 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x) 
   r.flipped = c.flipped;
 }
 
-std::vector<std::string> solver_names() { return {"ipm", "sdpa", "narain"}; }
-
-namespace {
-
-// ipm, with SDPA as a second opinion on small problems where ipm breaks down numerically (its
-// scaling or factorisation fails on nearly degenerate elements, as after a rigid-impact-zone
-// fail-safe). SDPA is far slower, so only problems up to kFallbackElements elements go to it.
-class IpmWithFallback : public ProjectionSolver {
- public:
-  explicit IpmWithFallback(const SolverSettings& s) : ipm_(make_ipm_solver(s)), settings_(s) {}
-  std::string name() const override { return "ipm"; }
-  SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override {
-    SolveReport r = ipm_->solve(p, x, warm);
-    if (r.status != SolveStatus::NumericalFailure || p.elements.size() + p.rows.size() > kFallbackElements) return r;
-    if (!sdpa_) sdpa_ = make_sdpa_solver(settings_);
-    SolveReport f = sdpa_->solve(p, x, false);
-    f.solver = "ipm";
-    f.iterations += r.iterations;
-    f.message = "ipm: " + r.message + "; solved by sdpa instead" + (f.message.empty() ? "" : ": " + f.message);
-    return f;
-  }
-
- private:
-  static constexpr size_t kFallbackElements = 400;
-  std::unique_ptr<ProjectionSolver> ipm_, sdpa_;
-  SolverSettings settings_;
-};
-
-}  // namespace
-
-std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s) {
-  limit_blas_threads();
-  if (name == "ipm") return std::make_unique<IpmWithFallback>(s);
-  if (name == "sdpa") return make_sdpa_solver(s);
-  if (name == "narain") return make_narain_solver(s);
-  std::string known;
-  for (const auto& n : solver_names()) known += (known.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown solver '" + name + "' (known: " + known + ")");
-}
-
 SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const Stopwatch clock;
+  auto elapsed = [&] { return clock.seconds(); };
   if (solver.uses_frames()) update_frames(p, p.target);
   SolveReport out;
   out.solver = solver.name();

@@ -67,9 +67,7 @@ class ProjectionSolver {
 // last word on its result comes from the same check).
 void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 
-// "ipm", "sdpa", "narain"; throws std::invalid_argument for an unknown name.
-std::unique_ptr<ProjectionSolver> make_solver(const std::string& name, const SolverSettings& s);
-std::vector<std::string> solver_names();
+// Solvers are made by name through the registry (engine/registry.hpp: make_solver).
 
 // Kovalsky rounds around a solver: frames from the targets, solve, frames from the solution,
 // solve again, until the objective stops falling (or max_rounds). The trace spans all rounds.

@@ -4,14 +4,14 @@
 #include <random>
 
 #include "engine/dynamics/energies.hpp"
-#include "engine/projection/strain.hpp"
+#include "engine/projection/strain_problem.hpp"
 #include "engine/solvers/narain.hpp"
 
 using namespace taut;
 
 namespace {
 
-// Elements from rest positions, through the engine's own builders (engine/projection/strain.hpp).
+// Elements from rest positions, through the engine's own builders (engine/projection/strain_problem.hpp).
 ProjElement tri_from_rest(int i0, int i1, int i2, int aux, const Vec3& X0, const Vec3& X1, const Vec3& X2,
                           double s_min, double s_max, const Vec3& normal0) {
   return triangle_element(i0, i1, i2, aux, triangle_rest(X0, X1, X2).Dm_inv, normal0.normalized(), s_min, s_max);

@@ -5,7 +5,7 @@
 
 #include "engine/mesh/export.hpp"
 #include "engine/mesh/import.hpp"
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 using namespace taut;
 namespace fs = std::filesystem;

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "engine/dynamics/energies.hpp"
-#include "engine/projection/strain.hpp"
+#include "engine/projection/strain_problem.hpp"
 #include "engine/solvers/sdpa.hpp"
 
 using namespace taut;

@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include "bench/fixtures.hpp"
 #include "engine/measure/strain.hpp"
 
 using namespace taut;
@@ -7,16 +8,10 @@ using namespace taut;
 namespace {
 
 Model one_sheet(int n) {
-  SimDef def;
-  MaterialDef m;
-  m.name = "cloth";
-  m.strain_limits = {{0.9, 1.1}};
-  def.materials.push_back(m);
-  MeshDef mesh;
-  mesh.name = "sheet";
-  mesh.grid.resolution = {n, n};
-  def.meshes.push_back(mesh);
-  return build_model(def);
+  SheetSpec spec;
+  spec.cells = {n, n};
+  spec.limits = std::array<double, 2>{0.9, 1.1};
+  return sheet_model(spec);
 }
 
 }  // namespace

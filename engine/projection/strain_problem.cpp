@@ -1,4 +1,4 @@
-#include "engine/projection/strain.hpp"
+#include "engine/projection/strain_problem.hpp"
 
 #include <stdexcept>
 

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "engine/projection/problem.hpp"
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 namespace taut {
 

@@ -43,8 +43,7 @@ std::array<int, 3> pixel(const Image& img, int x, int y) {
 
 TEST_CASE("draw_meshes appends every obstacle's body at its current pose", "[render][obstacles]") {
   Loaded l(kScene);
-  const Stepper stepper(l.model);
-  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state, stepper);
+  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state);
   REQUIRE(meshes.size() == 2);
   CHECK_FALSE(meshes[0].obstacle);
   const DrawMesh& ball = meshes[1];
@@ -58,7 +57,7 @@ TEST_CASE("draw_meshes appends every obstacle's body at its current pose", "[ren
   // world = R * body + t, with the pose the state holds (the stepper moves it there)
   l.state.obstacles[0].R = Eigen::AngleAxisd(0.3, Vec3::UnitX()).toRotationMatrix();
   l.state.obstacles[0].t = Vec3(1, 2, 3);
-  meshes = draw_meshes(l.model, l.state, stepper);
+  meshes = draw_meshes(l.model, l.state);
   for (Eigen::Index v = 0; v < body.x.rows(); v += 17) {
     const Vec3 want = l.state.obstacles[0].apply(body.x.row(v).transpose());
     CHECK((Vec3(meshes[1].xyz[3 * v], meshes[1].xyz[3 * v + 1], meshes[1].xyz[3 * v + 2]) - want).norm() < 1e-6);
@@ -111,10 +110,9 @@ TEST_CASE("an obstacle is drawn, shaded in the obstacle colour", "[render][obsta
     FAIL("no headless GL context: " << e.what());
   }
   Loaded l(kScene);
-  const Stepper stepper(l.model);
   Renderer r;
   const FrameSpec spec = frame_spec(l.scene.scene, l.model);
-  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state, stepper);
+  std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state);
   const Image img = r.render(meshes, spec, nullptr);
   const auto bg = pixel(img, 2, 2), c = pixel(img, img.width / 2, img.height / 2);
   INFO("background " << bg[0] << " " << bg[1] << " " << bg[2] << ", centre " << c[0] << " " << c[1] << " " << c[2]);

@@ -4,30 +4,23 @@
 #include <omp.h>
 
 #include "engine/dynamics/backward_euler.hpp"
+#include "bench/fixtures.hpp"
 #include "engine/step/step.hpp"
 
 using namespace taut;
 
 namespace {
 
-SimDef sheet_def(int n, double dt, double mass_damping) {
-  SimDef def;
+// An n x n unit sheet hanging by the two corners of its far edge (z = +0.5).
+SimDef pinned_sheet(int n, double dt, double mass_damping) {
+  SheetSpec spec;
+  spec.cells = {n, n};
+  spec.plane = Plane::XZ;
+  spec.center = Vec3(0, 1, 0);
+  SimDef def = sheet_def(spec);
   def.dt = dt;
-  MaterialDef m;
-  m.name = "cloth";
-  m.damping.mass = mass_damping;
-  def.materials.push_back(m);
-  MeshDef mesh;
-  mesh.name = "sheet";
-  mesh.grid.resolution = {n, n};
-  mesh.grid.plane = Plane::XZ;
-  mesh.grid.center = {0, 1, 0};
-  def.meshes.push_back(mesh);
-  // two corners of the far edge (z = +0.5)
-  PinDef pin;
-  pin.name = "corners";
-  pin.vertices = {n * (n + 1), n * (n + 1) + n};
-  def.pins.push_back(pin);
+  def.materials[0].damping.mass = mass_damping;
+  def.pins.push_back(far_corners_pin(spec));
   return def;
 }
 
@@ -54,21 +47,8 @@ double total_energy(const Model& m, const State& s) {
 
 }  // namespace
 
-TEST_CASE("stages: the step is integrate, finish, measure", "[step]") {
-  const Model model = build_model(sheet_def(4, 0.01, 0));
-  Stepper stepper(model);
-  CHECK(stepper.stage_names() == std::vector<std::string>{"integrate", "finish", "measure"});
-  State s = initial_state(model);
-  const StepReport r = stepper.step(model, s);
-  REQUIRE(r.wall.size() == 3);
-  CHECK(r.wall[0].name == "integrate");
-  CHECK(r.total >= r.wall[0].seconds);
-  CHECK(s.step == 1);
-  CHECK(s.t == Approx(0.01));
-}
-
 TEST_CASE("a free vertex set falls as gravity says; pinned vertices stay put", "[step]") {
-  SimDef def = sheet_def(4, 0.01, 0);
+  SimDef def = pinned_sheet(4, 0.01, 0);
   const Model model = build_model(def);
   Stepper stepper(model);
   State s = initial_state(model);
@@ -80,7 +60,7 @@ TEST_CASE("a free vertex set falls as gravity says; pinned vertices stay put", "
 }
 
 TEST_CASE("a damped pinned cloth settles", "[step]") {
-  const Model model = build_model(sheet_def(8, 0.02, 2.0));
+  const Model model = build_model(pinned_sheet(8, 0.02, 2.0));
   Stepper stepper(model);
   State s = initial_state(model);
   for (int i = 0; i < 400; ++i) stepper.step(model, s);
@@ -92,7 +72,7 @@ TEST_CASE("a damped pinned cloth settles", "[step]") {
 }
 
 TEST_CASE("undamped swing: backward Euler never gains energy", "[step]") {
-  SimDef def = sheet_def(8, 0.01, 0.0);
+  SimDef def = pinned_sheet(8, 0.01, 0.0);
   def.newton.tolerance = 1e-6;  // tight, so that the energy balance is the integrator's, not Newton's
   const Model model = build_model(def);
   Stepper stepper(model);
@@ -111,7 +91,7 @@ TEST_CASE("undamped swing: backward Euler never gains energy", "[step]") {
 }
 
 TEST_CASE("stretch 1e6 times the default with a large step stays finite", "[step][stiff]") {
-  SimDef def = sheet_def(12, 1.0 / 30.0, 0.0);
+  SimDef def = pinned_sheet(12, 1.0 / 30.0, 0.0);
   def.materials[0].cloth.stretch *= 1e6;
   def.materials[0].cloth.shear *= 1e6;
   const Model model = build_model(def);
@@ -165,7 +145,7 @@ TEST_CASE("a tetrahedral bar pinned at one end sags and settles", "[step]") {
 }
 
 TEST_CASE("scripted pins move the cloth", "[step]") {
-  const Model model = build_model(sheet_def(4, 0.01, 0));
+  const Model model = build_model(pinned_sheet(4, 0.01, 0));
   Stepper stepper(model);
   State s = initial_state(model);
   PinTransform tf;
@@ -181,7 +161,7 @@ TEST_CASE("scripted pins move the cloth", "[step]") {
 TEST_CASE("backward Euler gives the same bits with one thread and with three", "[step]") {
   // 20,402 triangles: the per-element loops run in parallel (above 20,000). The elastic energy
   // that the line search compares is summed in element order, whatever the threads' shares.
-  const Model model = build_model(sheet_def(101, 0.01, 0));
+  const Model model = build_model(pinned_sheet(101, 0.01, 0));
   REQUIRE(model.tris.size() > 20000);
   State s = initial_state(model);
   s.x.col(0) *= 1.2;  // stretched, so that the elastic energy dominates the objective

@@ -1,4 +1,4 @@
-#include "engine/sim.hpp"
+#include "engine/step/model.hpp"
 
 #include <Eigen/Geometry>
 
@@ -7,7 +7,7 @@
 #include <map>
 
 #include "engine/mesh/import.hpp"
-#include "engine/solvers/solver.hpp"
+#include "engine/registry.hpp"
 
 namespace taut {
 
@@ -63,9 +63,7 @@ void check_material(const MaterialDef& m) {
     check(lo > 0 && lo <= 1 && hi >= 1, at + "strain_limits must satisfy 0 < s_min <= 1 <= s_max");
   }
   const StrainLimitingDef& l = m.limiting;
-  const auto names = solver_names();
-  check(std::find(names.begin(), names.end(), l.solver) != names.end(),
-        at + "unknown strain solver '" + l.solver + "'");
+  check(find_strain_solver(l.solver) != nullptr, at + "unknown strain solver '" + l.solver + "'");
   check(l.aux_mass > 0 && std::isfinite(l.aux_mass), at + "strain aux_mass must be > 0");
   check(l.tolerance > 0 && l.tolerance < 1, at + "strain tolerance must be in (0, 1)");
   check(l.max_iterations >= 1 && l.max_rounds >= 1, at + "strain max_iterations and max_rounds must be >= 1");
@@ -93,7 +91,7 @@ void add_hinges(Model& model, const Tris& f, double bend) {
 void add_obstacles(Model& model, const SimDef& def) {
   if (def.collisions) {
     const CollisionDef& c = *def.collisions;
-    check(c.response == "sdp" || c.response == "iiz", "collisions: response must be sdp or iiz");
+    check(find_response(c.response) != nullptr, "collisions: response must be " + quoted_names(response_names()));
     check(c.thickness > 0 && std::isfinite(c.thickness), "collisions: thickness must be > 0");
     check(c.max_iterations >= 1, "collisions: max_iterations must be >= 1");
     model.collisions = c;

@@ -1,0 +1,73 @@
+#include "app/util.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+
+namespace fs = std::filesystem;
+
+namespace taut {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double mean(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
+
+namespace {
+constexpr double kTerminalInterval = 0.2;  // s between rewrites on a terminal
+constexpr double kLogInterval = 5.0;       // s between lines in a log: short logs, still a sign of life
+}  // namespace
+
+Progress::Progress(std::string label, int total, bool enabled, bool lines)
+    : label_(std::move(label)), total_(total), enabled_(enabled), tty_(isatty(STDERR_FILENO)), lines_(lines) {}
+
+void Progress::update(int done, double elapsed) {
+  if (!enabled_ || (!tty_ && !lines_)) return;
+  const auto now = Clock::now();
+  const double since = std::chrono::duration<double>(now - last_).count();
+  if (done > 1 && done < total_ && since < (tty_ ? kTerminalInterval : kLogInterval)) return;
+  last_ = now;
+  const double per_step = done > 0 ? elapsed / done : 0.0;
+  std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %.1f ms/step, %.0f s left%s", tty_ ? "\r" : "", label_.c_str(), done,
+               total_, elapsed, 1e3 * per_step, per_step * (total_ - done), tty_ ? "   " : "\n");
+  if (tty_ && done == total_) std::fprintf(stderr, "\n");
+}
+
+void Progress::finish(int done, double elapsed, const std::string& status) {
+  if (!enabled_) return;
+  std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %s%s\n", tty_ ? "\r" : "", label_.c_str(), done, total_, elapsed,
+               status.c_str(), tty_ ? "   " : "");
+}
+
+std::string shell_quote(const std::string& a) {
+  std::string q = "'";
+  for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+int run_plot_script(const std::string& who, const std::string& dir, const std::string& name, const char* script) {
+  const fs::path path = fs::path(dir) / name;
+  std::ofstream(path) << script;
+  // Debian's interpreter, which sees python3-matplotlib, before whatever python3 the PATH finds
+  // first (a pyenv shim, say)
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " " + shell_quote(path.string()) + " " + shell_quote(dir);
+  const int rc = std::system(cmd.c_str());
+  if (rc == 0) return 0;
+  std::fprintf(stderr, "%s: plotting failed (%s exited %d); bench.json and the traces are written\n", who.c_str(),
+               cmd.c_str(), rc);
+  return 1;
+}
+
+}  // namespace taut

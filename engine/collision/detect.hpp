@@ -1,0 +1,41 @@
+#pragma once
+// Contact detection over one step (DESIGN.md section 3, the paper's 3.2): candidate pairs from the
+// swept boxes (bvh.hpp), continuous tests on each (ccd.hpp for triangles, convex.hpp for libccd's
+// shapes), contacts as constraints the projection keeps (projection/contact.hpp).
+#include <vector>
+
+#include "engine/collision/bvh.hpp"
+#include "engine/collision/convex.hpp"
+#include "engine/projection/contact.hpp"
+#include "engine/step/model.hpp"
+
+namespace taut {
+
+struct DetectOptions {
+  double threshold = 0;  // m: pairs that come this close are contacts
+  double gap = 0;        // m: the separation their constraints ask for
+  bool self = true;
+};
+
+// Everything detection needs that does not change over a run.
+struct CollisionGeometry {
+  Tris tris;  // every mesh's surface, global vertex indices
+  Edges edges;
+  std::vector<char> pinned;
+  struct Obstacle {
+    bool convex = true;
+    ConvexBody body;  // convex
+    Tris tris;        // mesh: its triangles and edges
+    Edges edges;
+  };
+  std::vector<Obstacle> obstacles;
+};
+CollisionGeometry collision_geometry(const Model& model);
+
+// Contacts along x0 -> x1 with the obstacles moving from p0 to p1. Pairs whose simulated points
+// are all pinned are left out (nothing can move them).
+std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry& g, const Points& x0, const Points& x1,
+                                     const std::vector<Pose>& p0, const std::vector<Pose>& p1,
+                                     const DetectOptions& opt);
+
+}  // namespace taut

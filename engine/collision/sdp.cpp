@@ -1,0 +1,127 @@
+#include "engine/collision/sdp.hpp"
+
+#include <iterator>
+#include <optional>
+#include <utility>
+
+#include "engine/collision/zone_projection.hpp"
+#include "engine/projection/contact_problem.hpp"
+
+namespace taut {
+
+namespace {
+
+// The sdp projection's levels, tried in order within a step (see project_sdp).
+enum class StrainSet { None, NoFlip, Full };
+struct SdpLevel {
+  StrainSet strain;
+  bool det;
+  const char* note;
+};
+constexpr SdpLevel kLevels[] = {{StrainSet::Full, true, ""},
+                                {StrainSet::Full, false, "determinant constraints dropped"},
+                                {StrainSet::NoFlip, true, "strain limits relaxed to no inversion"},
+                                {StrainSet::None, true, "strain constraints left to the strain stage"},
+                                {StrainSet::None, false, "strain and determinant constraints dropped"}};
+constexpr int kNumLevels = int(std::size(kLevels));
+// where a response without strain constraints starts
+constexpr int kFirstLevelWithoutStrain = 3;
+static_assert(kLevels[kFirstLevelWithoutStrain].strain == StrainSet::None &&
+              kLevels[kFirstLevelWithoutStrain - 1].strain != StrainSet::None);
+// the no-inversion level's lower limit, as a fraction of the element's own
+constexpr double kNoFlipFraction = 0.1;
+
+class SdpResponse : public ContactResponse {
+ public:
+  explicit SdpResponse(const CollisionDef& def)
+      : thickness_(def.thickness), first_level_(def.with_strain ? 0 : kFirstLevelWithoutStrain),
+        zp_(make_zone_projection()) {}
+  void start_step() override {
+    level_ = first_level_;
+    zones_level_ = -1;  // no zones carried over from the last step (project clears them)
+  }
+  bool project(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
+               Points& x, CollisionReport& r) override;
+
+ private:
+  double thickness_;
+  int first_level_;
+  ZoneProjection zp_;
+  int level_ = 0;  // how much of the projection this step's iterations keep (see project)
+  // the zones of this step's last projection, and the level they were solved at
+  std::vector<char> zones_;
+  int zones_level_ = -1;
+};
+
+bool SdpResponse::project(const Model& model, const Points& x0, const Points& target,
+                          const std::vector<Contact>& contacts, Points& x, CollisionReport& r) {
+  const int n = model.num_vertices();
+  ContactProblem cp = strain_and_contacts_problem(model, x0, target, contacts);
+  ProjectionProblem& p = cp.problem;
+  const size_t first_det = cp.first_det, first_contact = cp.first_contact;
+  // The determinant LMIs are Kovalsky-style convex subsets with the start's frames: for a flat
+  // pair (a vertex close to its face) they bound how far the vertex may move in any direction,
+  // and with the rows and the strain LMIs they can leave nothing (pairs that turn or slide far
+  // in one step, a layer pressed between a ball and another layer). The rows alone separate every
+  // detected pair, so the projection falls back: without the determinants; then with the strain
+  // limits relaxed to "no element turns over" (each element's lower LMI alone, at a tenth of its
+  // lower limit), with the determinants; then without strain constraints; then with the rows
+  // alone. Strain goes last: the next step's strain stage must restore the limits from a start
+  // that breaks them, and its frames from such a start may admit nothing. A level that failed
+  // (infeasible, a numerical failure, or contact rows still unmet when its passes ran out) is not
+  // tried again in the step.
+  Points xs;
+  SolveReport sr;
+  const std::vector<ProjElement> all_elements = p.elements;
+  const bool has_strain = first_det > 0, has_det = all_elements.size() > first_det;
+  std::optional<std::pair<StrainSet, bool>> tried;  // the element set of the last attempt
+  bool ok = false;
+  for (; level_ < kNumLevels; ++level_) {
+    const SdpLevel& lv = kLevels[level_];
+    const StrainSet strain = has_strain ? lv.strain : StrainSet::None;
+    const bool det = lv.det && has_det;
+    if (tried == std::make_pair(strain, det)) continue;  // the same problem as the level before
+    tried = std::make_pair(strain, det);
+    p.elements.clear();
+    if (strain == StrainSet::Full)
+      p.elements.insert(p.elements.end(), all_elements.begin(), all_elements.begin() + long(first_det));
+    if (strain == StrainSet::NoFlip)
+      for (size_t k = 0; k < first_det; ++k) {
+        ProjElement e = all_elements[k];
+        e.upper = false;
+        e.s_min *= kNoFlipFraction;  // s_min > 0 (validated), so det F > 0 is kept
+        p.elements.push_back(e);
+      }
+    if (det) p.elements.insert(p.elements.end(), all_elements.begin() + long(first_det), all_elements.end());
+    // A later detection iteration adds a few contacts to the same problem: its zones start at the
+    // size the last iteration grew them to (project_local's zone_memory). The full 80-step
+    // ball_three_layers run: 25% fewer ipm iterations, the same detection iterations per step.
+    if (zones_level_ != level_) zones_.clear();
+    zones_level_ = level_;
+    int zones = 0;
+    sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_);
+    r.zones += zones;
+    r.solver_iterations += sr.iterations;
+    ok = accepted(sr.status) && rows_met(p, first_contact, xs, thickness_);
+    if (ok) {
+      if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);
+      break;
+    }
+  }
+  if (!ok) {
+    r.message = "projection " + std::string(to_string(sr.status)) + ": " +
+                (accepted(sr.status) ? "contact constraints unmet (" + sr.message + ")" : sr.message);
+    return false;
+  }
+  x = xs.topRows(n);
+  return true;
+}
+
+
+}  // namespace
+
+std::unique_ptr<ContactResponse> make_sdp_response(const CollisionDef& def) {
+  return std::make_unique<SdpResponse>(def);
+}
+
+}  // namespace taut

@@ -1,0 +1,17 @@
+#include <algorithm>
+
+#include "engine/step/stages.hpp"
+
+namespace taut {
+
+void finish_stage(const Model& model, State& state, StepContext& ctx, StepReport&) {
+  if (!ctx.candidate.allFinite()) throw StepError(state.step, "finish", "positions are not finite");
+  state.v = (ctx.candidate - ctx.x0) / model.dt;
+  state.x = ctx.candidate;
+  state.obstacles = state.obstacle_target;
+  std::fill(state.obstacle_scripted.begin(), state.obstacle_scripted.end(), 0);
+  state.t += model.dt;
+  state.step += 1;
+}
+
+}  // namespace taut

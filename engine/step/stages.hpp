@@ -1,0 +1,68 @@
+#pragma once
+// The stages of a step (DESIGN.md section 1), each in a file of its own (stage_NAME.cpp). They run
+// in the order Stepper lists them (step.cpp): integrate, strain, collide, finish, measure; a stage
+// the model does not need is left out of the list.
+#include <memory>
+#include <vector>
+
+#include "engine/collision/response.hpp"
+#include "engine/dynamics/backward_euler.hpp"
+#include "engine/solvers/solver.hpp"
+#include "engine/step/report.hpp"
+#include "engine/step/state.hpp"
+
+namespace taut {
+
+// What one step's stages hand each other; nothing here outlives the step.
+struct StepContext {
+  Points x0;           // positions at the start of the step
+  Points candidate;    // the end-of-step positions so far, refined stage by stage
+  Points ref_normals;  // triangle normals at the start, against which "flipped" is measured
+};
+
+// Backward Euler (dynamics/backward_euler.hpp) from the state into ctx.candidate; moves the
+// obstacles that nothing scripted along their own paths.
+class IntegrateStage {
+ public:
+  explicit IntegrateStage(const Model& model) : integrator_(model) {}
+  void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
+
+ private:
+  BackwardEuler integrator_;  // keeps only its symbolic factorisation between steps
+};
+
+// Projects every strain-limited mesh's candidate onto its limits (the paper's 4.1 and 5.1).
+class StrainStage {
+ public:
+  static bool needed(const Model& model);
+  explicit StrainStage(const Model& model);
+  void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
+
+ private:
+  struct Limiter {
+    int mesh;
+    std::unique_ptr<ProjectionSolver> solver;
+    SolverSettings settings;
+    bool must_meet;  // the solver promises the limits (registry.hpp)
+  };
+  std::vector<Limiter> limiters_;
+};
+
+// Continuous collision detection and response (collision/response.hpp); its detection time is
+// reported as the sub-stage "ccd".
+class CollideStage {
+ public:
+  static bool needed(const Model& model) { return bool(model.collisions); }
+  explicit CollideStage(const Model& model) : handler_(model) {}
+  void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
+
+ private:
+  CollisionHandler handler_;
+};
+
+// Takes the candidate as the new state: velocities from the positions, obstacles at their targets.
+void finish_stage(const Model& model, State& state, StepContext& ctx, StepReport& r);
+// Strain of the new state against the step's start normals; remembers it when it met the limits.
+void measure_stage(const Model& model, State& state, StepContext& ctx, StepReport& r);
+
+}  // namespace taut

@@ -1,0 +1,40 @@
+#include "engine/step/state.hpp"
+
+#include <Eigen/Geometry>
+
+namespace taut {
+
+State initial_state(const Model& model) {
+  State s;
+  s.x = model.X;
+  s.v = Points::Zero(model.num_vertices(), 3);
+  s.target = model.X;
+  for (const auto& o : model.obstacles) s.obstacles.push_back(o.pose0);
+  s.obstacle_target = s.obstacles;
+  s.obstacle_scripted.assign(model.obstacles.size(), 0);
+  return s;
+}
+
+void set_pin_transform(const Model& model, State& state, int group, const PinTransform& tf) {
+  const PinGroup& g = model.pins.at(group);
+  const Mat3 R = Eigen::AngleAxisd(tf.angle, tf.axis.normalized()).toRotationMatrix();
+  for (size_t i = 0; i < g.vertices.size(); ++i) {
+    const Vec3 p = g.rest.row(i).transpose();
+    state.target.row(g.vertices[i]) = (tf.center + R * (p - tf.center) + tf.translate).transpose();
+  }
+}
+
+void set_obstacle_transform(const Model& model, State& state, int obstacle, const PinTransform& tf) {
+  const ObstacleInfo& o = model.obstacles.at(obstacle);
+  const Mat3 R = Eigen::AngleAxisd(tf.angle, tf.axis.normalized()).toRotationMatrix();
+  Pose& p = state.obstacle_target.at(obstacle);
+  p.R = R * o.pose0.R;
+  p.t = tf.center + R * (o.pose0.t - tf.center) + tf.translate;
+  state.obstacle_scripted.at(obstacle) = 1;
+}
+
+void measure_state(const Model& model, State& state, StrainStats& stats) {
+  measure_strain(model, state.x, triangle_normals(model, state.x), state.tri_strain, state.tet_strain, stats);
+}
+
+}  // namespace taut

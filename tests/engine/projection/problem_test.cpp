@@ -1,0 +1,50 @@
+// The projection problem: deformation gradients and Kovalsky frames.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+
+using namespace taut;
+
+TEST_CASE("projection: F is linear in the points and matches the direct computation", "[projection]") {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Points x(8, 3);
+  for (int i = 0; i < x.rows(); ++i) x.row(i) << u(rng), u(rng), u(rng);
+  // triangle: the first two columns are the triangle's own gradient, the third x_aux - x_0
+  const TriRest tr = triangle_rest(Vec3(0, 0, 0), Vec3(1, 0.1, 0), Vec3(0.2, 0.8, 0.1));
+  const ProjElement t = triangle_element(0, 1, 2, 3, tr.Dm_inv, Vec3::UnitZ(), 0.9, 1.1);
+  const Mat3 Ft = element_F(t, x);
+  const Mat32 F2 = triangle_F(x.row(0), x.row(1), x.row(2), tr.Dm_inv);
+  CHECK((Ft.leftCols<2>() - F2).norm() < 1e-13);
+  CHECK((Ft.col(2) - (x.row(3) - x.row(0)).transpose()).norm() < 1e-13);
+  // tetrahedron
+  const TetRest te = tet_rest(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0.1, 1, 0), Vec3(0.2, 0.3, 0.9));
+  const ProjElement k = tet_element({4, 5, 6, 7}, te.Dm_inv, 0.9, 1.1);
+  CHECK((element_F(k, x) - tet_F(x.row(4), x.row(5), x.row(6), x.row(7), te.Dm_inv)).norm() < 1e-13);
+  // linear (no constant part): F(a x + b y) = a F(x) + b F(y)
+  Points y = Points::Random(8, 3);
+  const double a = 0.7, b = -1.3;
+  for (const ProjElement* e : {&t, &k})
+    CHECK((element_F(*e, Points(a * x + b * y)) - (a * element_F(*e, x) + b * element_F(*e, y))).norm() < 1e-12);
+}
+
+TEST_CASE("projection: Kovalsky frames are rotations, with the reflection removed", "[projection]") {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    Mat3 F;
+    for (int i = 0; i < 9; ++i) F.data()[i] = n(rng);
+    const Mat3 R = polar_rotation(F);
+    CHECK((R.transpose() * R - Mat3::Identity()).norm() < 1e-12);
+    CHECK(R.determinant() == Approx(1.0).margin(1e-12));
+    if (F.determinant() > 0) {
+      // the polar factor: R^T F symmetric positive definite
+      const Mat3 S = R.transpose() * F;
+      CHECK((S - S.transpose()).norm() < 1e-10);
+      CHECK(Eigen::SelfAdjointEigenSolver<Mat3>(S).eigenvalues().minCoeff() > 0);
+    }
+  }
+}

@@ -1,0 +1,165 @@
+// ipm against SDPA, infeasibility, flips and determinism.
+#include <catch2/catch.hpp>
+
+#include <omp.h>
+
+#include <limits>
+#include <random>
+
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+#include "engine/solvers/ipm.hpp"
+#include "engine/solvers/sdpa.hpp"
+
+using namespace taut;
+
+namespace {
+
+SolverSettings one_round(double tol = 1e-9) {
+  SolverSettings s;
+  s.tolerance = tol;
+  s.max_rounds = 1;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projection][sdpa]") {
+  // Triangles (with auxiliary vertices), tetrahedra, pinned points and glue rows; targets perturbed
+  // at random. One frame round so that both solve the same convex problem. Tolerances: the
+  // objective to 1e-6 relative and every position to 1e-5 (both solvers stop at about 1e-8 relative
+  // gap, so their optima differ by much less than that).
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 6; ++trial) {
+    ProjectionProblem p;
+    const bool solid = trial % 2 == 1;
+    Model model = [&] {
+      SimDef d;
+      MaterialDef m;
+      m.name = "m";
+      m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
+      m.strain_limits = std::array<double, 2>{0.9, 1.1};
+      d.materials.push_back(m);
+      MeshDef md;
+      md.name = "mesh";
+      if (solid) {
+        md.source = MeshSource::Box;
+        md.box.size = {1.0, 0.5, 0.5};
+        md.box.resolution = {2, 1, 1};
+      } else {
+        md.grid.resolution = {3, 2};
+        md.grid.plane = Plane::XY;
+      }
+      d.meshes.push_back(md);
+      PinDef pin;
+      pin.name = "pin";
+      pin.vertices = {0};
+      d.pins.push_back(pin);
+      return build_model(d);
+    }();
+    Points cand = model.X;
+    for (int i = 1; i < cand.rows(); ++i) cand.row(i) += 0.15 * Vec3(u(rng), u(rng), u(rng)).transpose();
+    p = strain_problem(model, 0, model.X, cand, 0.05);
+    // a glue row between two vertices far apart, d_min <= n . (x_i - x_j) <= d_max, with a narrow
+    // band around the rest distance (so the rest shape stays feasible) that the targets leave
+    const int i = int(model.X.rows()) - 1, j = 1;
+    const Vec3 nrm = Vec3(1, 0.2, 0).normalized();
+    const double rest = nrm.dot((model.X.row(i) - model.X.row(j)).transpose());
+    p.rows.push_back(glue_row(i, j, nrm, rest - 0.01, rest + 0.01));
+    SolverSettings s = one_round();
+    auto ipm = make_ipm_solver(s);
+    auto sdpa = make_sdpa_solver(s);
+    ProjectionProblem p2 = p;
+    Points xi, xs;
+    const SolveReport ri = project(p, *ipm, s, xi);
+    const SolveReport rs = project(p2, *sdpa, s, xs);
+    INFO("trial " << trial << ": ipm " << to_string(ri.status) << " " << ri.message << "; sdpa " << to_string(rs.status)
+                  << " " << rs.message);
+    REQUIRE(ri.status == SolveStatus::Optimal);
+    REQUIRE(rs.status == SolveStatus::Optimal);
+    CHECK(ri.objective > 0);
+    CHECK(std::abs(ri.objective - rs.objective) <= 1e-6 * rs.objective);
+    CHECK((xi - xs).cwiseAbs().maxCoeff() < 1e-5);
+    CHECK(ri.max_violation < 1e-7);
+    CHECK(check_problem(p, xi).max_row_violation < 1e-8);
+  }
+}
+
+TEST_CASE("projection: pins that force a strain beyond the limits are infeasible", "[projection]") {
+  Model model = limited_sheet(4, 4, 0.95, 1.05);
+  ProjectionProblem p = pinned_apart(model);
+  SolverSettings s = one_round(1e-8);
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  INFO(r.message);
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(!r.offending.empty());
+  CHECK(x.allFinite());
+  // and an element whose points are all fixed beyond its limits is reported exactly
+  ProjectionProblem q = strain_problem(model, 0, model.X, scaled(model.X, 1.5, 1.0), 0.01);
+  for (auto& f : q.fixed) f = 1;
+  const SolveReport rq = project(q, *ipm, s, x);
+  CHECK(rq.status == SolveStatus::Infeasible);
+  CHECK(rq.offending.size() == q.elements.size());
+}
+
+TEST_CASE("projection: an infeasible problem near or far from the origin is reported before the iteration limit",
+          "[projection]") {
+  // The pinned sheet of the test above, moved OFFSET metres away: the certificate's measure is
+  // relative to the coordinates, and rounding puts a higher floor under it the farther away the
+  // sheet is (at 1e5 m it settles near 2e-4, where ipm's second test, a primal residual standing
+  // still over 10 iterations, takes it).
+  const double offset = GENERATE(0.0, 1e3, 1e5, 1e7);
+  Model model = limited_sheet(4, 4, 0.95, 1.05);
+  ProjectionProblem p = pinned_apart(model, offset);
+  SolverSettings s = one_round(1e-8);
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = ipm->solve(p, x, false);
+  INFO("offset " << offset << ": " << r.message << " after " << r.iterations << " iterations");
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(r.iterations < s.max_iterations);
+  CHECK(x.allFinite());
+}
+
+TEST_CASE("projection: the paper's Fig. 2 sheet compressed lengthwise, ipm flips nothing", "[projection]") {
+  Model model = limited_sheet(20, 10, 0.99, 1.01, 2.0, 1.0);
+  const Points cand = scaled(model.X, 0.5, 1.0);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  CHECK(r.flipped == 0);
+  CHECK(r.max_violation < 1e-6);  // the solver's tolerance is 1e-8 on the residuals
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.flipped == 0);
+  CHECK(c.max_violation == Approx(r.max_violation));
+}
+
+TEST_CASE("projection: ipm gives the same bits with one thread and with three", "[projection]") {
+  // 400 triangles: ipm's per-element loops run in parallel (above 256). Its sums over elements
+  // are added in element order, so the threads' share of the work changes no rounding.
+  Model model = limited_sheet(20, 10, 0.99, 1.01, 2.0, 1.0);
+  const Points cand = scaled(model.X, 0.5, 1.0);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  REQUIRE(p.elements.size() > 256);
+  SolverSettings s;
+  const int before = omp_get_max_threads();
+  auto solve_with = [&](int threads) {
+    omp_set_num_threads(threads);
+    auto ipm = make_ipm_solver(s);
+    Points x;
+    const SolveReport r = project(p, *ipm, s, x);
+    REQUIRE(r.status == SolveStatus::Optimal);
+    return std::make_pair(x, r.iterations);
+  };
+  const auto [x1, it1] = solve_with(1);
+  const auto [x3, it3] = solve_with(3);
+  omp_set_num_threads(before);
+  CHECK(it1 == it3);
+  CHECK((x1 - x3).cwiseAbs().maxCoeff() == 0.0);
+}

@@ -1,0 +1,159 @@
+// Local strain limiting: zones, their memory, glue rows, and when an infeasible zone grows.
+#include <catch2/catch.hpp>
+
+#include <limits>
+
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+#include "engine/solvers/ipm.hpp"
+#include "engine/solvers/local.hpp"
+
+using namespace taut;
+
+TEST_CASE("projection: local mode ends within the limits and matches global on one zone", "[projection]") {
+  // a sheet with one corner region stretched: local SL zones grow from the violating elements
+  Model model = limited_sheet(12, 12, 0.95, 1.05);
+  const Points cand = stretched_corner(model);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points xl;
+  int zones = 0;
+  const SolveReport rl = project_local(p, *ipm, s, LocalSettings{}, xl, &zones);
+  INFO(rl.message);
+  REQUIRE(rl.status == SolveStatus::Optimal);
+  CHECK(zones >= 1);
+  const ProblemCheck c = check_problem(p, xl);
+  CHECK(c.max_violation <= 10 * s.tolerance);  // LocalSettings::detect_factor x the tolerance
+  CHECK(c.flipped == 0);
+  // elements far from the stretched corner were never touched
+  for (int i = 0; i < model.X.rows(); ++i)
+    if (model.X(i, 0) < -0.3 && model.X(i, 1) < -0.3) CHECK((xl.row(i) - cand.row(i)).norm() == 0.0);
+  // global mode finds an objective no larger (it may move everything)
+  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xg;
+  const SolveReport rg = project(pg, *ipm, s, xg);
+  REQUIRE(rg.status == SolveStatus::Optimal);
+  CHECK(rg.objective <= rl.objective * (1 + 1e-6));
+}
+
+TEST_CASE("projection: local mode starts from the zones an earlier call grew", "[projection]") {
+  // The stretched corner of the test above, solved twice: the first call grows its zone pass by
+  // pass; the second, given the first one's zones, solves that zone at once and gets the same
+  // positions. A remembered zone that no violation reaches is not solved.
+  Model model = limited_sheet(12, 12, 0.95, 1.05);
+  const Points cand = stretched_corner(model);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  std::vector<char> zones;
+  Points x1, x2;
+  const SolveReport r1 = project_local(p, *ipm, s, LocalSettings{}, x1, nullptr, &zones);
+  REQUIRE(r1.status == SolveStatus::Optimal);
+  REQUIRE(r1.rounds > 1);
+  REQUIRE(zones.size() == p.elements.size());
+  // the far corner is untouched by the first call: remember a zone there too
+  std::vector<char> far(p.elements.size(), 0);
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    bool inside = true;
+    for (int a = 0; a < 3; ++a) {
+      const int v = p.elements[k].v[a];
+      inside = inside && model.X(v, 0) < -0.3 && model.X(v, 1) < -0.3;
+    }
+    far[k] = inside;
+    if (inside) CHECK(zones[k] == 0);
+  }
+  std::vector<char> remembered = zones;
+  for (size_t k = 0; k < far.size(); ++k) remembered[k] = remembered[k] || far[k];
+  const SolveReport r2 = project_local(p, *ipm, s, LocalSettings{}, x2, nullptr, &remembered);
+  INFO(r2.message);
+  REQUIRE(r2.status == SolveStatus::Optimal);
+  CHECK(r2.rounds == 1);
+  CHECK(r2.iterations < r1.iterations);
+  // the same zone with the same held points is the same problem, solved again
+  CHECK((x2 - x1).cwiseAbs().maxCoeff() == 0.0);
+  for (int i = 0; i < model.X.rows(); ++i)
+    if (model.X(i, 0) < -0.3 && model.X(i, 1) < -0.3) CHECK((x2.row(i) - cand.row(i)).norm() == 0.0);
+}
+
+TEST_CASE("projection: local mode solves a violated glue row among elements within their limits", "[projection]") {
+  // the sheet at rest meets its limits; a glue row asks two neighbouring vertices to be 2% further
+  // apart, which the limits allow: local mode must grow a zone from the row alone
+  Model model = limited_sheet(6, 6, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 3 * 7 + 3, j = i + 1;  // vertex (3, 3) and its neighbour along x
+  const Vec3 n = Vec3::UnitX();
+  const double rest = n.dot((model.X.row(i) - model.X.row(j)).transpose());
+  p.rows.push_back(glue_row(i, j, n, rest - 0.02 / 6, rest - 0.01 / 6));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  int zones = 0;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x, &zones);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  CHECK(zones >= 1);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.max_row_violation <= 10 * s.tolerance);
+  CHECK(c.max_violation <= 10 * s.tolerance);
+  CHECK(c.flipped == 0);
+}
+
+TEST_CASE("projection: local mode grows an infeasible zone whose held points are what make it so", "[projection]") {
+  // An 8x8 sheet at rest. A row asks vertices i and j, neighbours along x, to be 4% further apart
+  // (the limits allow 5%); two more rows hold i at its distance from k, and j at its distance
+  // from m, with k and m at the ends of that grid line. The first zone (around i and j) holds k
+  // and m where they are, so it is infeasible; grown, k and m move with i and j and it is not.
+  Model model = limited_sheet(8, 8, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 4 * 9 + 4, j = i + 1, k = 4 * 9, m = 4 * 9 + 8;  // (4, 4), (5, 4), (0, 4), (8, 4)
+  const Vec3 n = Vec3::UnitX();
+  auto along = [&](int a, int b) { return n.dot((model.X.row(a) - model.X.row(b)).transpose()); };
+  const double h = -along(i, j), band = 1e-6;
+  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), -1.04 * h));
+  p.rows.push_back(glue_row(i, k, n, along(i, k) - band, along(i, k) + band));
+  p.rows.push_back(glue_row(j, m, n, along(j, m) - band, along(j, m) + band));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.max_row_violation <= 10 * s.tolerance);
+  CHECK(c.max_violation <= 10 * s.tolerance);  // LocalSettings::detect_factor x the tolerance
+  // growth is what made it feasible: with none (no share of a force reaches 2), the first zone
+  // is infeasible
+  LocalSettings never;
+  never.held_force_share = 2.0;
+  CHECK(project_local(p, *ipm, s, never, x).status == SolveStatus::Infeasible);
+}
+
+TEST_CASE("projection: local mode does not grow a zone whose infeasibility is its own", "[projection]") {
+  // A glue row asks two neighbouring vertices to be twice their rest distance apart; the strain
+  // limits (at most 1.05) forbid that whatever the rest of the sheet does. A second, slack row
+  // ties i to the far corner k, so the zone holds k. The certificate of infeasibility puts no
+  // force on k, so the first pass says so (before, the zone grew ring by ring until it held the
+  // whole sheet).
+  Model model = limited_sheet(6, 6, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, model.X, 0.01);
+  const int i = 3 * 7 + 3, j = i + 1, k = 0;  // vertices (3, 3), (4, 3) and (0, 0)
+  const Vec3 n = Vec3::UnitX();
+  auto along = [&](int a, int b) { return n.dot((model.X.row(a) - model.X.row(b)).transpose()); };
+  p.rows.push_back(glue_row(i, j, n, -std::numeric_limits<double>::infinity(), 2 * along(i, j)));
+  p.rows.push_back(glue_row(i, k, n, along(i, k) - 0.2, along(i, k) + 0.2));
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project_local(p, *ipm, s, LocalSettings{}, x);
+  INFO(r.message);
+  CHECK(r.status == SolveStatus::Infeasible);
+  CHECK(r.rounds == 1);
+  CHECK(x.allFinite());
+  // growing whenever anything is held (a share of 0) takes more passes to the same answer
+  LocalSettings always;
+  always.held_force_share = 0.0;
+  const SolveReport ra = project_local(p, *ipm, s, always, x);
+  CHECK(ra.status == SolveStatus::Infeasible);
+  CHECK(ra.rounds > 1);
+}

@@ -1,0 +1,170 @@
+// The step: its stages, and strain limiting inside it (limits at every step, glue, triangles
+// turned over and set right).
+#include <catch2/catch.hpp>
+
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+#include "engine/solvers/ipm.hpp"
+#include "engine/step/step.hpp"
+
+using namespace taut;
+
+namespace {
+
+// A soft 8x8 cloth (stretch 50 N/m: gravity alone would stretch it beyond 5%) hanging by its two
+// corners at z = +0.5 (vertices 72 and 80), with strain limits [lo, hi].
+SimDef hanging_cloth_def(double lo, double hi, double shear) {
+  SheetSpec spec;
+  spec.plane = Plane::XZ;
+  spec.center = Vec3(0, 1, 0);
+  spec.limits = std::array<double, 2>{lo, hi};
+  SimDef d = sheet_def(spec);
+  MaterialDef& m = d.materials[0];
+  m.cloth.stretch = 50.0;
+  m.cloth.shear = shear;
+  m.damping.mass = 0.1;
+  d.pins.push_back(far_corners_pin(spec));
+  d.dt = 0.01;
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("stages: the step is integrate, finish, measure", "[step]") {
+  SheetSpec spec;
+  spec.cells = {4, 4};
+  SimDef def = sheet_def(spec);
+  def.dt = 0.01;
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  CHECK(stepper.stage_names() == std::vector<std::string>{"integrate", "finish", "measure"});
+  State s = initial_state(model);
+  const StepReport r = stepper.step(model, s);
+  REQUIRE(r.wall.size() == 3);
+  CHECK(r.wall[0].name == "integrate");
+  CHECK(r.total >= r.wall[0].seconds);
+  CHECK(s.step == 1);
+  CHECK(s.t == Approx(0.01));
+}
+
+TEST_CASE("projection: a strain-limited hanging cloth stays within its limits at every step", "[projection][step]") {
+  const SimDef d = hanging_cloth_def(0.95, 1.05, 5.0);
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  const auto names = stepper.stage_names();
+  CHECK(std::find(names.begin(), names.end(), "strain") != names.end());
+  int projected = 0;
+  for (int k = 0; k < 40; ++k) {
+    const StepReport r = stepper.step(model, st);
+    REQUIRE(r.limiting.active);
+    REQUIRE(r.limiting.status == SolveStatus::Optimal);
+    projected += r.limiting.iterations > 0 ? 1 : 0;
+    REQUIRE(r.strain.max_violation.has_value());
+    // measured on the step's final positions by the step's own strain measure
+    CHECK(*r.strain.max_violation < 1e-6);
+    CHECK(r.strain.flipped == 0);
+  }
+  CHECK(projected > 0);  // the limits were active, not trivially met
+}
+
+TEST_CASE("projection: glue holds two vertices of a strain-limited cloth apart at every step", "[projection][step]") {
+  // the free bottom corners of a cloth hanging by its top corners, glued so that their x
+  // separation stays in [0.95, 0.97] m: they start 1.0 apart, so the glue pulls them in at once
+  SimDef d = hanging_cloth_def(0.9, 1.1, ClothParams{}.shear);
+  GlueDef g;
+  g.a = 8;
+  g.b = 0;
+  g.normal = Vec3::UnitX();
+  g.d_min = 0.95;
+  g.d_max = 0.97;
+  d.glue.push_back(g);
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  int active = 0;
+  for (int k = 0; k < 30; ++k) {
+    const StepReport r = stepper.step(model, st);
+    REQUIRE(r.limiting.status == SolveStatus::Optimal);
+    const double sep = st.x(8, 0) - st.x(0, 0);
+    CHECK(sep >= 0.95 - 1e-6);  // the solver's tolerance is 1e-8 relative
+    CHECK(sep <= 0.97 + 1e-6);
+    active += sep > 0.97 - 1e-4 ? 1 : 0;
+  }
+  CHECK(active > 0);  // the upper bound was reached: the glue did work
+  // glue on a mesh whose material enforces no limits is a definition error
+  d.materials[0].strain_limits.reset();
+  CHECK_THROWS_AS(build_model(d), DefinitionError);
+}
+
+TEST_CASE("projection: triangles folded over within one step are turned back", "[projection]") {
+  // The sheet's upper half is folded flat onto the lower half and stretched by 3% (inside the
+  // limits): its triangles' normals point along -z, against the start normal +z, so they count as
+  // flipped (DESIGN.md section 2), and the projection must turn every one of them back.
+  Model model = limited_sheet(8, 8, 0.95, 1.05);
+  Points cand = model.X;
+  const double mid = model.X.col(1).mean();
+  for (int i = 0; i < cand.rows(); ++i)
+    if (model.X(i, 1) > mid) {
+      cand(i, 1) = mid - 1.03 * (model.X(i, 1) - mid);
+      cand(i, 0) *= 1.03;
+    }
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  REQUIRE(check_problem(p, p.target).flipped > 0);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.flipped == 0);
+  CHECK(c.max_violation < 1e-6);  // the solver's tolerance is 1e-8 on the residuals
+}
+
+TEST_CASE("projection: a step that starts turned over is set right against the last valid one", "[projection][step]") {
+  // What a collision projection without strain constraints can leave: a vertex carried past its
+  // neighbours, its triangles turned over and far outside the limits. With that start as the
+  // reference (its normals, its frames as the fallback) the strain projection admits nothing
+  // (ipm infeasible); with the last step that met the limits, it is solved, and the triangles
+  // come back to the side they had there.
+  const SimDef d = hanging_cloth_def(0.95, 1.05, 5.0);
+  Model model = build_model(d);
+  State st = initial_state(model);
+  Stepper stepper(model);
+  for (int k = 0; k < 5; ++k) REQUIRE(stepper.step(model, st).strain.flipped == 0);
+  const Points valid = st.x;
+  const int v = 4 * 9 + 4;  // the centre of the 9 x 9 grid
+  const Vec3 across = st.x.row(v + 1) - st.x.row(v);
+  st.x.row(v) += 1.6 * across.transpose();
+  const StepReport r = stepper.step(model, st);
+  REQUIRE(r.limiting.status == SolveStatus::Optimal);
+  CHECK(*r.strain.max_violation < 1e-6);
+  const Points n0 = triangle_normals(model, valid), n1 = triangle_normals(model, st.x);
+  int turned = 0;
+  for (int t = 0; t < n0.rows(); ++t) turned += n0.row(t).dot(n1.row(t)) <= 0 ? 1 : 0;
+  CHECK(turned == 0);
+}
+
+TEST_CASE("step: a State saved mid-run and restored into a new stepper continues the run bit for bit", "[step]") {
+  // Everything a step reads from earlier steps is in State (the last configuration within the
+  // limits, scripted poses): a fresh Stepper given a copy continues exactly. The soft cloth breaks
+  // its limits in integration, so the strain stage works in every step.
+  const Model model = build_model(hanging_cloth_def(0.95, 1.05, 5.0));
+  State s = initial_state(model);
+  {
+    Stepper stepper(model);
+    for (int k = 0; k < 5; ++k) stepper.step(model, s);
+  }
+  REQUIRE(s.last_valid.x.rows() == s.x.rows());
+  const State saved = s;
+  auto run_on = [&](State st) {
+    Stepper stepper(model);
+    for (int k = 0; k < 5; ++k) REQUIRE(stepper.step(model, st).limiting.status == SolveStatus::Optimal);
+    return st;
+  };
+  const State a = run_on(saved), b = run_on(saved);
+  CHECK(a.step == 10);
+  CHECK((a.x - b.x).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((a.v - b.v).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(a.last_valid.step == b.last_valid.step);
+}

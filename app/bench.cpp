@@ -203,6 +203,8 @@ nlohmann::json time_to(const std::vector<TracePoint>& tr, double v) {
 
 }  // namespace
 
+// One function: the cases, their runs and the JSON, CSV and table of each are written in one pass
+// over the cases, so each result is written as soon as it exists (a long bench leaves what it did).
 int bench_strain(const BenchOptions& opt) {
   std::vector<Case> cases;
   try {

@@ -193,6 +193,8 @@ std::string fmt(const nlohmann::json& v, const char* f) {
 
 }  // namespace
 
+// One function: input checks before the first long run, then one pass over scenes and responses
+// that writes each result as it comes; the table and plots at the end read only bench.json.
 int bench_collision(const BenchCollisionOptions& opt) {
   const char* me = "taut bench collision";
   const fs::path dir = opt.scenes_dir.empty() ? default_scenes_dir() : fs::path(opt.scenes_dir);

@@ -45,6 +45,8 @@ struct FrameResult {
 
 }  // namespace
 
+// One function: the comparison runs inside run_command's frame callback and its results are
+// reported after the run, so the callback and the report share their locals.
 int snapshot_command(SnapshotOptions opt) {
   const fs::path ref(opt.ref);
   if (opt.run.out.empty())

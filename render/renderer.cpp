@@ -368,12 +368,28 @@ void Renderer::queue_click(float x, float y) {
 
 const std::vector<ControlRect>& Renderer::control_rects() const { return impl_->rects; }
 
+namespace {
+// The constants of render(), each with its reason.
+constexpr float kBackground[3] = {0.93f, 0.94f, 0.96f};  // a light grey that every heatmap colour stands out on
+// Clip planes: near at this share of the camera distance (at least kMinNear m, for depth precision),
+// far beyond the scene and the ground drawn around it.
+constexpr float kMinNear = 1e-3f, kNearShare = 0.01f, kFarFactor = 10.0f, kFarGround = 4.0f;
+constexpr float kParallelUp = 1e-6f;  // |fwd x up| below this: the camera looks along up, use the view's own x
+// The key light over the camera's right shoulder, so that what the camera sees is lit.
+constexpr float kLightRight = 0.45f, kLightUp = 0.6f;
+constexpr float kSmoothCos = 0.766f;  // cos 40 degrees: obstacle faces closer than this share normals
+constexpr float kFlipEdge = 0.05f;    // near-black outline of flipped triangles
+constexpr float kWire = 0.2f;         // dark grey wireframe
+}  // namespace
+
+// One frame in GL's order: clear, camera, mesh buffers, ground, meshes, wireframe, overlay,
+// resolve and read back; the GL state set early is relied on later, so it stays one function.
 Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spec, const Overlay* overlay) {
   Impl& r = *impl_;
   r.resize(spec.width, spec.height);
   glBindFramebuffer(GL_FRAMEBUFFER, r.msaa_fbo);
   glViewport(0, 0, spec.width, spec.height);
-  glClearColor(0.93f, 0.94f, 0.96f, 1.0f);
+  glClearColor(kBackground[0], kBackground[1], kBackground[2], 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LEQUAL);
@@ -384,14 +400,14 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
   const Vec3f eye = to_vec(spec.camera.eye), target = to_vec(spec.camera.target);
   const float dist = (eye - target).norm();
   const Mat4f view = look_at(eye, target, to_vec(spec.camera.up));
-  const Mat4f proj = perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(1e-3f, dist * 0.01f),
-                                 dist * 10.0f + spec.ground_extent * 4);
+  const Mat4f proj = perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(kMinNear, dist * kNearShare),
+                                 dist * kFarFactor + spec.ground_extent * kFarGround);
   const Mat4f vp = proj * view;
   // key light over the camera's right shoulder, so what the camera sees is lit
   const Vec3f fwd = (target - eye).normalized();
   Vec3f right = fwd.cross(to_vec(spec.camera.up));
-  right = right.norm() > 1e-6f ? right.normalized() : Vec3f(view.row(0).head<3>().transpose());
-  const Vec3f light = (-fwd + 0.45f * right + 0.6f * to_vec(spec.camera.up).normalized()).normalized();
+  right = right.norm() > kParallelUp ? right.normalized() : Vec3f(view.row(0).head<3>().transpose());
+  const Vec3f light = (-fwd + kLightRight * right + kLightUp * to_vec(spec.camera.up).normalized()).normalized();
 
   // meshes: unindexed triangles with smooth normals and a flat heatmap colour per triangle;
   // obstacles after the simulated meshes, so that the wireframe can leave them out
@@ -424,7 +440,7 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
         const Vec3f own = fn[t].normalized();
         Vec3f n = Vec3f::Zero();
         for (int f : faces_of[v])
-          if (fn[f].normalized().dot(own) > 0.766f) n += fn[f];
+          if (fn[f].normalized().dot(own) > kSmoothCos) n += fn[f];
         return n.norm() > 0 ? n.normalized() : own;
       };
       for (size_t t = 0; t < nt; ++t) {
@@ -441,8 +457,8 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
           buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
           if (flipped) {
             const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
-            flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f, q.x(), q.y(),
-                                                       q.z(), 0, 0, 0, 0.05f, 0.05f, 0.05f});
+            flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge, q.x(),
+                                                       q.y(), q.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge});
           }
         }
       }
@@ -484,7 +500,7 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
     glUniform1i(glGetUniformLocation(r.mesh_prog, "flat_colour"), 1);
     if (spec.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
-      glVertexAttrib3f(2, 0.2f, 0.2f, 0.2f);
+      glVertexAttrib3f(2, kWire, kWire, kWire);
       glDisableVertexAttribArray(2);
       glDrawArrays(GL_TRIANGLES, 0, GLsizei(sim_vertices));
       glEnableVertexAttribArray(2);

@@ -182,6 +182,7 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
+// Every key of a material table, checked as it is read so that each error names its line.
 void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a material table", -1);
@@ -290,6 +291,7 @@ void read_file_mesh(const Reader& r, const std::string& path, const std::filesys
   }
 }
 
+// Every key of a mesh table (grid, box or file, and its placement), checked as it is read.
 void read_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, const SimDef& sim,
                MeshDef& m) {
   lua_State* L = r.L;
@@ -584,6 +586,8 @@ LoadedScene load_scene(const std::string& path, const SandboxLimits& limits) {
   return load_scene_source(read_file(path), path, limits);
 }
 
+// The scene script run in the sandbox, then every top-level key read in the order the model needs
+// them; each reader above is a function, this is their sequence with the cross-checks between them.
 LoadedScene load_scene_source(const std::string& source, const std::string& path, const SandboxLimits& limits) {
   auto lua = std::make_unique<LuaSandbox>(limits);
   lua_State* L = lua->L();

@@ -134,6 +134,8 @@ Vec3 contact_normal(const Query& q, double t, double u, double v, double scale) 
   return n;
 }
 
+// One function: the interval subdivision keeps its queue of boxes, the earliest-time bound and the
+// conservative rounding in one loop; splitting them would pass all of it between pieces.
 CcdResult ccd(const std::array<Vec3, 4>& x0, const std::array<Vec3, 4>& x1, const CcdOptions& opt, bool vf) {
   CcdResult r;
   Query q;

@@ -15,11 +15,14 @@ namespace {
 // normal and gap) adds nothing but a copy of its row, which only makes the projection worse
 // conditioned.
 using ContactIndex = std::map<std::array<int, 6>, std::vector<int>>;
+// "Unchanged": weights and normal equal to rounding (they are O(1)), the gap to rounding of a
+// millimetre-scale length.
+constexpr double kSameWeight = 1e-12, kSameGap = 1e-15;
 void add_new(std::vector<Contact>& all, const std::vector<Contact>& found, ContactIndex& seen) {
   auto same = [](const Contact& a, const Contact& b) {
     for (int k = 0; k < 4; ++k)
-      if (std::abs(a.w[k] - b.w[k]) > 1e-12 || (a.p[k].vertex < 0 && a.p[k].end != b.p[k].end)) return false;
-    return (a.normal - b.normal).cwiseAbs().maxCoeff() <= 1e-12 && std::abs(a.gap - b.gap) <= 1e-15;
+      if (std::abs(a.w[k] - b.w[k]) > kSameWeight || (a.p[k].vertex < 0 && a.p[k].end != b.p[k].end)) return false;
+    return (a.normal - b.normal).cwiseAbs().maxCoeff() <= kSameWeight && std::abs(a.gap - b.gap) <= kSameGap;
   };
   for (const Contact& c : found) {
     std::vector<int>& list =

@@ -181,6 +181,8 @@ void BackwardEuler::assemble(const Model& model) {
   triplets_ = {};
 }
 
+// Newton's loop with its line search and convergence tests; the iterate, the objective and the
+// report are shared by every part, so it stays one function.
 NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Points& v0, const Points& target,
                                   Points& x) {
   NewtonReport rep;

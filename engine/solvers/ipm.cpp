@@ -284,6 +284,8 @@ std::vector<int> structure_of(const ProjectionProblem& p) {
   return sig;
 }
 
+// The symbolic set-up in one place: which points are free, the eliminated auxiliary points, the
+// normal matrix's pattern and its CHOLMOD analysis, which depend on each other in this order.
 bool IpmSolver::setup(const ProjectionProblem& p) {
   std::vector<int> sig = structure_of(p);
   if (analysed_ && sig == signature_) return false;
@@ -420,6 +422,8 @@ void IpmSolver::residuals(const Points& x) {
   }
 }
 
+// Assembly of the normal matrix element by element into the analysed pattern, then its
+// factorisation with the shifted retries; one function so that a retry reuses the assembly.
 bool IpmSolver::assemble_and_factor() {
   const ProjectionProblem& p = *prob_;
   const long ne = long(p.elements.size());
@@ -562,6 +566,37 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
   }
 }
 
+// The constants of solve(), each with its reason.
+// Divisions by a norm that may vanish are guarded by this (it only keeps 0 / 0 out).
+constexpr double kTiny = 1e-300;
+// Warm start: slacks at least this far inside the cone at the given positions, and duals lifted by
+// this share of the cold start's floor (measured: 30% fewer iterations per step on the hanging cloth).
+constexpr double kWarmSlack = 1e-3, kWarmDualLift = 1e-2;
+// Cold start: an element's dual is this multiple of its violation, at least the floor, times
+// m / |G|^2 (measured on Fig. 4 and the hanging cloth: 25% fewer iterations than a start at 1).
+constexpr double kDualPerViolation = 100.0, kDualFloor = 0.1;
+// Cold start: slacks shifted to this share of the limit inside the cone (and at least this share
+// of a lower limit near 0), far enough from the boundary that the first steps are long.
+constexpr double kColdSlack = 0.5, kLowerSlackFloor = 0.1;
+// A row side's slack and dual start this share of the problem's diameter inside.
+constexpr double kRowStart = 1e-2;
+// Infeasible: a certificate below kCertificate; or below kStalledCertificate while the primal
+// residual fell by less than 1 - kStallProgress over kStallWindow iterations (see the comment at
+// the test).
+constexpr double kCertificate = 1e-6, kStalledCertificate = 1e-3, kStallProgress = 0.9;
+constexpr int kStallWindow = 10;
+// An infeasible problem names the elements that carry at least this share of the largest dual.
+constexpr double kOffendingShare = 1e-2;
+// The step goes this share of the way to the cone's boundary (the usual interior-point margin).
+constexpr double kStepFraction = 0.99;
+// A numerical failure: this many steps in a row shorter than kVanishedStep; the message adds
+// "looks infeasible" when the best certificate was below kLooksInfeasible.
+constexpr double kVanishedStep = 1e-8, kLooksInfeasible = 1e-2;
+constexpr int kVanishedSteps = 5;
+
+// One iteration's phases (residuals, infeasibility test, scaling, factorisation, predictor,
+// corrector, update) share the iterate, the cones and the running measures of progress, so the
+// whole solve stays one function of about 300 lines; each phase is a block with its own comment.
 SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   const auto t0 = Clock::now();
   SolveReport rep;
@@ -613,7 +648,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   // (feasible) positions. Measured: 30% fewer iterations per step on the hanging cloth (18.6 to
   // 13.0), 13% on Fig. 4's three rounds; the cold start's shift of s_max / 2 would throw the
   // feasible point away.
-  const double wth = 1e-3, wz = 1e-2;
+  const double wth = kWarmSlack, wz = kWarmDualLift;
   const bool warm_start = warm && !rebuilt && warm_ok_;
   warm_ok_ = false;
   const size_t ne = p.elements.size();
@@ -650,8 +685,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     // 1, which is many orders of magnitude off for light, fine meshes.
     const Vec3 sv = Eigen::JacobiSVD<Mat3>(F).singularValues();
     const double v = std::max({0.0, e.upper ? sv[0] - e.s_max : 0.0, e.lower ? e.s_min - sv[2] : 0.0});
-    const double zeta = std::max(100.0 * v, 0.1) * std::max(m / std::max(e.G.squaredNorm(), 1e-300), 1e-300);
-    const double zbase = 0.1 * std::max(m / std::max(e.G.squaredNorm(), 1e-300), 1e-300);
+    const double zeta = std::max(kDualPerViolation * v, kDualFloor) * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
+    const double zbase = kDualFloor * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
     if (e.upper) {
       Mat6 S = upper_map(F) + e.s_max * Mat6::Identity();
       const double lmin = Eigen::SelfAdjointEigenSolver<Mat6>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
@@ -659,7 +694,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         S.diagonal().array() += std::max(0.0, wth - lmin);
         up_[k].z.diagonal().array() += wz * zbase;
       } else {
-        S.diagonal().array() += std::max(0.0, 0.5 * e.s_max - lmin);
+        S.diagonal().array() += std::max(0.0, kColdSlack * e.s_max - lmin);
         up_[k].z = zeta * Mat6::Identity();
       }
       up_[k].s = S;
@@ -671,7 +706,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         S.diagonal().array() += std::max(0.0, wth - lmin);
         lo_[k].z.diagonal().array() += wz * zbase;
       } else {
-        S.diagonal().array() += std::max(0.0, 0.5 * std::max(e.s_min, 0.1) - lmin);
+        S.diagonal().array() += std::max(0.0, kColdSlack * std::max(e.s_min, kLowerSlackFloor) - lmin);
         lo_[k].z = zeta * Mat3::Identity();
       }
       lo_[k].s = S;
@@ -684,8 +719,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       a2 += t.coef.squaredNorm();
       m += p.mass[t.point];
     }
-    sd.s = std::max(sd.sign * row_value(r, x) - sd.sign * sd.bound, 0.0) + 1e-2 * diam;
-    sd.z = std::max(m * 1e-2 * diam / std::max(a2, 1e-300), 1e-300);
+    sd.s = std::max(sd.sign * row_value(r, x) - sd.sign * sd.bound, 0.0) + kRowStart * diam;
+    sd.z = std::max(m * kRowStart * diam / std::max(a2, kTiny), kTiny);
   }
   // The gap is relative to the objective, or to this floor when the projection moves almost
   // nothing: the energy of moving all free mass by one element length (1 / |G| per element, RMS).
@@ -693,7 +728,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   // 1e-4 of an element.
   double g2 = 0;
   for (const auto& e : p.elements) g2 += e.G.squaredNorm() / 3.0;
-  const double ell = p.elements.empty() ? diam : std::sqrt(double(p.elements.size()) / std::max(g2, 1e-300));
+  const double ell = p.elements.empty() ? diam : std::sqrt(double(p.elements.size()) / std::max(g2, kTiny));
   const double f_floor = 0.5 * mass_free * ell * ell;
 
   Eigen::VectorXd rhs, dx;
@@ -732,7 +767,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     Eigen::VectorXd mdx(3 * nfree_);
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
-    const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), 1e-300});
+    const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), kTiny});
     const double dres = rx_.norm() / dscale;
     const double fobj = 0.5 * projection_objective(p, x);
     const double rgap = gap / std::max(fobj, f_floor);
@@ -787,8 +822,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         // the iterate goes nowhere (the collision zones of layers pressed into a fold, which
         // otherwise ran all 100 iterations, their certificate between 1e-6 and 1e-4 from
         // iteration 35 on).
-        const bool stalled = it >= 10 && pres > 0.9 * pres_hist[size_t(it - 10)];
-        if ((pcert < 1e-6 || (stalled && pcert < 1e-3)) && pres > tol) {
+        const bool stalled = it >= kStallWindow && pres > kStallProgress * pres_hist[size_t(it - kStallWindow)];
+        if ((pcert < kCertificate || (stalled && pcert < kStalledCertificate)) && pres > tol) {
           // the certificate's support: elements carrying a sizeable share of z
           std::vector<std::pair<double, int>> w;
           double zmax = 0;
@@ -799,7 +834,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
             w.push_back({zk, int(k)});
           }
           for (const auto& [zk, k] : w)
-            if (zk >= 1e-2 * zmax) rep.offending.push_back(k);
+            if (zk >= kOffendingShare * zmax) rep.offending.push_back(k);
           certificate_forces(rep.certificate_force);
           return finish(SolveStatus::Infeasible, "the constraints cannot all be met (certificate " +
                                                      std::to_string(pcert) + "); " +
@@ -826,7 +861,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
     const double mu = gap / std::max(degree, 1);
 
-    const double cap = 1.0 / 0.99;  // a step of 0.99 of this is a full step
+    const double cap = 1.0 / kStepFraction;  // a step of kStepFraction of this is a full step
     auto solve_with_D = [&]() {
       // rhs = -rx + A^T H (D + rs)
       rhs = -rx_;
@@ -892,7 +927,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     double gap_a = ordered_sum(part_a_);
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
-    const double sigma = std::pow(std::clamp(gap_a / std::max(gap, 1e-300), 0.0, 1.0), 3);
+    const double sigma = std::pow(std::clamp(gap_a / std::max(gap, kTiny), 0.0, 1.0), 3);
     // corrector
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
@@ -903,7 +938,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       // scalar cone: lam = sqrt(s z), D = bs / z with bs = -s z - ds dz + sigma mu
       sd.D = (-sd.s * sd.z - sd.ds * sd.dz + sigma * mu) / sd.z;
     }
-    const double alpha = std::min(1.0, 0.99 * solve_with_D());
+    const double alpha = std::min(1.0, kStepFraction * solve_with_D());
     prof_[4] += seconds_since(tA);
     if (settings_.verbose) std::fprintf(stderr, "      alpha_a %.3f sigma %.2e alpha %.3f\n", alpha_a, sigma, alpha);
     if (!dx.allFinite())
@@ -925,10 +960,10 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       sd.s += alpha * sd.ds;
       sd.z += alpha * sd.dz;
     }
-    stalls = alpha < 1e-8 ? stalls + 1 : 0;
-    if (stalls >= 5)
+    stalls = alpha < kVanishedStep ? stalls + 1 : 0;
+    if (stalls >= kVanishedSteps)
       return finish(SolveStatus::NumericalFailure, "step length vanished at iteration " + std::to_string(it) +
-                                                       (best_pcert < 1e-2 ? " (the problem looks infeasible)" : ""));
+                                                       (best_pcert < kLooksInfeasible ? " (the problem looks infeasible)" : ""));
   }
 }
 

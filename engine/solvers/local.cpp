@@ -13,6 +13,8 @@ namespace {
 
 }  // namespace
 
+// One function: a pass finds seeds, merges and grows zones, solves each and decides whether an
+// infeasible one may grow; the zones, their memory and the report are shared by every part.
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
                           const LocalSettings& ls, Points& x, int* zones_out, std::vector<char>* zone_memory) {
   const Stopwatch clock;

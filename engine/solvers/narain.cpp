@@ -71,6 +71,8 @@ void svd33(const Mat3& F, Vec3& s, Mat3& U, Mat3& V) {
 
 }  // namespace
 
+// The set-up of ARCSim's formulation: unknowns, elements in its triangle and tetrahedron forms and
+// rows, in the order its equations number them.
 AugmentedLagrangian::AugmentedLagrangian(const ProjectionProblem& p, double mu) : p_(p), mu_(mu) {
   const int n = p.num_points();
   const int ne = int(p.elements.size());
@@ -169,6 +171,8 @@ double AugmentedLagrangian::evaluate(const double* u, double* grad) { return pas
 
 void AugmentedLagrangian::update_multipliers(const double* u) { pass(u, nullptr, Pass::Update); }
 
+// One pass over every constraint evaluates (or updates the multipliers of) the augmented
+// Lagrangian; the two modes share the per-constraint arithmetic, so they stay one function.
 double AugmentedLagrangian::pass(const double* u, double* grad, Pass mode) {
   const bool eval = mode == Pass::Evaluate;
   scatter(u, x_);
@@ -344,6 +348,8 @@ class NarainSolver final : public ProjectionSolver {
   SolverSettings s_;
 };
 
+// ARCSim's outer loop (sub-solves with ALGLIB, multiplier updates, its stopping rules) with the
+// trace and report kept as it goes.
 SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   SolveReport rep;
   rep.solver = "narain";

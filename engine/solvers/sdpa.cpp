@@ -179,6 +179,8 @@ std::mutex sdpa_mutex;
 
 }  // namespace
 
+// The problem written in SDPA's block form, solved, and read back: the block numbering is shared by
+// the writing and the reading, so they stay one function.
 SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm*/) {
   // `warm` is ignored: SDPA's own infeasible start (X = Y = lambdaStar I, y = 0) is what it is
   // tuned for; an initial point would need X and Y as well (setInitPoint / inputInit*).

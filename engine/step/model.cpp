@@ -151,6 +151,8 @@ void add_obstacles(Model& model, const SimDef& def) {
 
 }  // namespace
 
+// The model in the order its parts depend on each other (materials, meshes and their vertices,
+// pins, glue, obstacles), each checked as it is built so that an error names its definition.
 Model build_model(const SimDef& def) {
   check(def.dt > 0 && std::isfinite(def.dt), "dt must be > 0");
   check(def.steps >= 0, "steps must be >= 0");

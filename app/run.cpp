@@ -253,7 +253,6 @@ int run_command(const RunOptions& opt) {
         warned_cap = true;
         warn_newton_cap(r, model);
       }
-      totals.add(r);
       nlohmann::json sj = step_json(r);
       ov.strain = r.strain;
       ov.newton_iterations = r.newton.iterations;
@@ -268,6 +267,7 @@ int run_command(const RunOptions& opt) {
       }
       if (frame_step) meshes.write(model, state);
       steps.push_back(std::move(sj));
+      totals.add(r);  // with steps[]: a step whose frame failed is in neither
       progress.update(state.step, clock.seconds());
     });
     contact = images.write_contact_sheet(out);

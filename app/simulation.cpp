@@ -23,6 +23,11 @@ void Simulation::rebuild(const SimDef& def) {
   auto stepper = std::make_unique<Stepper>(*model);
   stepper_ = std::move(stepper);  // the old stepper goes before the model it refers to
   model_ = std::move(model);
+  // the last configuration within the limits stays a valid reference unless the limits changed
+  bool same_limits = def.materials.size() == loaded_.scene.sim.materials.size();
+  for (size_t m = 0; same_limits && m < def.materials.size(); ++m)
+    same_limits = def.materials[m].strain_limits == loaded_.scene.sim.materials[m].strain_limits;
+  if (!same_limits) state_.last_valid = {};
   loaded_.scene.sim = def;
 }
 

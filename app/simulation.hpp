@@ -30,8 +30,9 @@ class Simulation {
   // Advances until state().step reaches `steps`, calling after_step with each step's report.
   void run(int steps, const std::function<void(const StepReport&)>& after_step);
 
-  // A changed definition (the repl's set()): a new model and stepper, the same state. Throws
-  // DefinitionError before anything changed.
+  // A changed definition (the repl's set()): a new model and stepper, the same state (less its
+  // last configuration within the limits when the limits changed). Throws DefinitionError
+  // before anything changed.
   void rebuild(const SimDef& def);
 
  private:

@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
   cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
+  cmd->add_flag("--strict", run.strict,
+                "Fail the run (exit 1) at the first step that breaks a guarantee (contacts left, an element "
+                "turned over, a strain limit missed by more than 1e-6) instead of finishing it degraded (exit 3); "
+                "the scene key strict = true does the same");
   cmd->add_flag("--contact-sheet", run.contact_sheet,
                 "Also write OUT/contact_sheet.png: the frames about 320 pixels wide, tiled row by row (at most 64, "
                 "evenly spaced; the report's summary.contact_sheet lists which)");
@@ -52,7 +56,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->footer(
-      "Exit status: 0 success, 1 failure during the run (names the step and stage), 2 bad input.\n"
+      "Exit status: 0 success, every step's guarantees held; 1 failure during the run (names the step and\n"
+      "stage); 2 bad input; 3 the run finished but some step broke a guarantee (a warning line per step,\n"
+      "summary.status \"degraded\").\n"
       "Scene format: docs/scenes.md. Report format: docs/report.md.");
   taut::SnapshotOptions snap;
   double snap_memory_mb = memory_mb;

@@ -20,6 +20,32 @@ nlohmann::json strain_json(const StrainStats& s) {
           {"flipped", s.flipped}};
 }
 
+std::string limiting_status(const StepReport& r) {
+  // the solver's status is a promise about the end state only while the end state keeps it
+  const bool kept = r.verdict.strain && r.verdict.inversion;
+  return r.limiting.status == SolveStatus::Optimal && !kept ? "limits_broken" : to_string(r.limiting.status);
+}
+
+nlohmann::json verdict_json(const StepVerdict& v) {
+  nlohmann::json worst = nlohmann::json::array();
+  for (const ElementBreach& b : v.worst)
+    worst.push_back({{"mesh", b.mesh},
+                     {b.triangle ? "triangle" : "tetrahedron", b.element},
+                     {"sigma_min", number_or_null(b.sigma_min)},
+                     {"sigma_max", number_or_null(b.sigma_max)},
+                     {"violation", number_or_null(b.violation)},
+                     {"flipped", b.flipped}});
+  return {{"held", v.held()},
+          {"contacts", v.contacts},
+          {"inversion", v.inversion},
+          {"strain", v.strain},
+          {"remaining", v.remaining},
+          {"flipped", v.flipped},
+          {"max_violation", number_or_null(v.max_violation)},
+          {"worst", worst},
+          {"used", v.used}};
+}
+
 nlohmann::json step_json(const StepReport& r) {
   nlohmann::json wall = nlohmann::json::object();
   for (const auto& st : r.wall) wall[st.name] = st.seconds;
@@ -34,11 +60,14 @@ nlohmann::json step_json(const StepReport& r) {
                         {"capped", r.newton.capped},
                         {"update", number_or_null(r.newton.update)},
                         {"line_search_cuts", r.newton.line_search_cuts}}},
-                      {"strain", strain_json(r.strain)}};
+                      {"strain", strain_json(r.strain)},
+                      {"verdict", verdict_json(r.verdict)}};
   if (r.limiting.active)
     j["strain_limiting"] = {{"solver", r.limiting.solver},
                             {"mode", r.limiting.mode},
-                            {"status", to_string(r.limiting.status)},
+                            {"status", limiting_status(r)},
+                            {"solver_status", to_string(r.limiting.status)},
+                            {"rescued", r.limiting.rescued},
                             {"iterations", r.limiting.iterations},
                             {"rounds", r.limiting.rounds},
                             {"zones", r.limiting.zones},
@@ -55,6 +84,7 @@ nlohmann::json step_json(const StepReport& r) {
                        {"failsafe", r.collisions.failsafe},
                        {"failsafe_zones", r.collisions.failsafe_zones},
                        {"solver_iterations", r.collisions.solver_iterations},
+                       {"rescued", r.collisions.rescued},
                        {"message", r.collisions.message}};
   return j;
 }
@@ -77,8 +107,15 @@ void RunSummary::add(const StepReport& r) {
   if (limiting_) {
     limiting_iterations_ += r.limiting.iterations;
     limiting_rounds_ += r.limiting.rounds;
-    not_optimal_ += r.limiting.status != SolveStatus::Optimal;
+    not_optimal_ += limiting_status(r) != "optimal";
   }
+  if (!r.verdict.held()) {
+    ++degraded_;
+    contacts_broken_ += !r.verdict.contacts;
+    inversion_broken_ += !r.verdict.inversion;
+    strain_broken_ += !r.verdict.strain;
+  }
+  worst_violation_ = std::max(worst_violation_, r.verdict.max_violation);
 }
 
 void RunSummary::write(nlohmann::json& summary) const {
@@ -98,6 +135,12 @@ void RunSummary::write(nlohmann::json& summary) const {
                        {"min_sigma", min_sigma_},
                        {"max_flipped", max_flipped_},
                        {"max_violation", violation_ ? nlohmann::json(*violation_) : nlohmann::json(nullptr)}};
+  summary["verdicts"] = {{"held", steps() - degraded_},
+                         {"degraded", degraded_},
+                         {"contacts_broken", contacts_broken_},
+                         {"inversion_broken", inversion_broken_},
+                         {"strain_broken", strain_broken_},
+                         {"max_violation", number_or_null(worst_violation_)}};
   summary["newton_iterations_mean"] = double(newton_total_) / n;
   summary["newton_capped_steps"] = capped_;
   if (limiting_)

@@ -10,6 +10,9 @@
 namespace taut {
 
 nlohmann::json step_json(const StepReport& r);
+// The step's strain_limiting.status: the solver's, except that an optimal solve whose end state
+// breaks the limits or turns an element over (after the collision stage) is "limits_broken".
+std::string limiting_status(const StepReport& r);
 nlohmann::json strain_json(const StrainStats& s);
 // Numbers that JSON cannot hold (inf, NaN) become null.
 nlohmann::json number_or_null(double v);
@@ -19,6 +22,8 @@ class RunSummary {
  public:
   void add(const StepReport& r);
   int steps() const { return int(step_s_.size()); }
+  // steps whose verdict broke a guarantee
+  int degraded() const { return degraded_; }
   // The figures above into `summary` (nothing when no step was taken).
   void write(nlohmann::json& summary) const;
 
@@ -32,6 +37,8 @@ class RunSummary {
   std::string limiting_solver_;
   long limiting_iterations_ = 0, limiting_rounds_ = 0;
   int not_optimal_ = 0;
+  int degraded_ = 0, contacts_broken_ = 0, inversion_broken_ = 0, strain_broken_ = 0;
+  double worst_violation_ = 0;
 };
 
 // Writes through a temporary file renamed into place. Throws std::runtime_error.

@@ -166,6 +166,13 @@ std::string prepare_output(const RunOptions& opt, bool frames_to_disk) {
   return "";
 }
 
+// One line per step whose verdict broke a guarantee: which, by how much, where, and what the step used.
+void warn_degraded(const StepReport& r) {
+  std::string used;
+  for (const std::string& u : r.verdict.used) used += (used.empty() ? "; it used " : ", ") + u;
+  std::fprintf(stderr, "taut: warning: step %d: %s%s\n", r.step, r.verdict.broken().c_str(), used.c_str());
+}
+
 void warn_newton_cap(const StepReport& r, const Model& model) {
   std::fprintf(stderr,
                "taut: warning: step %d: Newton stopped at newton.max_iterations = %d (last update %.3g m/s, "
@@ -184,6 +191,7 @@ int run_command(const RunOptions& opt) {
     LoadedScene loaded = load_scene(opt.scene, opt.limits);
     if (opt.steps) loaded.scene.sim.steps = *opt.steps;
     if (opt.every) loaded.scene.render.every = *opt.every;
+    if (opt.strict) loaded.scene.sim.strict = true;
     sim = std::make_unique<Simulation>(std::move(loaded));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taut: %s\n", e.what());
@@ -249,6 +257,7 @@ int run_command(const RunOptions& opt) {
     const Stopwatch clock;
     bool warned_cap = false;
     sim->run(scene.sim.steps, [&](const StepReport& r) {
+      if (!r.verdict.held()) warn_degraded(r);
       if (r.newton.capped && !warned_cap) {
         warned_cap = true;
         warn_newton_cap(r, model);
@@ -271,7 +280,7 @@ int run_command(const RunOptions& opt) {
       progress.update(state.step, clock.seconds());
     });
     contact = images.write_contact_sheet(out);
-    finish("ok", "");
+    finish(totals.degraded() > 0 ? "degraded" : "ok", "");
   } catch (const SceneError& e) {
     return fail("", e.what(), 2);
   } catch (const StepError& e) {
@@ -284,6 +293,9 @@ int run_command(const RunOptions& opt) {
     return fail("", "step " + std::to_string(state.step) + ": " + e.what(), 1);
   }
 
+  if (totals.degraded() > 0)
+    std::fprintf(stderr, "taut: %s: %d of %d steps broke a guarantee (summary.verdicts in %s)\n", opt.scene.c_str(),
+                 totals.degraded(), totals.steps(), report_path.string().c_str());
   if (!opt.quiet) {
     std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), int(steps.size()), state.t);
     std::printf("report: %s\n", report_path.string().c_str());
@@ -294,7 +306,7 @@ int run_command(const RunOptions& opt) {
       std::printf("meshes: %s/0000.%s .. %04d.%s (%d)\n", (out / "meshes").string().c_str(), ext.c_str(),
                   meshes.count() - 1, ext.c_str(), meshes.count());
   }
-  return 0;
+  return totals.degraded() > 0 ? 3 : 0;
 }
 
 }  // namespace taut

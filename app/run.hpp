@@ -17,6 +17,7 @@ struct RunOptions {
   std::optional<int> every;  // overrides render.every
   bool frames = true;        // false: no images (and no GL context)
   bool quiet = false;
+  bool strict = false;  // a step that breaks a guarantee fails the run (exit 1) instead of degrading it
   std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
   bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
@@ -26,7 +27,8 @@ struct RunOptions {
   std::function<void(int frame, const Image&)> on_frame;
 };
 
-// Exit status: 0 success, 1 failure during the run, 2 bad input.
+// Exit status: 0 success, every step's guarantees held; 1 failure during the run; 2 bad input;
+// 3 the run completed but some step broke a guarantee (the report's verdicts say which).
 int run_command(const RunOptions& opt);
 
 }  // namespace taut

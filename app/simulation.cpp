@@ -9,8 +9,7 @@ Simulation::Simulation(LoadedScene loaded)
       state_(initial_state(*model_)) {}
 
 StepReport Simulation::advance() {
-  if (loaded_.script->has_on_step())
-    loaded_.script->on_step(state_.t + model_->dt, state_.step).apply(*model_, state_);
+  if (loaded_.script->has_on_step()) loaded_.script->on_step(state_.t + model_->dt, state_.step).apply(*model_, state_);
   return stepper_->step(*model_, state_);
 }
 

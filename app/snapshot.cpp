@@ -93,7 +93,9 @@ int snapshot_command(SnapshotOptions opt) {
   };
 
   const int rc = run_command(opt.run);
-  if (rc != 0) return rc;  // the run has said why (2 bad input, 1 failed run)
+  // the run has said why (2 bad input, 1 failed run); a degraded run (3) still made its frames,
+  // and the snapshot compares those (the scenes include some that break limits on purpose)
+  if (rc != 0 && rc != 3) return rc;
   const int frames = opt.update ? int(rendered.size()) : int(results.size());
   if (frames == 0) {
     std::fprintf(stderr, "taut: %s: the scene renders no frames (render = false)\n", opt.run.scene.c_str());

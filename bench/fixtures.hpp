@@ -15,7 +15,7 @@ struct SheetSpec {
   Vec2 size{1.0, 1.0};  // m
   Plane plane = Plane::XY;
   Vec3 center = Vec3::Zero();
-  double density = ClothParams{}.density;         // kg/m^2
+  double density = ClothParams{}.density;       // kg/m^2
   std::optional<std::array<double, 2>> limits;  // strain limits of its material, if any
 };
 

@@ -14,6 +14,7 @@ add_library(taut_engine STATIC
   step/stage_collide.cpp
   step/stage_finish.cpp
   step/stage_measure.cpp
+  step/verdict.cpp
   projection/problem.cpp
   projection/strain_problem.cpp
   solvers/solver.cpp

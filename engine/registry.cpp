@@ -20,14 +20,19 @@ namespace {
 constexpr size_t kRescueSize = 400;
 
 std::unique_ptr<ProjectionSolver> make_rescued_ipm(const SolverSettings& s) {
-  return std::make_unique<RescuedSolver>(make_ipm_solver(s), [s] { return make_sdpa_solver(s); }, kRescueSize);
+  return std::make_unique<RescuedSolver>(
+      make_ipm_solver(s), [s] { return make_sdpa_solver(s); }, kRescueSize);
 }
 
 constexpr StrainSolverEntry kStrainSolvers[] = {
-    {"ipm", "our interior-point method (SDPA rescues its numerical failures on small problems)", make_rescued_ipm,
+    {"ipm",
+     "our interior-point method (SDPA rescues its numerical failures on small problems)",
+     make_rescued_ipm,
      {true, true, true}},
     {"sdpa", "SDPA 7.3, the reference SDP solver", make_sdpa_solver, {true, true, true}},
-    {"narain", "Narain et al.'s strain limiting (ARCSim), the baseline: no guarantee", make_narain_solver,
+    {"narain",
+     "Narain et al.'s strain limiting (ARCSim), the baseline: no guarantee",
+     make_narain_solver,
      {false, false, false}},
 };
 
@@ -75,8 +80,8 @@ std::vector<std::string> response_names() { return names(collision_responses());
 
 std::unique_ptr<ContactResponse> make_response(const CollisionDef& def) {
   if (const ResponseEntry* e = find_response(def.response)) return e->make(def);
-  throw std::invalid_argument("unknown collision response '" + def.response + "' (known: " +
-                              quoted_names(response_names()) + ")");
+  throw std::invalid_argument("unknown collision response '" + def.response +
+                              "' (known: " + quoted_names(response_names()) + ")");
 }
 
 std::span<const StrainModeEntry> strain_modes() { return kModes; }

@@ -600,7 +600,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   const int top = lua_gettop(L);
   r.keys(top, "",
          {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "obstacles", "collisions",
-          "render", "on_step"});
+          "render", "on_step", "strict"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -613,6 +613,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   r.integer(
       top, "steps", "", sim.steps, [](int v) { return v >= 0; }, "an integer >= 0");
   r.vec3(top, "gravity", "", sim.gravity, "a list of three numbers {x, y, z} (m/s^2)");
+  r.boolean(top, "strict", "", sim.strict);
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
     r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance"});

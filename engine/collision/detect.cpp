@@ -217,8 +217,8 @@ void Detection::mesh_obstacle(int k) {
     std::array<Vec3, 4> s1{Vec3(x1_.row(v)), Vec3(o1.row(a)), Vec3(o1.row(b)), Vec3(o1.row(d))};
     const CcdResult h = pair_ccd(true, s0, s1, co_);
     if (!h.hit) return std::nullopt;
-    return vf_contact(h, {sim_point(v), obstacle_point(o0, o1, a), obstacle_point(o0, o1, b), obstacle_point(o0, o1, d)},
-                      k);
+    return vf_contact(
+        h, {sim_point(v), obstacle_point(o0, o1, a), obstacle_point(o0, o1, b), obstacle_point(o0, o1, d)}, k);
   });
   narrow(int(c.fv.size()), out_, [&](int i) -> std::optional<Contact> {
     const int v = c.fv[i].vertex;  // obstacle vertex against a cloth face

@@ -18,6 +18,7 @@ class IizResponse : public ContactResponse {
     const SolveReport sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
+    r.rescued += sr.rescued;
     if (accepted(sr.status) && !rows_met(p, 0, xs, thickness_)) {
       r.message =
           "projection " + std::string(to_string(sr.status)) + ": contact constraints unmet (" + sr.message + ")";

@@ -26,6 +26,7 @@ struct CollisionReport {
   bool failsafe = false;      // rigid impact zones were used
   int failsafe_zones = 0;     // rigid zones at the end of the fail-safe
   int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
+  int rescued = 0;            // zone solves SDPA answered after ipm failed numerically
   double ccd_s = 0;           // s: detection (including the final pass)
   double response_s = 0;      // s: projection and fail-safe
   std::string error;          // set when the step cannot go on (the stepper raises it)

@@ -34,7 +34,8 @@ constexpr double kNoFlipFraction = 0.1;
 class SdpResponse : public ContactResponse {
  public:
   explicit SdpResponse(const CollisionDef& def)
-      : thickness_(def.thickness), first_level_(def.with_strain ? 0 : kFirstLevelWithoutStrain),
+      : thickness_(def.thickness),
+        first_level_(def.with_strain ? 0 : kFirstLevelWithoutStrain),
         zp_(make_zone_projection()) {}
   void start_step() override {
     level_ = first_level_;
@@ -102,6 +103,7 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_);
     r.zones += zones;
     r.solver_iterations += sr.iterations;
+    r.rescued += sr.rescued;
     ok = accepted(sr.status) && rows_met(p, first_contact, xs, thickness_);
     if (ok) {
       if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);
@@ -116,7 +118,6 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
   x = xs.topRows(n);
   return true;
 }
-
 
 }  // namespace
 

@@ -9,6 +9,7 @@ SolveReport RescuedSolver::solve(const ProjectionProblem& p, Points& x, bool war
   SolveReport f = rescue_->solve(p, x, false);
   f.solver = primary_->name();
   f.iterations += r.iterations;
+  f.rescued = r.rescued + 1;
   f.message = primary_->name() + ": " + r.message + "; solved by " + rescue_->name() + " instead" +
               (f.message.empty() ? "" : ": " + f.message);
   return f;

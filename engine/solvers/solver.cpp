@@ -57,10 +57,11 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
       update_frames(p, p.fallback);
-      const int its = r.iterations;
+      const int its = r.iterations, rescued = r.rescued;
       xr = x;
       r = solver.solve(p, xr, false);
       r.iterations += its;
+      r.rescued += rescued;
     }
     for (auto& tp : r.trace) {
       tp.wall_s += start;
@@ -68,6 +69,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     }
     out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
     out.iterations += r.iterations;
+    out.rescued += r.rescued;
     out.rounds = round + 1;
     if (r.status != SolveStatus::Optimal) {
       if (round == 0) {

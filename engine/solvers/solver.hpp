@@ -27,6 +27,7 @@ struct SolveReport {
   std::string solver;
   SolveStatus status = SolveStatus::NumericalFailure;
   int iterations = 0;  // solver iterations over all rounds
+  int rescued = 0;     // solves that a second solver answered after this one failed (RescuedSolver)
   int rounds = 1;      // frame rounds
   double wall_s = 0;
   double objective = 0;

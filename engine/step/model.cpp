@@ -166,6 +166,7 @@ Model build_model(const SimDef& def) {
   model.steps = def.steps;
   model.gravity = def.gravity;
   model.newton = def.newton;
+  model.strict = def.strict;
   model.materials = def.materials;
   for (const auto& m : def.materials) {
     check_material(m);

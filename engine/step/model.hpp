@@ -160,6 +160,8 @@ struct SimDef {
   std::vector<GlueDef> glue;
   std::vector<ObstacleDef> obstacles;
   std::optional<CollisionDef> collisions;  // set by the loader when the scene has collisions or obstacles
+  // A step whose verdict breaks a guarantee fails the run (StepError) instead of degrading it.
+  bool strict = false;
 };
 
 int mesh_vertex_count(const MeshDef& m);
@@ -230,6 +232,7 @@ struct Model {
   bool stiffness_damping = false;
   std::vector<ObstacleInfo> obstacles;
   std::optional<CollisionDef> collisions;
+  bool strict = false;
 
   int num_vertices() const { return int(X.rows()); }
 };

@@ -22,11 +22,37 @@ struct LimitReport {
   std::string solver, mode;
   SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
   int iterations = 0, rounds = 0, zones = 0;
+  int rescued = 0;           // solves SDPA answered after ipm failed numerically
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
   double objective = 0;  // sum m |x - x*|^2 moved by the projection
   std::string message;
   std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
+};
+
+// Whether the step's guarantees held on its end state (check_step, verdict.hpp).
+struct ElementBreach {
+  std::string mesh;
+  bool triangle = true;  // else a tetrahedron
+  int element = 0;       // its index among its mesh's triangles (or tetrahedra)
+  double sigma_min = 0, sigma_max = 0;
+  double violation = 0;  // how far outside [s_min, s_max]
+  bool flipped = false;
+};
+
+struct StepVerdict {
+  bool contacts = true, inversion = true, strain = true;  // each guarantee held
+  int remaining = 0;                                      // contacts left (collision scenes)
+  int flipped = 0;                                        // strain-limited elements turned over
+  double max_violation = 0;                               // over every enforced limit
+  std::vector<ElementBreach> worst;                       // the elements that broke strain or inversion
+  std::vector<std::string> used;  // what the step needed beyond its first try (fallback, rescue, fail-safe)
+  bool held() const { return contacts && inversion && strain; }
+  // "strain limits: max violation 0.43 (mesh 'sheet' triangle 12, sigma 0.95..1.48); ..." (empty when held)
+  std::string broken() const;
+  // The stage whose result broke the first broken guarantee: collide when the collision stage
+  // had to relax the projection or leave contacts, else strain.
+  std::string stage() const;
 };
 
 struct StepReport {
@@ -38,6 +64,7 @@ struct StepReport {
   LimitReport limiting;
   CollisionReport collisions;
   StrainStats strain;
+  StepVerdict verdict;
 };
 
 // A failure during a run (not bad input): names the step and the stage.

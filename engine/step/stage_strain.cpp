@@ -36,6 +36,7 @@ void add_to_report(LimitReport& r, SolveReport& sr, const std::string& solver, S
     r.message = sr.message;
   }
   r.iterations += sr.iterations;
+  r.rescued += sr.rescued;
   r.rounds += sr.rounds;
   r.zones += zones;
   r.max_violation = std::max(r.max_violation, sr.max_violation);
@@ -80,8 +81,8 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     // for its own frames, where the frames of a start that breaks the limits may admit nothing,
     // and a triangle the collision projection turned over is turned back.
     const ValidConfiguration& valid = state.last_valid;
-    const bool recent = valid.x.rows() == ctx.x0.rows() && state.step >= valid.step &&
-                        state.step - valid.step <= kValidSteps;
+    const bool recent =
+        valid.x.rows() == ctx.x0.rows() && state.step >= valid.step && state.step - valid.step <= kValidSteps;
     ProjectionProblem p = strain_problem(model, l.mesh, recent ? valid.x : ctx.x0, ctx.candidate, def.aux_mass);
     Points x;
     SolveReport sr;

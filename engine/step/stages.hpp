@@ -62,7 +62,8 @@ class CollideStage {
 
 // Takes the candidate as the new state: velocities from the positions, obstacles at their targets.
 void finish_stage(const Model& model, State& state, StepContext& ctx, StepReport& r);
-// Strain of the new state against the step's start normals; remembers it when it met the limits.
+// Strain of the new state against the step's start normals; remembers it when it met the limits;
+// the step's verdict (verdict.hpp), which fails the step when the model is strict.
 void measure_stage(const Model& model, State& state, StepContext& ctx, StepReport& r);
 
 }  // namespace taut

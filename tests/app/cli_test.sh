@@ -163,6 +163,30 @@ sed 's/kind = "cloth" }/kind = "cloth", strain_limits = {0.9, 1.1} }/' "$tmp/glu
 "$taut" run "$tmp/glue.lua" --out "$tmp/gl" --steps 3 -q >"$tmp/err" 2>&1; rc=$?
 check "a glued strain-limited sheet runs" status_is $rc 0
 
+# a guarantee that breaks: narain (the baseline, which promises nothing) on a soft sheet at tight
+# limits finishes degraded, exit 3, one warning line per such step, and never says optimal
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth", stretch = 5, strain_limits = {0.99, 1.01},\n  strain_limiting = { solver = "narain" } } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {8, 8}, plane = "xz" } } },\n  pins = { { name = "p", mesh = "s", vertices = {72, 80} } }, render = false }\n' >"$tmp/loose.lua"
+"$taut" run "$tmp/loose.lua" --out "$tmp/loose" --steps 12 -q >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a run whose steps break a guarantee exits 3" status_is $rc 3
+check "... with a warning naming step, guarantee, worst value and element" grep -q "^taut: warning: step [0-9]*: strain limits: max violation [0-9.e-]* (mesh 's' triangle [0-9]*, sigma" "$tmp/err"
+/usr/bin/python3 - "$tmp/loose/report.json" "$tmp/err" <<'PY'; r=$?
+import json, sys
+j = json.load(open(sys.argv[1]))
+bad = [s for s in j["steps"] if not s["verdict"]["held"]]
+assert bad and j["summary"]["status"] == "degraded", j["summary"]
+assert j["summary"]["verdicts"]["degraded"] == len(bad) and j["summary"]["verdicts"]["strain_broken"] == len(bad)
+warnings = [l for l in open(sys.argv[2]) if l.startswith("taut: warning: step")]
+assert len(warnings) == len(bad), (len(warnings), len(bad))
+for s in bad:
+    assert not s["verdict"]["strain"] and s["verdict"]["worst"][0]["mesh"] == "s", s["verdict"]
+    assert s["strain_limiting"]["status"] != "optimal", s["strain_limiting"]
+PY
+check "... and a report whose verdicts and summary say so" status_is $r 0
+"$taut" run "$tmp/loose.lua" --out "$tmp/loose2" --steps 12 --strict -q >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "--strict fails at the first broken guarantee, exit 1" status_is $rc 1
+check "... naming the step, stage and element" grep -q "step [0-9]*, stage strain: strain limits: max violation .*(mesh 's' triangle [0-9]*.*(strict)" "$tmp/err"
+check "... with a failed report" contains "$tmp/loose2/report.json" '"status": "failed"'
+
 sed 's/    every = 4,/    every = 4, solver_plot = true,/' "$src/assets/scenes/hanging_cloth.lua" >"$tmp/hc_plot.lua"
 "$taut" run "$tmp/hc_plot.lua" --out "$tmp/hcp" --steps 16 --every 16 -q >/dev/null 2>&1; rc=$?
 check "render.solver_plot runs" status_is $rc 0

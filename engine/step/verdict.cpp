@@ -1,0 +1,95 @@
+#include "engine/step/verdict.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace taut {
+
+namespace {
+
+bool enforced(const MaterialDef& m) { return m.strain_limits && m.limiting.enabled; }
+
+std::string fmt(double v, int digits = 3) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+// Each element's breach, if any, with its index within its own mesh.
+template <class Element>
+void collect(const Model& model, const std::vector<Element>& elements, const std::vector<ElementStrain>& strain,
+             bool triangles, StepVerdict& v, std::vector<ElementBreach>& out) {
+  std::vector<int> first(model.meshes.size(), -1);
+  for (size_t e = 0; e < elements.size() && e < strain.size(); ++e) {
+    const Element& el = elements[e];
+    if (first[el.mesh] < 0) first[el.mesh] = int(e);
+    const MaterialDef& mat = model.materials[el.material];
+    if (!enforced(mat)) continue;
+    const auto [lo, hi] = *mat.strain_limits;
+    const ElementStrain& s = strain[e];
+    const double violation = std::max({0.0, s.sigma_max - hi, lo - s.sigma_min});
+    v.max_violation = std::max(v.max_violation, violation);
+    v.flipped += s.flipped;
+    if (violation > kStrainHeld || s.flipped)
+      out.push_back({model.meshes[el.mesh].name, triangles, int(e) - first[el.mesh], s.sigma_min, s.sigma_max,
+                     violation, s.flipped});
+  }
+}
+
+}  // namespace
+
+StepVerdict check_step(const Model& model, const State& state, const StepReport& r) {
+  StepVerdict v;
+  std::vector<ElementBreach> breaches;
+  collect(model, model.tris, state.tri_strain, true, v, breaches);
+  collect(model, model.tets, state.tet_strain, false, v, breaches);
+  v.strain = v.max_violation <= kStrainHeld;
+  v.inversion = v.flipped == 0;
+  // the worst elements by violation, then the first turned over ones, kWorstElements of each
+  std::stable_sort(breaches.begin(), breaches.end(),
+                   [](const ElementBreach& a, const ElementBreach& b) { return a.violation > b.violation; });
+  int violated = 0, flipped = 0;
+  for (const ElementBreach& b : breaches) {
+    const bool by_violation = b.violation > kStrainHeld && violated < kWorstElements;
+    const bool by_flip = b.flipped && flipped < kWorstElements;
+    if (!by_violation && !by_flip) continue;
+    violated += by_violation;
+    flipped += by_flip;
+    v.worst.push_back(b);
+  }
+  if (r.collisions.active) {
+    v.remaining = r.collisions.remaining;
+    v.contacts = v.remaining == 0;
+    if (!r.collisions.message.empty()) v.used.push_back("collisions: " + r.collisions.message);
+    if (r.collisions.rescued > 0) v.used.push_back("collisions: " + std::to_string(r.collisions.rescued) +
+                                                   " zone solve(s) rescued by sdpa");
+  }
+  if (r.limiting.rescued > 0)
+    v.used.push_back("strain: " + std::to_string(r.limiting.rescued) + " solve(s) rescued by sdpa");
+  return v;
+}
+
+std::string StepVerdict::broken() const {
+  std::string out;
+  auto add = [&](const std::string& s) { out += (out.empty() ? "" : "; ") + s; };
+  auto first = [&](bool want_flipped) -> std::string {
+    for (const ElementBreach& b : worst)
+      if (want_flipped ? b.flipped : b.violation > kStrainHeld)
+        return " (mesh '" + b.mesh + "' " + (b.triangle ? "triangle " : "tetrahedron ") + std::to_string(b.element) +
+               ", sigma " + fmt(b.sigma_min, 7) + ".." + fmt(b.sigma_max, 7) + ")";
+    return "";
+  };
+  if (!contacts) add("contacts: " + std::to_string(remaining) + " left after the response");
+  if (!inversion) add("inversion: " + std::to_string(flipped) + " element(s) turned over" + first(true));
+  if (!strain) add("strain limits: max violation " + fmt(max_violation) + first(false));
+  return out;
+}
+
+std::string StepVerdict::stage() const {
+  if (!contacts) return "collide";
+  for (const std::string& u : used)
+    if (u.rfind("collisions:", 0) == 0) return "collide";
+  return "strain";
+}
+
+}  // namespace taut

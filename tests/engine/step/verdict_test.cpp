@@ -1,0 +1,148 @@
+// The step's verdict: each guarantee checked on the end state, where it breaks, what the step
+// used, and strict runs that fail at the first broken guarantee.
+#include <catch2/catch.hpp>
+
+#include "bench/fixtures.hpp"
+#include "engine/projection/strain_problem.hpp"
+#include "engine/registry.hpp"
+#include "engine/solvers/rescued.hpp"
+#include "engine/step/step.hpp"
+#include "engine/step/verdict.hpp"
+
+using namespace taut;
+
+namespace {
+
+// A soft 8x8 sheet (5 N/m: gravity alone stretches it far past 1%) hanging by two corners.
+SimDef soft_hanging_sheet(double lo, double hi, const std::string& solver) {
+  SheetSpec spec;
+  spec.plane = Plane::XZ;
+  spec.center = Vec3(0, 1, 0);
+  spec.limits = std::array<double, 2>{lo, hi};
+  SimDef d = sheet_def(spec);
+  d.materials[0].cloth.stretch = 5.0;
+  d.materials[0].limiting.solver = solver;
+  d.pins.push_back(far_corners_pin(spec));
+  d.dt = 0.01;
+  return d;
+}
+
+// A solver that always fails numerically, so that a rescue must answer.
+class FailingSolver : public ProjectionSolver {
+ public:
+  std::string name() const override { return "failing"; }
+  SolveReport solve(const ProjectionProblem& p, Points& x, bool) override {
+    x = p.target;
+    SolveReport r;
+    r.status = SolveStatus::NumericalFailure;
+    r.message = "scaling failed at iteration 3";
+    r.iterations = 3;
+    return r;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("verdict: ipm holds every guarantee on a soft sheet at tight limits", "[step][verdict]") {
+  const Model model = build_model(soft_hanging_sheet(0.99, 1.01, "ipm"));
+  Stepper stepper(model);
+  State s = initial_state(model);
+  for (int k = 0; k < 20; ++k) {
+    const StepReport r = stepper.step(model, s);
+    INFO("step " << k << ": " << r.verdict.broken());
+    CHECK(r.verdict.held());
+    CHECK(r.verdict.max_violation <= kStrainHeld);
+    CHECK(r.verdict.worst.empty());
+    CHECK(r.verdict.used.empty());
+  }
+}
+
+TEST_CASE("verdict: narain misses tight limits, and the verdict says by how much and where", "[step][verdict]") {
+  const Model model = build_model(soft_hanging_sheet(0.99, 1.01, "narain"));
+  Stepper stepper(model);
+  State s = initial_state(model);
+  StepReport r;
+  // it meets them while the sheet is still falling, and misses them once it hangs (step 7 here)
+  for (int k = 0; k < 20 && r.verdict.held(); ++k) r = stepper.step(model, s);
+  REQUIRE_FALSE(r.verdict.held());
+  CHECK_FALSE(r.verdict.strain);
+  CHECK(r.verdict.contacts);  // no collisions: nothing to leave
+  CHECK(r.verdict.max_violation > kStrainHeld);
+  REQUIRE_FALSE(r.verdict.worst.empty());
+  const ElementBreach& w = r.verdict.worst.front();
+  CHECK(w.mesh == "sheet");
+  CHECK(w.triangle);
+  CHECK(w.violation == r.verdict.max_violation);  // the worst comes first
+  // the breach is the report's own measurement of that element
+  const auto [lo, hi] = *model.materials[0].strain_limits;
+  const ElementStrain& es = s.tri_strain[size_t(w.element)];
+  CHECK(std::max(es.sigma_max - hi, lo - es.sigma_min) == w.violation);
+  CHECK(r.verdict.broken().find("strain limits: max violation") == 0);
+  CHECK(r.verdict.broken().find("mesh 'sheet' triangle " + std::to_string(w.element)) != std::string::npos);
+  CHECK(r.verdict.stage() == "strain");
+}
+
+TEST_CASE("verdict: a strict model fails the step that breaks a guarantee, naming stage and element", "[step][verdict]") {
+  SimDef def = soft_hanging_sheet(0.99, 1.01, "narain");
+  def.strict = true;
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  try {
+    for (int k = 0; k < 20; ++k) stepper.step(model, s);
+    FAIL("no step failed");
+  } catch (const StepError& e) {
+    CHECK(e.stage == "strain");
+    CHECK(std::string(e.what()).find("mesh 'sheet' triangle") != std::string::npos);
+    CHECK(std::string(e.what()).find("(strict)") != std::string::npos);
+  }
+}
+
+TEST_CASE("verdict: an element turned over and contacts left are named; only enforced limits count",
+          "[step][verdict]") {
+  const Model model = limited_sheet(4, 4, 0.95, 1.05);
+  State s = initial_state(model);
+  StrainStats stats;
+  measure_state(model, s, stats);
+  StepReport r;
+  REQUIRE(check_step(model, s, r).held());
+  s.tri_strain[7].flipped = true;
+  StepVerdict v = check_step(model, s, r);
+  CHECK_FALSE(v.inversion);
+  CHECK(v.strain);
+  CHECK(v.flipped == 1);
+  REQUIRE(v.worst.size() == 1);
+  CHECK(v.worst[0].element == 7);
+  CHECK(v.broken() == "inversion: 1 element(s) turned over (mesh 'sheet' triangle 7, sigma 1..1)");
+  r.collisions.active = true;
+  r.collisions.remaining = 2;
+  r.collisions.message = "strain limits relaxed to no inversion from iteration 2";
+  v = check_step(model, s, r);
+  CHECK_FALSE(v.contacts);
+  CHECK(v.stage() == "collide");
+  REQUIRE(v.used.size() == 1);
+  CHECK(v.used[0] == "collisions: strain limits relaxed to no inversion from iteration 2");
+  // the same breaches on a material whose limits are only measured break no guarantee
+  SheetSpec spec;
+  spec.limits = std::array<double, 2>{0.95, 1.05};
+  SimDef def = sheet_def(spec);
+  def.materials[0].limiting.enabled = false;
+  const Model measured = build_model(def);
+  State m = initial_state(measured);
+  measure_state(measured, m, stats);
+  m.tri_strain[7] = {0.5, 2.0, true};
+  CHECK(check_step(measured, m, StepReport{}).held());
+}
+
+TEST_CASE("rescue: a solve another solver answered is counted and named, never silent", "[solvers][verdict]") {
+  const Model model = limited_sheet(3, 3, 0.95, 1.05);
+  ProjectionProblem p = strain_problem(model, 0, model.X, scaled(model.X, 1.3, 1.0), 0.01);
+  SolverSettings s;
+  RescuedSolver solver(std::make_unique<FailingSolver>(), [s] { return make_solver("sdpa", s); }, 400);
+  Points x;
+  const SolveReport r = project(p, solver, s, x);
+  CHECK(r.status == SolveStatus::Optimal);
+  CHECK(r.rescued >= 1);
+  CHECK(r.solver == "failing");
+  CHECK(r.max_violation <= kStrainHeld);
+}

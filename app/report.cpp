@@ -116,6 +116,8 @@ void RunSummary::add(const StepReport& r) {
     strain_broken_ += !r.verdict.strain;
   }
   worst_violation_ = std::max(worst_violation_, r.verdict.max_violation);
+  rescued_strain_ += r.limiting.rescued;
+  rescued_collisions_ += r.collisions.rescued;
 }
 
 void RunSummary::write(nlohmann::json& summary) const {
@@ -141,6 +143,7 @@ void RunSummary::write(nlohmann::json& summary) const {
                          {"inversion_broken", inversion_broken_},
                          {"strain_broken", strain_broken_},
                          {"max_violation", number_or_null(worst_violation_)}};
+  summary["rescued"] = {{"strain", rescued_strain_}, {"collisions", rescued_collisions_}};
   summary["newton_iterations_mean"] = double(newton_total_) / n;
   summary["newton_capped_steps"] = capped_;
   if (limiting_)

@@ -39,6 +39,7 @@ class RunSummary {
   int not_optimal_ = 0;
   int degraded_ = 0, contacts_broken_ = 0, inversion_broken_ = 0, strain_broken_ = 0;
   double worst_violation_ = 0;
+  long rescued_strain_ = 0, rescued_collisions_ = 0;  // solves SDPA answered for ipm
 };
 
 // Writes through a temporary file renamed into place. Throws std::runtime_error.

@@ -15,6 +15,7 @@ add_library(taut_engine STATIC
   step/stage_finish.cpp
   step/stage_measure.cpp
   step/verdict.cpp
+  step/explain.cpp
   projection/problem.cpp
   projection/strain_problem.cpp
   solvers/solver.cpp

@@ -3,6 +3,7 @@
 #include "engine/projection/strain_problem.hpp"
 #include "engine/registry.hpp"
 #include "engine/solvers/local.hpp"
+#include "engine/step/explain.hpp"
 #include "engine/step/stages.hpp"
 
 namespace taut {
@@ -14,9 +15,13 @@ bool limited(const MaterialDef& mat) { return mat.strain_limits && mat.limiting.
 // How many of an infeasible problem's elements a message names before "...".
 constexpr size_t kNamedElements = 8;
 
-std::string failure_message(const std::string& mesh, const ProjectionSolver& solver, const SolveReport& sr,
+std::string failure_message(const Model& model, int mesh, const ProjectionSolver& solver, const SolveReport& sr,
                             const ProjectionProblem& p) {
-  std::string msg = "mesh '" + mesh + "': " + solver.name() + " " + to_string(sr.status) + ": " + sr.message;
+  std::string msg =
+      "mesh '" + model.meshes[size_t(mesh)].name + "': " + solver.name() + " " + to_string(sr.status) + ": ";
+  // an infeasible problem says first what conflicts, where that can be worked out
+  const std::string why = sr.status == SolveStatus::Infeasible ? explain_pins(model, mesh, p) : "";
+  msg += why.empty() ? sr.message : why + " (" + sr.message + ")";
   if (!sr.offending.empty()) {
     msg += " (elements";
     for (size_t i = 0; i < std::min(sr.offending.size(), kNamedElements); ++i) {
@@ -94,7 +99,7 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     // a solver that promises the limits fails the step where it does not meet them; narain, the
     // baseline, promises nothing and says so in its status
     if (sr.status != SolveStatus::Optimal && l.must_meet)
-      throw StepError(state.step, "strain", failure_message(mi.name, *l.solver, sr, p));
+      throw StepError(state.step, "strain", failure_message(model, l.mesh, *l.solver, sr, p));
     if (!x.topRows(mi.num_vertices).allFinite())
       throw StepError(state.step, "strain", "mesh '" + mi.name + "': positions are not finite");
     ctx.candidate.middleRows(mi.first_vertex, mi.num_vertices) = x.topRows(mi.num_vertices);

@@ -153,6 +153,7 @@ printf 'return { dt = 0.01, materials = { c = { kind = "cloth", strain_limits = 
 "$taut" run "$tmp/tear.lua" --out "$tmp/tear" --steps 3 >"$tmp/err" 2>&1; rc=$?
 check "pins beyond the strain limits exit 1" status_is $rc 1
 check "... naming the step, the stage and infeasibility" contains "$tmp/err" "step 1, stage strain: mesh 's': ipm infeasible"
+check "... and the pins, the distance asked for and the most the limits allow" contains "$tmp/err" "pin 'b' (vertex 24) and pin 'a' (vertex 0) are asked to be 2.828 m apart; the strain limits allow at most 1.485 m (s_max 1.05 times their 1.414 m along the rest mesh)"
 check "... with a report that says so" contains "$tmp/tear/report.json" '"status": "failed"'
 
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  glue = { { mesh = "s", vertices = {0, 8}, normal = {1, 0, 0}, range = {-1, -0.9} } }, render = false }\n' >"$tmp/glue_nolimits.lua"

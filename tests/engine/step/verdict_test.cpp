@@ -146,3 +146,38 @@ TEST_CASE("rescue: a solve another solver answered is counted and named, never s
   CHECK(r.solver == "failing");
   CHECK(r.max_violation <= kStrainHeld);
 }
+
+TEST_CASE("infeasible: pins pulled past the limits are named with the distance asked and allowed", "[step][verdict]") {
+  // two opposite corners of a 4x4 unit sheet (rest diagonal sqrt(2) m) pinned 2 sqrt(2) m apart;
+  // the limits allow at most 1.05 sqrt(2) m
+  SheetSpec spec;
+  spec.cells = {4, 4};
+  spec.limits = std::array<double, 2>{0.95, 1.05};
+  SimDef def = sheet_def(spec);
+  PinDef a, b;
+  a.name = "near";
+  a.vertices = {0};
+  b.name = "far";
+  b.vertices = {24};
+  def.pins = {a, b};
+  def.gravity = Vec3::Zero();
+  const Model model = build_model(def);
+  State s = initial_state(model);
+  set_pin_transform(model, s, 1, PinTransform{Vec3(1, 1, 0)});
+  Stepper stepper(model);
+  try {
+    stepper.step(model, s);
+    FAIL("the step did not fail");
+  } catch (const StepError& e) {
+    const std::string m = e.what();
+    INFO(m);
+    CHECK(e.stage == "strain");
+    CHECK(m.find("ipm infeasible: pin 'far' (vertex 24) and pin 'near' (vertex 0) are asked to be 2.828 m apart; "
+                 "the strain limits allow at most 1.485 m (s_max 1.05 times their 1.414 m along the rest mesh)") !=
+          std::string::npos);
+  }
+  // pulled apart within the limits: a feasible step, no explanation needed
+  State ok = initial_state(model);
+  set_pin_transform(model, ok, 1, PinTransform{Vec3(0.02, 0.02, 0)});
+  CHECK(stepper.step(model, ok).verdict.held());
+}

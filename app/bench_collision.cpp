@@ -84,6 +84,9 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
     // loaded afresh per run: the scene script may keep state between on_step calls
     LoadedScene loaded = load_scene(file.string());
     loaded.scene.sim.collisions->response = response;
+    // one pass per step for both responses, as the paper's Table 1 compares them (iiz breaks the
+    // strain limits in most steps and would otherwise be retried in substeps)
+    loaded.scene.sim.substeps.enabled = false;
     loaded.scene.sim.steps = planned_steps(loaded.scene, opt);
     res.steps_planned = loaded.scene.sim.steps;
     progress.emplace(name + " " + response, res.steps_planned, true, true);
@@ -238,6 +241,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
                       {"machine", machine_description()},
                       {"command", opt.command},
                       {"quick", opt.quick},
+                      {"substeps", false},  // both responses run one pass per step (run_one)
                       {"steps_override", opt.steps ? nlohmann::json(*opt.steps) : nlohmann::json(nullptr)},
                       {"responses", kResponses}};
   j["runs"] = nlohmann::json::array();

@@ -52,6 +52,7 @@ nlohmann::json step_json(const StepReport& r) {
   wall["total"] = r.total;
   nlohmann::json j = {{"step", r.step},
                       {"t", r.t},
+                      {"substeps", r.substeps},
                       {"wall_s", wall},
                       {"newton",
                        {{"iterations", r.newton.iterations},

@@ -221,7 +221,10 @@ int run_command(const RunOptions& opt) {
                            {"vertices", model.num_vertices()},
                            {"triangles", model.tris.size()},
                            {"tetrahedra", model.tets.size()},
-                           {"stages", sim->stage_names()}};
+                           {"stages", sim->stage_names()},
+                           // defaults that change what a step does where it would not hold
+                           {"substeps", {{"enabled", model.substeps.enabled}, {"max", model.substeps.max}}},
+                           {"strict", model.strict}};
   nlohmann::json steps = nlohmann::json::array();
   RunSummary totals;
   nlohmann::json contact;  // the contact sheet's summary, once written

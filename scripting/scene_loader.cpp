@@ -600,7 +600,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   const int top = lua_gettop(L);
   r.keys(top, "",
          {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "obstacles", "collisions",
-          "render", "on_step", "strict"});
+          "render", "on_step", "strict", "substeps"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -614,6 +614,18 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
       top, "steps", "", sim.steps, [](int v) { return v >= 0; }, "an integer >= 0");
   r.vec3(top, "gravity", "", sim.gravity, "a list of three numbers {x, y, z} (m/s^2)");
   r.boolean(top, "strict", "", sim.strict);
+  if (r.field(top, "substeps")) {
+    if (lua_isboolean(L, -1)) {
+      sim.substeps.enabled = lua_toboolean(L, -1);
+    } else {
+      if (!lua_istable(L, -1)) r.expected("substeps", "false, or a table {max = N}", -1);
+      r.keys(-1, "substeps", {"max"});
+      r.integer(
+          -1, "max", "substeps", sim.substeps.max, [](int v) { return v >= 1 && v <= 1024; },
+          "an integer in 1..1024 (the finest retry of a step, in substeps)");
+    }
+    lua_pop(L, 1);
+  }
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
     r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance"});

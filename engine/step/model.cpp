@@ -167,6 +167,8 @@ Model build_model(const SimDef& def) {
   model.gravity = def.gravity;
   model.newton = def.newton;
   model.strict = def.strict;
+  check(def.substeps.max >= 1 && def.substeps.max <= 1024, "substeps.max must be in 1..1024");
+  model.substeps = def.substeps;
   model.materials = def.materials;
   for (const auto& m : def.materials) {
     check_material(m);

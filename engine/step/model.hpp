@@ -149,6 +149,14 @@ struct NewtonSettings {
   double decrease_tolerance = 1e-7;
 };
 
+// Substeps (issue 17): a step whose guarantees do not hold (a stage fails, or its verdict breaks
+// one) is retried from its start as 2, 4, 8, ... substeps of dt / n, pins and scripted obstacles
+// interpolated along the step; the next step starts again at the full dt.
+struct SubstepSettings {
+  bool enabled = true;
+  int max = 8;  // the finest try; a step that fails there fails (or degrades) as without substeps
+};
+
 struct SimDef {
   double dt = 1.0 / 100.0;  // s
   int steps = 200;
@@ -162,6 +170,7 @@ struct SimDef {
   std::optional<CollisionDef> collisions;  // set by the loader when the scene has collisions or obstacles
   // A step whose verdict breaks a guarantee fails the run (StepError) instead of degrading it.
   bool strict = false;
+  SubstepSettings substeps;
 };
 
 int mesh_vertex_count(const MeshDef& m);
@@ -233,6 +242,7 @@ struct Model {
   std::vector<ObstacleInfo> obstacles;
   std::optional<CollisionDef> collisions;
   bool strict = false;
+  SubstepSettings substeps;
 
   int num_vertices() const { return int(X.rows()); }
 };

@@ -65,6 +65,7 @@ struct StepReport {
   CollisionReport collisions;
   StrainStats strain;
   StepVerdict verdict;
+  int substeps = 1;  // how many the step took (more than 1: the full step did not hold)
 };
 
 // A failure during a run (not bad input): names the step and the stage.
@@ -72,9 +73,11 @@ struct StepError : std::runtime_error {
   StepError(int step, std::string stage, const std::string& what)
       : std::runtime_error("step " + std::to_string(step) + ", stage " + stage + ": " + what),
         step(step),
-        stage(std::move(stage)) {}
+        stage(std::move(stage)),
+        detail(what) {}
   int step;
   std::string stage;
+  std::string detail;  // the message without "step N, stage S: "
 };
 
 }  // namespace taut

@@ -10,6 +10,9 @@ void finish_stage(const Model& model, State& state, StepContext& ctx, StepReport
   state.x = ctx.candidate;
   state.obstacles = state.obstacle_target;
   std::fill(state.obstacle_scripted.begin(), state.obstacle_scripted.end(), 0);
+  for (size_t g = 0; g < state.pin_scripted.size(); ++g)
+    if (state.pin_scripted[g]) state.pin_poses[g] = state.pin_target_poses[g];
+  std::fill(state.pin_scripted.begin(), state.pin_scripted.end(), 0);
   state.t += model.dt;
   state.step += 1;
 }

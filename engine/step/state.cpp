@@ -12,6 +12,9 @@ State initial_state(const Model& model) {
   for (const auto& o : model.obstacles) s.obstacles.push_back(o.pose0);
   s.obstacle_target = s.obstacles;
   s.obstacle_scripted.assign(model.obstacles.size(), 0);
+  s.pin_poses.assign(model.pins.size(), Pose{});
+  s.pin_target_poses = s.pin_poses;
+  s.pin_scripted.assign(model.pins.size(), 0);
   return s;
 }
 
@@ -21,6 +24,10 @@ void set_pin_transform(const Model& model, State& state, int group, const PinTra
   for (size_t i = 0; i < g.vertices.size(); ++i) {
     const Vec3 p = g.rest.row(i).transpose();
     state.target.row(g.vertices[i]) = (tf.center + R * (p - tf.center) + tf.translate).transpose();
+  }
+  if (state.pin_target_poses.size() == model.pins.size()) {
+    state.pin_target_poses[size_t(group)] = {R, tf.center + tf.translate - R * tf.center};
+    state.pin_scripted[size_t(group)] = 1;
   }
 }
 

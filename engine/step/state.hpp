@@ -28,6 +28,10 @@ struct State {
   // own motion when the step starts and nothing set it)
   std::vector<Pose> obstacles, obstacle_target;
   std::vector<char> obstacle_scripted;
+  // pin groups moved by set_pin_transform: where each is (world = R rest + t) and where the next
+  // step takes it, so that substeps move it rigidly along the way (flagged for the next step only)
+  std::vector<Pose> pin_poses, pin_target_poses;
+  std::vector<char> pin_scripted;
   double t = 0;  // s
   int step = 0;  // steps taken
   ValidConfiguration last_valid;

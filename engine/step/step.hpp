@@ -3,6 +3,8 @@
 // built once from the model, in the order the stages run; a stage the scene does not use is not
 // in it. The stages themselves are in stages.hpp, what lasts between steps in state.hpp.
 #include <functional>
+#include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,10 +23,16 @@ class Stepper {
   Stepper& operator=(const Stepper&) = delete;
 
   std::vector<std::string> stage_names() const;
-  // Advances `state` by one step; throws StepError.
+  // Advances `state` by one step, in substeps where the full step does not hold (model.substeps);
+  // throws StepError when even the finest substeps fail.
   StepReport step(const Model& model, State& state);
 
  private:
+  // One pass of the stages over model.dt.
+  StepReport attempt(const Model& model, State& state);
+  // The step from `start` as n substeps of a model whose dt is model.dt / n.
+  StepReport substepped(const Model& model, const State& start, int n, State& state);
+  const Model& submodel(const Model& model, int n);
   struct Stage {
     std::string name;
     std::function<void(const Model&, State&, StepContext&, StepReport&)> run;
@@ -37,6 +45,8 @@ class Stepper {
   std::optional<CollideStage> collide_;
   std::vector<Stage> stages_;
   StepContext ctx_;  // reused from step to step only to keep its buffers
+  // the model with dt / n, per n (the stages take dt from the model they are given)
+  std::map<int, std::unique_ptr<Model>> submodels_;
 };
 
 }  // namespace taut

@@ -69,6 +69,10 @@ TEST_CASE("cloth falling on a sphere stays outside it (sdp and iiz)", "[collisio
   for (const std::string& response : response_names()) {
     SimDef def = falling_cloth(16, 0.35);
     def.collisions->response = response;
+    // the response's own geometry, one pass per step: a substep's response pushes only pairs
+    // closer than half the thickness, so substeps (which iiz's broken limits would start) may
+    // leave vertices between half and the whole thickness away, as every step may
+    def.substeps.enabled = false;
     def.obstacles.push_back(ball_obstacle(0.3));
     const Model model = build_model(def);
     Stepper stepper(model);

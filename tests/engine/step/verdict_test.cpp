@@ -58,7 +58,10 @@ TEST_CASE("verdict: ipm holds every guarantee on a soft sheet at tight limits", 
 }
 
 TEST_CASE("verdict: narain misses tight limits, and the verdict says by how much and where", "[step][verdict]") {
-  const Model model = build_model(soft_hanging_sheet(0.99, 1.01, "narain"));
+  // one pass per step (no substeps), so that the verdict is that of the end state
+  SimDef def = soft_hanging_sheet(0.99, 1.01, "narain");
+  def.substeps.enabled = false;
+  const Model model = build_model(def);
   Stepper stepper(model);
   State s = initial_state(model);
   StepReport r;
@@ -180,4 +183,65 @@ TEST_CASE("infeasible: pins pulled past the limits are named with the distance a
   State ok = initial_state(model);
   set_pin_transform(model, ok, 1, PinTransform{Vec3(0.02, 0.02, 0)});
   CHECK(stepper.step(model, ok).verdict.held());
+}
+
+namespace {
+
+// A 1 x 0.5 m sheet of 20 x 10 cells, limits [0.9, 1.1], no gravity, its left edge held and its
+// right edge (the group "right") turned about the sheet's long axis.
+SimDef twisted_sheet() {
+  SheetSpec spec;
+  spec.cells = {20, 10};
+  spec.size = {1.0, 0.5};
+  spec.limits = std::array<double, 2>{0.9, 1.1};
+  SimDef d = sheet_def(spec);
+  d.materials[0].limiting.mode = StrainMode::Local;
+  d.gravity = Vec3::Zero();
+  PinDef left, right;
+  left.name = "left";
+  right.name = "right";
+  for (int j = 0; j <= 10; ++j) {
+    left.vertices.push_back(j * 21);
+    right.vertices.push_back(j * 21 + 20);
+  }
+  d.pins = {left, right};
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
+  // The whole step's frames (from its start) admit no configuration; two substeps, the edge
+  // turned rigidly along its rotation, each meet every guarantee.
+  SimDef def = twisted_sheet();
+  const double angle = 0.3 * 3.141592653589793;
+  PinTransform turn;
+  turn.axis = Vec3::UnitX();
+  turn.angle = angle;
+  turn.center = Vec3::Zero();
+  {
+    def.substeps.enabled = false;
+    const Model model = build_model(def);
+    State s = initial_state(model);
+    set_pin_transform(model, s, 1, turn);
+    Stepper stepper(model);
+    CHECK_THROWS_AS(stepper.step(model, s), StepError);
+  }
+  def.substeps.enabled = true;
+  const Model model = build_model(def);
+  State s = initial_state(model);
+  set_pin_transform(model, s, 1, turn);
+  Stepper stepper(model);
+  const StepReport r = stepper.step(model, s);
+  INFO(r.verdict.broken());
+  CHECK(r.substeps == 2);
+  CHECK(r.verdict.held());
+  REQUIRE_FALSE(r.verdict.used.empty());
+  CHECK(r.verdict.used.back().find("substeps: 2 (the full step: mesh 'sheet': ipm infeasible") == 0);
+  CHECK(s.step == 1);
+  CHECK(s.t == model.dt);
+  // the edge ended where the script put it
+  const PinGroup& right = model.pins[1];
+  for (size_t i = 0; i < right.vertices.size(); ++i)
+    CHECK((s.x.row(right.vertices[i]) - s.target.row(right.vertices[i])).norm() < 1e-12);
 }

@@ -22,6 +22,8 @@ struct OverlayStats {
   StrainStats strain;
   int newton_iterations = 0;
   LimitReport limiting;
+  std::string limiting_status;  // report.json's strain_limiting.status (never "optimal" on a broken step)
+  bool held = true;             // the step's verdict
   CollisionReport collisions;  // the "contacts" row, when active
   std::vector<StageTime> wall;
 };

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "app/frame.hpp"
+#include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "engine/registry.hpp"
 #include "engine/step/step.hpp"
@@ -69,6 +70,8 @@ void step_once(Session& s) {
     s.ov.strain = r.strain;
     s.ov.newton_iterations = r.newton.iterations;
     s.ov.limiting = r.limiting;
+    s.ov.limiting_status = limiting_status(r);
+    s.ov.held = r.verdict.held();
     s.ov.collisions = r.collisions;
     s.ov.wall = r.wall;
   } catch (...) {
@@ -141,12 +144,13 @@ void print_stats(Session& s) {
                       {"max_violation", st.max_violation ? nlohmann::json(*st.max_violation) : nlohmann::json(nullptr)},
                       {"flipped", st.flipped},
                       {"newton_iterations", s.ov.newton_iterations},
-                      {"paused", s.paused}};
+                      {"paused", s.paused},
+                      {"held", s.ov.held}};
   const LimitReport& l = s.ov.limiting;
   if (state.step > 0 && l.active)
     j["strain_limiting"] = {{"solver", l.solver},
                             {"mode", l.mode},
-                            {"status", to_string(l.status)},
+                            {"status", s.ov.limiting_status},
                             {"iterations", l.iterations},
                             {"rounds", l.rounds}};
   else

@@ -187,6 +187,13 @@ check "... and a report whose verdicts and summary say so" status_is $r 0
 check "--strict fails at the first broken guarantee, exit 1" status_is $rc 1
 check "... naming the step, stage and element" grep -q "step [0-9]*, stage strain: strain limits: max violation .*(mesh 's' triangle [0-9]*.*(strict)" "$tmp/err"
 check "... with a failed report" contains "$tmp/loose2/report.json" '"status": "failed"'
+# the shipped forced twist: every step holds (step 6 in substeps) until the limits truly cannot
+# hold, then a clean stop naming the pins and the distances
+"$taut" run "$src/assets/scenes/stability/twist_half_turn.lua" --out "$tmp/twist" --no-frames -q >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a half turn of a sheet's edge stops cleanly, exit 1" status_is $rc 1
+check "... at step 7: the turned corners asked further apart than the limits allow" grep -q "step 7, stage strain: mesh 'sheet': ipm infeasible: pin 'held' (vertex 210) and pin 'turned' (vertex 230) are asked to be 1.107 m apart; the strain limits allow at most 1.1 m" "$tmp/err"
+/usr/bin/python3 -c 'import json, sys; j = json.load(open(sys.argv[1])); s = j["steps"]; assert len(s) == 7 and all(x["verdict"]["held"] for x in s), [(x["step"], x["substeps"], x["verdict"]["held"]) for x in s]' "$tmp/twist/report.json"; r=$?
+check "... after 7 steps that each held every guarantee" status_is $r 0
 
 sed 's/    every = 4,/    every = 4, solver_plot = true,/' "$src/assets/scenes/hanging_cloth.lua" >"$tmp/hc_plot.lua"
 "$taut" run "$tmp/hc_plot.lua" --out "$tmp/hcp" --steps 16 --every 16 -q >/dev/null 2>&1; rc=$?

@@ -163,10 +163,12 @@ StepReport Stepper::step(const Model& model, State& state) {
   const State start = state;
   std::string why;                 // why the full step did not hold
   std::optional<StepError> first;  // how it failed, if it did
+  std::optional<std::pair<StepReport, State>> degraded;  // or what it ended with, if it did not fail
   try {
     StepReport r = attempt(model, state);
     if (r.verdict.held() || !model.substeps.enabled || model.substeps.max < 2) return r;
     why = r.verdict.broken();
+    degraded.emplace(std::move(r), state);
   } catch (const StepError& e) {
     if (!model.substeps.enabled || model.substeps.max < 2) throw;
     why = e.detail;
@@ -182,12 +184,16 @@ StepReport Stepper::step(const Model& model, State& state) {
         return r;
       }
     } catch (const StepError& e) {
+      if (!finest) continue;
+      const std::string tried = "2 to " + std::to_string(n) + " substeps failed too; substeps.max = " +
+                                std::to_string(model.substeps.max);
+      if (degraded) {  // the full step finished, if not within its guarantees: it stands, degraded
+        state = std::move(degraded->second);
+        degraded->first.verdict.used.push_back("substeps: " + tried + " (" + e.detail + ")");
+        return std::move(degraded->first);
+      }
       // the full step's failure says what the user asked for; the substeps' only that they failed too
-      const StepError& shown = first ? *first : e;
-      if (finest)
-        throw StepError(start.step, shown.stage,
-                        shown.detail + " (2 to " + std::to_string(n) + " substeps failed too; substeps.max = " +
-                            std::to_string(model.substeps.max) + ")");
+      throw StepError(start.step, first->stage, first->detail + " (" + tried + ")");
     }
   }
 }

@@ -124,7 +124,7 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.step > 0) row("newton", "%d iterations", s.newton_iterations);
   if (s.step > 0 && s.limiting.active)
     row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), s.limiting.mode.c_str(), s.limiting.iterations,
-        to_string(s.limiting.status));
+        s.limiting_status.empty() ? to_string(s.limiting.status) : s.limiting_status.c_str());
   if (s.step > 0 && s.collisions.active)
     row("contacts", "%d found, %d left, %d it.%s", s.collisions.detected, s.collisions.remaining,
         s.collisions.iterations, s.collisions.failsafe ? ", fail-safe" : "");

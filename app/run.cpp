@@ -269,6 +269,7 @@ int run_command(const RunOptions& opt) {
       ov.strain = r.strain;
       ov.newton_iterations = r.newton.iterations;
       ov.limiting = r.limiting;
+      ov.limiting_status = limiting_status(r);
       ov.collisions = r.collisions;
       if (opt.overlay_wall_times) ov.wall = r.wall;
       const bool frame_step = state.step % scene.render.every == 0;

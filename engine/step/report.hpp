@@ -47,6 +47,7 @@ struct StepVerdict {
   double max_violation = 0;                               // over every enforced limit
   std::vector<ElementBreach> worst;                       // the elements that broke strain or inversion
   std::vector<std::string> used;  // what the step needed beyond its first try (fallback, rescue, fail-safe)
+  bool collisions_fell_back = false;  // the collision stage reported a fallback level, the fail-safe or a solver status
   bool held() const { return contacts && inversion && strain; }
   // "strain limits: max violation 0.43 (mesh 'sheet' triangle 12, sigma 0.95..1.48); ..." (empty when held)
   std::string broken() const;

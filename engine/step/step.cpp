@@ -107,6 +107,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   v.strain = v.strain && r.verdict.strain;
   v.remaining += r.verdict.remaining;
   v.flipped = std::max(v.flipped, r.verdict.flipped);
+  v.collisions_fell_back = v.collisions_fell_back || r.verdict.collisions_fell_back;
   if (r.verdict.max_violation >= v.max_violation) v.worst = r.verdict.worst;
   v.max_violation = std::max(v.max_violation, r.verdict.max_violation);
   for (const std::string& u : r.verdict.used)
@@ -160,17 +161,17 @@ StepReport Stepper::substepped(const Model& model, const State& start, int n, St
 }
 
 StepReport Stepper::step(const Model& model, State& state) {
+  if (!model.substeps.enabled || model.substeps.max < 2) return attempt(model, state);
   const State start = state;
   std::string why;                 // why the full step did not hold
   std::optional<StepError> first;  // how it failed, if it did
   std::optional<std::pair<StepReport, State>> degraded;  // or what it ended with, if it did not fail
   try {
     StepReport r = attempt(model, state);
-    if (r.verdict.held() || !model.substeps.enabled || model.substeps.max < 2) return r;
+    if (r.verdict.held()) return r;
     why = r.verdict.broken();
     degraded.emplace(std::move(r), state);
   } catch (const StepError& e) {
-    if (!model.substeps.enabled || model.substeps.max < 2) throw;
     why = e.detail;
     first = e;
   }

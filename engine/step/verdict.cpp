@@ -60,7 +60,8 @@ StepVerdict check_step(const Model& model, const State& state, const StepReport&
   if (r.collisions.active) {
     v.remaining = r.collisions.remaining;
     v.contacts = v.remaining == 0;
-    if (!r.collisions.message.empty()) v.used.push_back("collisions: " + r.collisions.message);
+    v.collisions_fell_back = !r.collisions.message.empty();
+    if (v.collisions_fell_back) v.used.push_back("collisions: " + r.collisions.message);
     if (r.collisions.rescued > 0) v.used.push_back("collisions: " + std::to_string(r.collisions.rescued) +
                                                    " zone solve(s) rescued by sdpa");
   }
@@ -85,11 +86,6 @@ std::string StepVerdict::broken() const {
   return out;
 }
 
-std::string StepVerdict::stage() const {
-  if (!contacts) return "collide";
-  for (const std::string& u : used)
-    if (u.rfind("collisions:", 0) == 0) return "collide";
-  return "strain";
-}
+std::string StepVerdict::stage() const { return !contacts || collisions_fell_back ? "collide" : "strain"; }
 
 }  // namespace taut

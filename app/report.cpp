@@ -49,10 +49,12 @@ nlohmann::json verdict_json(const StepVerdict& v) {
 nlohmann::json step_json(const StepReport& r) {
   nlohmann::json wall = nlohmann::json::object();
   for (const auto& st : r.wall) wall[st.name] = st.seconds;
+  wall["discarded"] = r.discarded;
   wall["total"] = r.total;
   nlohmann::json j = {{"step", r.step},
                       {"t", r.t},
                       {"substeps", r.substeps},
+                      {"substeps_planned", r.substeps_planned},
                       {"wall_s", wall},
                       {"newton",
                        {{"iterations", r.newton.iterations},

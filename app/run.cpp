@@ -223,7 +223,11 @@ int run_command(const RunOptions& opt) {
                            {"tetrahedra", model.tets.size()},
                            {"stages", sim->stage_names()},
                            // defaults that change what a step does where it would not hold
-                           {"substeps", {{"enabled", model.substeps.enabled}, {"max", model.substeps.max}}},
+                           {"substeps",
+                            {{"enabled", model.substeps.enabled},
+                             {"max", model.substeps.max},
+                             {"obstacle_travel", model.substeps.obstacle_travel},
+                             {"budget_s", model.substeps.budget_s}}},
                            {"strict", model.strict}};
   nlohmann::json steps = nlohmann::json::array();
   RunSummary totals;

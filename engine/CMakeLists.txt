@@ -16,6 +16,7 @@ add_library(taut_engine STATIC
   step/stage_measure.cpp
   step/verdict.cpp
   step/explain.cpp
+  step/substeps.cpp
   projection/problem.cpp
   projection/strain_problem.cpp
   solvers/solver.cpp

@@ -618,11 +618,20 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     if (lua_isboolean(L, -1)) {
       sim.substeps.enabled = lua_toboolean(L, -1);
     } else {
-      if (!lua_istable(L, -1)) r.expected("substeps", "false, or a table {max = N}", -1);
-      r.keys(-1, "substeps", {"max"});
+      if (!lua_istable(L, -1))
+        r.expected("substeps", "false, or a table {max = N, obstacle_travel = f, budget_s = s}", -1);
+      r.keys(-1, "substeps", {"max", "obstacle_travel", "budget_s"});
       r.integer(
           -1, "max", "substeps", sim.substeps.max, [](int v) { return v >= 1 && v <= 1024; },
-          "an integer in 1..1024 (the finest retry of a step, in substeps)");
+          "an integer in 1..1024 (the most substeps a step may take)");
+      r.number(
+          -1, "obstacle_travel", "substeps", sim.substeps.obstacle_travel,
+          [](double v) { return v >= 0 && v <= 1e3; },
+          "a number in [0, 1000] (per substep, the furthest an obstacle moves, in edges of the elements it may touch; 0: "
+          "no planned substeps)");
+      r.number(
+          -1, "budget_s", "substeps", sim.substeps.budget_s, [](double v) { return v >= 0; },
+          "a number >= 0 (s of wall time per step after which no finer retry starts; 0: no budget)");
     }
     lua_pop(L, 1);
   }

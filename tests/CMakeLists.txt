@@ -22,7 +22,8 @@ taut_test(test_engine
   engine/solvers/ipm_test.cpp engine/solvers/local_test.cpp engine/solvers/sdpa_test.cpp engine/solvers/narain_test.cpp
   engine/solvers/contract_test.cpp
   engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/response_test.cpp
-  engine/step/step_test.cpp engine/step/verdict_test.cpp)
+  engine/step/step_test.cpp engine/step/verdict_test.cpp
+  engine/step/substeps_test.cpp)
 
 set(TAUT_TEST_LIBS taut_scripting)
 set(TAUT_TEST_LABEL scripting)

@@ -31,6 +31,9 @@ struct CollisionReport {
   double response_s = 0;      // s: projection and fail-safe
   std::string error;          // set when the step cannot go on (the stepper raises it)
   std::string message;        // detail (fail-safe, solver status)
+  // set when the strain limits and the contact rows were certified infeasible together (sdp with
+  // strain constraints): what conflicts, in words; the step then fails where finer substeps cannot help
+  std::string infeasible;
 };
 
 // A response: how the detected contacts are projected away (one per registry entry).

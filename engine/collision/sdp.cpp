@@ -31,6 +31,43 @@ static_assert(kLevels[kFirstLevelWithoutStrain].strain == StrainSet::None &&
 // the no-inversion level's lower limit, as a fraction of the element's own
 constexpr double kNoFlipFraction = 0.1;
 
+// In words: what the certified-infeasible projection of the limits and the contacts involved.
+std::string why_infeasible(const Model& model, const std::vector<Contact>& contacts, const SolveReport& sr) {
+  std::vector<char> obstacle(model.obstacles.size(), 0), mesh(model.meshes.size(), 0);
+  auto mesh_of = [&](int v) {
+    for (size_t m = 0; m < model.meshes.size(); ++m)
+      if (v >= model.meshes[m].first_vertex && v < model.meshes[m].first_vertex + model.meshes[m].num_vertices)
+        return int(m);
+    return -1;
+  };
+  int with_obstacles = 0;
+  for (const Contact& c : contacts) {
+    if (c.obstacle >= 0) obstacle[size_t(c.obstacle)] = 1, ++with_obstacles;
+    for (const ContactPoint& q : c.p)
+      if (q.vertex >= 0 && mesh_of(q.vertex) >= 0) mesh[size_t(mesh_of(q.vertex))] = 1;
+  }
+  auto names = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (size_t i = 0; i < v.size(); ++i) out += (i ? ", '" : "'") + v[i] + "'";
+    return out;
+  };
+  std::vector<std::string> meshes, obstacles, pins;
+  for (size_t m = 0; m < mesh.size(); ++m)
+    if (mesh[m]) meshes.push_back(model.meshes[m].name);
+  for (size_t o = 0; o < obstacle.size(); ++o)
+    if (obstacle[o]) obstacles.push_back(model.obstacles[o].name);
+  for (const PinGroup& g : model.pins)
+    if (!g.vertices.empty() && mesh[size_t(std::max(0, mesh_of(g.vertices[0])))] && mesh_of(g.vertices[0]) >= 0)
+      pins.push_back(g.name);
+  const bool one = meshes.size() == 1;
+  std::string msg = (one ? "mesh " : "meshes ") + names(meshes) + " cannot keep " + (one ? "its" : "their") +
+                    " strain limits and clear the " + std::to_string(contacts.size()) + " contacts of this step";
+  if (!obstacles.empty())
+    msg += ": obstacle(s) " + names(obstacles) + " (infinite mass: they do not give way) press on it in " +
+           std::to_string(with_obstacles) + " of them" + (pins.empty() ? "" : " while pins " + names(pins) + " hold it");
+  return msg + "; the projection is certified infeasible (" + sr.message + ")";
+}
+
 class SdpResponse : public ContactResponse {
  public:
   explicit SdpResponse(const CollisionDef& def)
@@ -105,6 +142,10 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     r.solver_iterations += sr.iterations;
     r.rescued += sr.rescued;
     ok = accepted(sr.status) && rows_met(p, first_contact, xs, thickness_);
+    // Without the determinants (a conservative subset) nothing but the limits and the contact rows
+    // is left: a certificate here says they cannot all hold, whatever the later levels find.
+    if (strain == StrainSet::Full && !det && sr.status == SolveStatus::Infeasible && r.infeasible.empty())
+      r.infeasible = why_infeasible(model, contacts, sr);
     if (ok) {
       if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);
       break;

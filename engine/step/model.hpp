@@ -149,12 +149,20 @@ struct NewtonSettings {
   double decrease_tolerance = 1e-7;
 };
 
-// Substeps (issue 17): a step whose guarantees do not hold (a stage fails, or its verdict breaks
-// one) is retried from its start as 2, 4, 8, ... substeps of dt / n, pins and scripted obstacles
-// interpolated along the step; the next step starts again at the full dt.
+// Substeps (issue 17). A step starts as n substeps of dt / n when an obstacle moving into the
+// cloth needs them (substeps.hpp: n from obstacle_travel); a step whose guarantees then do not hold
+// (a stage fails, or its verdict breaks one) is retried from its start as 2n, 4n, ... substeps,
+// pins and scripted obstacles interpolated along the step, until max or budget_s; the next step
+// starts again at the full dt.
 struct SubstepSettings {
   bool enabled = true;
-  int max = 8;  // the finest try; a step that fails there fails (or degrades) as without substeps
+  int max = 16;  // the finest try; a step that fails there fails (or degrades) as without substeps
+  // per substep, no point of an obstacle moves further than this times the shortest edge of the
+  // elements it may touch (0: no planned substeps, only retries)
+  double obstacle_travel = 1.0;
+  // s of wall time per step after which no finer retry starts (0: none). Machine-dependent: a
+  // run with a budget is reproducible only on the same machine and load.
+  double budget_s = 0;
 };
 
 struct SimDef {

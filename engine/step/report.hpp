@@ -66,7 +66,9 @@ struct StepReport {
   CollisionReport collisions;
   StrainStats strain;
   StepVerdict verdict;
-  int substeps = 1;  // how many the step took (more than 1: the full step did not hold)
+  int substeps = 1;          // how many the step's end state took (more than 1: planned, or a retry)
+  int substeps_planned = 1;  // how many it started with (substeps.hpp)
+  double discarded = 0;      // s: tries that did not stand (included in total)
 };
 
 // A failure during a run (not bad input): names the step and the stage.

@@ -3,7 +3,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <optional>
+
+#include "engine/step/substeps.hpp"
+#include "engine/timer.hpp"
 
 namespace taut {
 
@@ -45,6 +49,12 @@ StepReport Stepper::attempt(const Model& model, State& state) {
 }
 
 namespace {
+
+std::string fmt_seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g s", s);
+  return buf;
+}
 
 Pose interpolate(const Pose& a, const Pose& b, double s) {
   Pose p;
@@ -98,6 +108,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   c.ccd_s += r.collisions.ccd_s;
   c.response_s += r.collisions.response_s;
   if (!r.collisions.message.empty()) c.message = r.collisions.message;
+  if (!r.collisions.infeasible.empty()) c.infeasible = r.collisions.infeasible;
   const int flipped = std::max(total.strain.flipped, r.strain.flipped);
   total.strain = r.strain;
   total.strain.flipped = flipped;
@@ -125,7 +136,9 @@ const Model& Stepper::submodel(const Model& model, int n) {
   return *m;
 }
 
-StepReport Stepper::substepped(const Model& model, const State& start, int n, State& state) {
+StepReport Stepper::substepped(const Model& model, const State& start, int n, State& state, bool stop_on_break,
+                                bool& partial) {
+  partial = false;
   const Model& sub = submodel(model, n);
   state = start;
   StepReport total;
@@ -153,6 +166,11 @@ StepReport Stepper::substepped(const Model& model, const State& start, int n, St
         state.obstacle_scripted[j] = 1;
       }
     add_substep(total, attempt(sub, state), k == 1);
+    // a try that will be retried finer anyway need not finish once a substep broke a guarantee
+    if (stop_on_break && k < n && !total.verdict.held()) {
+      partial = true;
+      break;
+    }
   }
   state.t = start.t + model.dt;  // exactly, not the sum of n substeps
   total.t = state.t;
@@ -162,39 +180,89 @@ StepReport Stepper::substepped(const Model& model, const State& start, int n, St
 
 StepReport Stepper::step(const Model& model, State& state) {
   if (!model.substeps.enabled || model.substeps.max < 2) return attempt(model, state);
+  const Stopwatch clock;
+  const SubstepPlan plan = plan_substeps(model, state);
+  const int max = model.substeps.max;
+  const int planned = std::min(plan.n, max);
+  const std::string planned_note =
+      plan.n > 1 ? std::to_string(planned) + " planned: " + plan.why +
+                       (plan.n > max ? "; " + std::to_string(plan.n) + " wanted, capped at substeps.max = " +
+                                           std::to_string(max)
+                                     : "")
+                 : "";
+  const std::string first_try = planned > 1 ? "the " + planned_note : "the full step";
+  auto over_budget = [&] { return model.substeps.budget_s > 0 && clock.seconds() >= model.substeps.budget_s; };
+  auto ladder = [&](int n, bool budget) {
+    return (n == planned ? std::string("no finer try") : std::to_string(2 * planned) + " to " + std::to_string(n) +
+                                                              " substeps failed too") +
+           "; substeps.max = " + std::to_string(max) +
+           (budget ? ", substeps.budget_s = " + fmt_seconds(model.substeps.budget_s) + " spent" : "");
+  };
   const State start = state;
-  std::string why;                 // why the full step did not hold
+  std::string why;                 // why the first try did not hold
   std::optional<StepError> first;  // how it failed, if it did
   std::optional<std::pair<StepReport, State>> degraded;  // or what it ended with, if it did not fail
-  try {
-    StepReport r = attempt(model, state);
-    if (r.verdict.held()) return r;
-    why = r.verdict.broken();
-    degraded.emplace(std::move(r), state);
-  } catch (const StepError& e) {
-    why = e.detail;
-    first = e;
-  }
-  for (int n = 2;; n *= 2) {
-    const bool finest = 2 * n > model.substeps.max;
+  // The step as it stands: where the limits and the contacts were certified to admit nothing, even
+  // in the finest substeps, it fails cleanly rather than going on outside the limits.
+  auto settle = [&](StepReport r, int n, const std::string& note, int finest) {
+    if (!r.verdict.held() && !r.collisions.infeasible.empty())
+      throw StepError(start.step, "collide",
+                      r.collisions.infeasible + " (tried: " + (planned > 1 ? std::to_string(planned) + " planned substeps" : "the full step") +
+                          (finest == planned ? "" : ", then " + std::to_string(2 * planned) + " to " + std::to_string(finest) + " substeps") +
+                          "; substeps.max = " + std::to_string(max) + ")");
+    if (!note.empty()) r.verdict.used.push_back("substeps: " + note);
+    r.substeps_planned = planned;
+    r.substeps = n;
+    r.discarded = std::max(0.0, clock.seconds() - r.total);
+    r.total += r.discarded;
+    return r;
+  };
+  for (int n = planned;; n *= 2) {
+    const bool is_first = n == planned;
+    const bool last_by_count = 2 * n > max;
     try {
-      StepReport r = substepped(model, start, n, state);
-      if (r.verdict.held() || finest) {
-        r.verdict.used.push_back("substeps: " + std::to_string(n) + " (the full step: " + why + ")" +
-                                 (r.verdict.held() ? "" : "; they did not hold either"));
-        return r;
+      bool partial = false;
+      StepReport r = n == 1 ? attempt(model, state)
+                            : substepped(model, start, n, state, !is_first && !last_by_count, partial);
+      const bool budget = !last_by_count && over_budget();
+      if (r.verdict.held())
+        return settle(std::move(r), n,
+                      is_first ? (n > 1 ? planned_note : "")
+                               : std::to_string(n) + " (" + first_try + ": " + why + ")",
+                      n);
+      if (is_first) why = r.verdict.broken();
+      if ((last_by_count || budget) && !partial)  // nothing finer to try: this try stands, degraded
+        return settle(std::move(r), n,
+                      is_first ? planned_note
+                               : std::to_string(n) + " (" + first_try + ": " + why + "); they did not hold either" +
+                                     (budget ? "; substeps.budget_s spent" : ""),
+                      n);
+      if (is_first) {
+        degraded.emplace(std::move(r), state);
+      } else if (budget) {  // the budget ran out in a try that stopped early: the first try stands
+        state = std::move(degraded->second);
+        return settle(std::move(degraded->first), planned,
+                      (planned > 1 ? planned_note + "; " : "") + "a finer try ran out of substeps.budget_s", n);
       }
     } catch (const StepError& e) {
-      if (!finest) continue;
-      const std::string tried = "2 to " + std::to_string(n) + " substeps failed too; substeps.max = " +
-                                std::to_string(model.substeps.max);
-      if (degraded) {  // the full step finished, if not within its guarantees: it stands, degraded
-        state = std::move(degraded->second);
-        degraded->first.verdict.used.push_back("substeps: " + tried + " (" + e.detail + ")");
-        return std::move(degraded->first);
+      const bool budget = !last_by_count && over_budget();
+      if (is_first) {
+        why = e.detail;
+        first = e;
       }
-      // the full step's failure says what the user asked for; the substeps' only that they failed too
-      throw StepError(start.step, first->stage, first->detail + " (" + tried + ")");
+      if (!last_by_count && !budget) continue;
+      if (is_first) {  // nothing finer to try
+        if (planned == 1) throw;
+        throw StepError(start.step, e.stage, e.detail + " (in the " + planned_note + ")");
+      }
+      if (degraded) {  // the first try finished, if not within its guarantees: it stands, degraded
+        state = std::move(degraded->second);
+        return settle(std::move(degraded->first), planned,
+                      (planned > 1 ? planned_note + "; " : "") + ladder(n, budget) + " (" + e.detail + ")", n);
+      }
+      // the first try's failure says what the user asked for; the substeps' only that they failed too
+      throw StepError(start.step, first->stage,
+                      first->detail + " (" + (planned > 1 ? planned_note + "; " : "") + ladder(n, budget) + ")");
     }
   }
 }

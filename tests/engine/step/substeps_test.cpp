@@ -1,0 +1,136 @@
+// Substeps planned from obstacle speed (engine/step/substeps.hpp), and the clean stop where an
+// obstacle presses a pinned sheet further than its limits allow.
+#include <catch2/catch.hpp>
+
+#include "bench/fixtures.hpp"
+#include "engine/step/step.hpp"
+#include "engine/step/substeps.hpp"
+
+using namespace taut;
+
+namespace {
+
+// A 1 x 1 m sheet of n x n cells in the XY plane around the origin, limits [0.95, 1.05], hanging
+// by its top corners, and a ball of radius 0.1 m starting 0.15 m behind its middle at `speed`
+// m/s along +z (through the sheet).
+SimDef ball_through_sheet(int n, double speed) {
+  SheetSpec spec;
+  spec.cells = {n, n};
+  spec.limits = std::array<double, 2>{0.95, 1.05};
+  SimDef d = sheet_def(spec);
+  d.pins.push_back(far_corners_pin(spec));
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.kind = ShapeKind::Sphere;
+  ball.shape.radius = 0.1;
+  ball.position = Vec3(0, 0, -0.15);
+  ball.velocity = Vec3(0, 0, speed);
+  d.obstacles.push_back(ball);
+  CollisionDef c;
+  c.thickness = 2e-3;
+  d.collisions = c;
+  d.dt = 0.01;
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("substeps plan: an obstacle moving into the cloth gets substeps by its speed and the element size",
+          "[step][substeps]") {
+  // 8 x 8 cells of 1 m: the shortest edges the ball may touch are 0.125 m
+  auto plan = [](double speed, double z, double travel) {
+    SimDef d = ball_through_sheet(8, speed);
+    d.obstacles[0].position.z() = z;
+    d.substeps.obstacle_travel = travel;
+    const Model m = build_model(d);
+    return plan_substeps(m, initial_state(m));
+  };
+  CHECK(plan(10, -0.15, 1.0).n == 1);  // 0.1 m in the step: less than an edge
+  const SubstepPlan fast = plan(30, -0.15, 1.0);
+  CHECK(fast.n == 3);  // 0.3 m over edges of 0.125 m
+  CHECK(fast.why.find("obstacle 'ball' moves 0.3 m in the step") == 0);
+  CHECK(plan(30, -0.15, 0.5).n == 5);  // half an edge per substep
+  CHECK(plan(30, -5.0, 1.0).n == 1);   // too far away to reach the sheet in the step
+  CHECK(plan(30, -0.15, 0.0).n == 1);  // planning off
+}
+
+TEST_CASE("substeps: a ball at 20 m/s through a hanging sheet holds every guarantee in planned substeps",
+          "[step][substeps]") {
+  // 12 x 12 cells (edges of 0.083 m), the ball moves 0.2 m per step. In one pass per step the
+  // collision projection must relax the limits (sigma up to about 9 by step 5); with the
+  // substeps its speed asks for, every step holds.
+  const int steps = 6;
+  SimDef d = ball_through_sheet(12, 20);
+  {
+    SimDef off = d;
+    off.substeps.enabled = false;
+    const Model m = build_model(off);
+    State s = initial_state(m);
+    Stepper stepper(m);
+    int broken = 0;
+    for (int k = 0; k < steps; ++k) broken += !stepper.step(m, s).verdict.held();
+    CHECK(broken >= 3);
+  }
+  const Model m = build_model(d);
+  State s = initial_state(m);
+  Stepper stepper(m);
+  for (int k = 0; k < steps; ++k) {
+    const StepReport r = stepper.step(m, s);
+    INFO("step " << k << ": " << r.verdict.broken());
+    CHECK(r.verdict.held());
+    if (k == 0) {
+      CHECK(r.substeps_planned == 3);
+      REQUIRE_FALSE(r.verdict.used.empty());
+      CHECK(r.verdict.used.back().find("substeps: 3 planned: obstacle 'ball'") == 0);
+    }
+    CHECK(r.substeps >= r.substeps_planned);
+    CHECK(r.total >= r.discarded);
+  }
+  CHECK(s.t == Approx(steps * d.dt));
+}
+
+TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limits stops cleanly, naming both",
+          "[step][substeps]") {
+  // An 8 x 8 sheet of 1 m lying in the XZ plane, pinned at its four corners, a ball of radius
+  // 0.1 m moving down through its middle at 10 m/s. With stretch at most 1.05 the middle can sag
+  // about 0.23 m; the ball's lowest point passes 0.25 m below the sheet in step 2, and since the
+  // ball has infinite mass no configuration meets the limits and the contacts there.
+  SheetSpec spec;
+  spec.plane = Plane::XZ;
+  spec.limits = std::array<double, 2>{0.95, 1.05};
+  SimDef d = sheet_def(spec);
+  d.gravity = Vec3::Zero();
+  PinDef corners;
+  corners.name = "corners";
+  corners.vertices = {0, 8, 72, 80};
+  d.pins.push_back(corners);
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.radius = 0.1;
+  ball.position = Vec3(0, 0.15, 0);
+  ball.velocity = Vec3(0, -10, 0);
+  d.obstacles.push_back(ball);
+  d.collisions = CollisionDef{};
+  d.collisions->thickness = 2e-3;
+  d.dt = 0.01;
+  d.substeps.max = 4;  // the certificate holds for any substeps; 4 keeps the test short
+  const Model m = build_model(d);
+  State s = initial_state(m);
+  Stepper stepper(m);
+  int held = 0;
+  try {
+    for (int k = 0; k < 5; ++k) held += stepper.step(m, s).verdict.held();
+    FAIL("the run did not stop");
+  } catch (const StepError& e) {
+    const std::string msg = e.what();
+    INFO(msg);
+    CHECK(e.stage == "collide");
+    CHECK(e.step >= 1);
+    CHECK(held == e.step);  // every step before it held
+    CHECK(msg.find("mesh 'sheet' cannot keep its strain limits") != std::string::npos);
+    CHECK(msg.find("obstacle(s) 'ball'") != std::string::npos);
+    CHECK(msg.find("while pins 'corners' hold it") != std::string::npos);
+    CHECK(msg.find("certified infeasible") != std::string::npos);
+    CHECK(msg.find("substeps.max = 4") != std::string::npos);
+  }
+}

@@ -46,6 +46,19 @@ struct BenchCollisionOptions {
 // failed), 2 bad input (a missing scene, a scene without collisions).
 int bench_collision(const BenchCollisionOptions& opt);
 
+struct BenchStabilityOptions {
+  std::string out;
+  std::vector<std::string> cases;  // empty: all (and the convergence study, "convergence")
+  bool quick = false;              // a reduced matrix (under 3 minutes on a 2-core machine)
+  bool plots = true;
+  std::string command;
+};
+
+// `taut bench stability`: the matrix of stiff and extreme cases (docs/bench.md). Writes
+// DIR/stability.json, DIR/stability.md, DIR/stability.png and each cell's scene under DIR/scenes/.
+// Exit status: 0 every cell passed, 1 some cell failed (or writing failed), 2 bad input.
+int bench_stability(const BenchStabilityOptions& opt);
+
 // CPU model and thread counts, for bench.json.
 std::string machine_description();
 

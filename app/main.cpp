@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
       "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
       "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
-  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, rendering");
+  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, stability, rendering");
   bench_cmd->require_subcommand(1);
   CLI::App* bstrain = bench_cmd->add_subcommand(
       "strain",
@@ -158,6 +158,23 @@ int main(int argc, char** argv) {
       "Exit status: 0 done (iiz failures are recorded, not fatal: it is the baseline), 1 an sdp run\n"
       "failed (or writing failed), 2 bad input (a missing scene file, a scene without collisions).\n"
       "See docs/bench.md for the figures and bench.json.");
+  taut::BenchStabilityOptions bstab;
+  CLI::App* bstab_cmd = bench_cmd->add_subcommand(
+      "stability",
+      "Stiff and extreme cases: a matrix of cells (stiffness, solids, dt, tight and wide limits, 18k\n"
+      "triangles, heavy loads, a forced twist, pins pulled apart, fast balls, slivers, a crumpled mesh,\n"
+      "1 cm and 1 km sheets, convergence), each stepped as 'run' does. Writes OUT/stability.json,\n"
+      "OUT/stability.md, OUT/stability.png and each cell's scene as OUT/scenes/CASE.lua");
+  bstab_cmd->add_option("--out,-o", bstab.out, "Output directory (created if missing)")->required();
+  bstab_cmd->add_option("--case", bstab.cases, "Run only these cells (names as in stability.md; 'convergence')");
+  bstab_cmd->add_flag("--quick", bstab.quick, "A reduced matrix: smaller and shorter cells, under 3 minutes here");
+  bstab_cmd->add_flag("!--no-plots", bstab.plots, "Write no plot (no python3 needed)");
+  bstab_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bstab_cmd->footer(
+      "A cell passes when nothing is NaN or infinite, every step holds every guarantee (or the expected\n"
+      "clean stop happens), the energy does not grow in cells without driving input, and no substep\n"
+      "takes more than 20 times the cell's median. Exit status: 0 every cell passed, 1 some cell\n"
+      "failed (or writing failed), 2 bad input. See docs/bench.md.");
   taut::BenchRenderOptions brender;
   CLI::App* brender_cmd = bench_cmd->add_subcommand(
       "render",
@@ -226,6 +243,10 @@ int main(int argc, char** argv) {
     if (*bcoll_steps_opt) bcoll.steps = bcoll_steps;
     for (int i = 0; i < argc; ++i) bcoll.command += (i ? " " : "") + std::string(i ? argv[i] : "taut");
     return taut::bench_collision(bcoll);
+  }
+  if (bstab_cmd->parsed()) {
+    for (int i = 0; i < argc; ++i) bstab.command += (i ? " " : "") + std::string(i ? argv[i] : "taut");
+    return taut::bench_stability(bstab);
   }
   if (brender_cmd->parsed()) return taut::bench_render(brender);
   if (ccd_cmd->parsed()) return taut::ccd_queries_command(ccdq);

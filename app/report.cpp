@@ -55,6 +55,7 @@ nlohmann::json step_json(const StepReport& r) {
                       {"t", r.t},
                       {"substeps", r.substeps},
                       {"substeps_planned", r.substeps_planned},
+                      {"energy_J", number_or_null(r.energy)},
                       {"wall_s", wall},
                       {"newton",
                        {{"iterations", r.newton.iterations},

@@ -43,7 +43,7 @@ std::string fmt(double v) {
 
 }  // namespace
 
-std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& p) {
+std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& p, double slack) {
   const MeshInfo& mi = model.meshes[size_t(mesh)];
   const MaterialDef& mat = model.materials[size_t(mi.material)];
   if (!mat.strain_limits || mi.kind != MaterialKind::Cloth) return "";
@@ -67,7 +67,8 @@ std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& 
     }
   for (size_t i = 0; i < pinned.size(); ++i) worst_of[i].second = pinned[i];
   std::sort(worst_of.begin(), worst_of.end(), std::greater<>());
-  if (worst_of.empty() || worst_of.front().first <= s_max) return "";  // no pair, even straight
+  const double reach = s_max * (1 - slack);
+  if (worst_of.empty() || worst_of.front().first <= reach) return "";  // no pair, even straight
   std::vector<std::vector<std::pair<int, double>>> adj(static_cast<size_t>(n));
   for (Eigen::Index f = 0; f < mi.surface.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
@@ -78,13 +79,13 @@ std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& 
     }
   double best = 0, best_asked = 0, best_path = 0;
   int ba = -1, bb = -1;
-  for (size_t s = 0; s < std::min(kMaxSources, worst_of.size()) && worst_of[s].first > s_max; ++s) {
+  for (size_t s = 0; s < std::min(kMaxSources, worst_of.size()) && worst_of[s].first > reach; ++s) {
     const int a = worst_of[s].second;
     const std::vector<double> d = edge_distances(adj, a);
     for (int b : pinned) {
       if (b == a || !std::isfinite(d[size_t(b)]) || !(d[size_t(b)] > 0)) continue;
       const double want = (asked(a) - asked(b)).norm(), allowed = s_max * d[size_t(b)];
-      if (want > allowed && want / allowed > best) {
+      if (want > allowed * (1 - slack) && want / allowed > best) {
         best = want / allowed;
         best_asked = want;
         best_path = d[size_t(b)];
@@ -102,9 +103,10 @@ std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& 
     return (it == group.end() ? std::string("a fixed point") : "pin '" + it->second + "'") + " (vertex " +
            std::to_string(v) + ")";
   };
-  return name(ba) + " and " + name(bb) + " are asked to be " + fmt(best_asked) +
-         " m apart; the strain limits allow at most " + fmt(s_max * best_path) + " m (s_max " + fmt(s_max) +
-         " times their " + fmt(best_path) + " m along the rest mesh)";
+  const bool beyond = best > 1;
+  return name(ba) + " and " + name(bb) + " are asked to be " + fmt(best_asked) + " m apart; the strain limits allow at most " +
+         fmt(s_max * best_path) + " m (s_max " + fmt(s_max) + " times their " + fmt(best_path) +
+         " m along the rest mesh)" + (beyond ? "" : ": at the limit, where nothing but the straight line is left");
 }
 
 }  // namespace taut

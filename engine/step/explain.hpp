@@ -13,6 +13,8 @@ namespace taut {
 // of any path between them in the rest mesh apart; the path used is the shortest along the rest
 // mesh's edges, which makes the bound safe ("at most"), never optimistic. Empty when no pair is
 // asked for more (the conflict is elsewhere: glue rows, compression, a crumpled start).
-std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& p);
+// With `slack` > 0 a pair asked for more than (1 - slack) times what the limits allow counts too:
+// a numerical failure at the limit, where the feasible set has no interior.
+std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& p, double slack = 0);
 
 }  // namespace taut

@@ -159,7 +159,7 @@ struct SubstepSettings {
   int max = 16;  // the finest try; a step that fails there fails (or degrades) as without substeps
   // per substep, no point of an obstacle moves further than this times the shortest edge of the
   // elements it may touch (0: no planned substeps, only retries)
-  double obstacle_travel = 1.0;
+  double obstacle_travel = 2.0;
   // s of wall time per step after which no finer retry starts (0: none). Machine-dependent: a
   // run with a budget is reproducible only on the same machine and load.
   double budget_s = 0;

@@ -69,6 +69,7 @@ struct StepReport {
   int substeps = 1;          // how many the step's end state took (more than 1: planned, or a retry)
   int substeps_planned = 1;  // how many it started with (substeps.hpp)
   double discarded = 0;      // s: tries that did not stand (included in total)
+  double energy = 0;         // J: mechanical_energy (state.hpp) at the end of the step
 };
 
 // A failure during a run (not bad input): names the step and the stage.

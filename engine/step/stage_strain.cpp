@@ -12,6 +12,8 @@ namespace {
 
 bool limited(const MaterialDef& mat) { return mat.strain_limits && mat.limiting.enabled; }
 
+// Pins this close to what the limits allow (relative) explain a numerical failure.
+constexpr double kAtLimit = 1e-3;
 // How many of an infeasible problem's elements a message names before "...".
 constexpr size_t kNamedElements = 8;
 
@@ -20,7 +22,10 @@ std::string failure_message(const Model& model, int mesh, const ProjectionSolver
   std::string msg =
       "mesh '" + model.meshes[size_t(mesh)].name + "': " + solver.name() + " " + to_string(sr.status) + ": ";
   // an infeasible problem says first what conflicts, where that can be worked out
-  const std::string why = sr.status == SolveStatus::Infeasible ? explain_pins(model, mesh, p) : "";
+  // (a numerical failure with pins at the limit is the same conflict, met where no interior is left)
+  const std::string why = sr.status == SolveStatus::Infeasible         ? explain_pins(model, mesh, p)
+                          : sr.status == SolveStatus::NumericalFailure ? explain_pins(model, mesh, p, kAtLimit)
+                                                                       : "";
   msg += why.empty() ? sr.message : why + " (" + sr.message + ")";
   if (!sr.offending.empty()) {
     msg += " (elements";

@@ -53,6 +53,10 @@ void set_pin_transform(const Model& model, State& state, int group, const PinTra
 // The same for an obstacle's pose at the end of the next step, relative to its pose at t = 0.
 void set_obstacle_transform(const Model& model, State& state, int obstacle, const PinTransform& tf);
 
+// Kinetic, gravitational (against the initial positions) and elastic energy (membrane, bending,
+// solids) of the state, J: what a run without driving input must not gain.
+double mechanical_energy(const Model& model, const State& state);
+
 // Strain of the current state against its own normals (nothing counts as flipped), into
 // state.tri_strain / tet_strain and `stats`: the initial state, or a state whose model was rebuilt.
 void measure_state(const Model& model, State& state, StrainStats& stats);

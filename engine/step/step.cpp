@@ -75,6 +75,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   }
   for (size_t k = 0; k < total.wall.size() && k < r.wall.size(); ++k) total.wall[k].seconds += r.wall[k].seconds;
   total.total += r.total;
+  total.energy = r.energy;
   NewtonReport& n = total.newton;
   n.iterations += r.newton.iterations;
   n.converged = n.converged && r.newton.converged;

@@ -242,6 +242,39 @@ check "bench collision of a scene without collisions exits 2" status_is $rc 2
 check "... naming the scene" contains "$tmp/err" "tiny.*has no collisions"
 "$taut" bench collision --out "$tmp/bc_bad" --scene ball_hits_cloth --scene "$src/assets/scenes/ball_hits_cloth.lua" >"$tmp/err" 2>&1; rc=$?
 check "bench collision of one scene twice exits 2" status_is $rc 2
+# the stability matrix (docs/bench.md): bad input, then two quick cells, one that must finish
+# holding every guarantee and one whose right outcome is a clean stop naming the pins
+"$taut" bench stability --out "$tmp/bs_bad" --case nope >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "bench stability with an unknown case exits 2" status_is $rc 2
+check "... listing the cases" contains "$tmp/err" "unknown --case nope; the cases are: stretch_1 "
+"$taut" bench stability --out "$tmp/bs" --quick --case stretch_500 --case pins_pulled_apart >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "taut bench stability --quick on two cells exits 0" status_is $rc 0
+python3 - "$tmp/bs" <<'PY' && r=0 || r=1
+import json, os, sys
+d = sys.argv[1]
+b = json.load(open(os.path.join(d, "stability.json")))
+assert b["bench"] == "stability" and b["pass"] and "bench stability" in b["command"], b
+keys = ("case", "scene", "steps", "pass", "nonfinite", "max_violation", "flipped", "remaining", "energy_growth",
+        "substeps_max", "degraded_steps", "wall_s", "max_step_s", "message")
+cells = {c["case"]: c for c in b["cells"]}
+assert sorted(cells) == ["pins_pulled_apart", "stretch_500"], sorted(cells)
+for c in b["cells"]:
+    for k in keys:
+        assert k in c, k
+    assert c["pass"] and not c["nonfinite"] and c["degraded_steps"] == 0, c
+    assert os.path.isfile(c["scene"]), c
+s = cells["stretch_500"]
+assert s["steps_run"] == s["steps"] == 10 and s["energy_growth"] is not None and s["energy_growth"] <= 1e-3, s
+p = cells["pins_pulled_apart"]
+assert p["steps_run"] < p["steps"] and p["energy_growth"] is None, p
+assert "stopped as expected" in p["message"] and "pin 'top'" in p["message"] and "pin 'left'" in p["message"], p
+assert os.path.getsize(os.path.join(d, "stability.png")) > 0
+assert "| stretch_500 | 10/10 | pass |" in open(os.path.join(d, "stability.md")).read()
+PY
+check "... and stability.json, stability.md and stability.png of the documented form" status_is $r 0
+"$taut" run "$tmp/bs/scenes/stretch_500.lua" --out "$tmp/bs_run" --no-frames --quiet; rc=$?
+check "... whose cell scenes 'taut run' runs as they are" status_is $rc 0
+
 # a small sheet dropped onto a resting ball: contacts within a few steps, in well under a second
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { size = {0.2, 0.2}, resolution = {4, 4}, center = {0, 0.153, 0}, plane = "xz" } } },\n  obstacles = { { name = "ball", sphere = { radius = 0.15 }, position = {0, 0, 0} } },\n  collisions = { thickness = 2e-3 }, render = false }\n' >"$tmp/drop.lua"
 "$taut" bench collision --out "$tmp/bc" --scene ball_hits_cloth --scene "$tmp/drop.lua" --steps 3 --quick >"$tmp/out" 2>"$tmp/err"; rc=$?

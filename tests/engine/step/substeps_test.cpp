@@ -79,9 +79,9 @@ TEST_CASE("substeps: a ball at 20 m/s through a hanging sheet holds every guaran
     INFO("step " << k << ": " << r.verdict.broken());
     CHECK(r.verdict.held());
     if (k == 0) {
-      CHECK(r.substeps_planned == 3);
+      CHECK(r.substeps_planned == 2);  // 0.2 m over edges of 0.083 m, 2 edges per substep (the default)
       REQUIRE_FALSE(r.verdict.used.empty());
-      CHECK(r.verdict.used.back().find("substeps: 3 planned: obstacle 'ball'") == 0);
+      CHECK(r.verdict.used.back().find("substeps: 2 planned: obstacle 'ball'") == 0);
     }
     CHECK(r.substeps >= r.substeps_planned);
     CHECK(r.total >= r.discarded);

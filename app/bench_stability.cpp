@@ -48,7 +48,7 @@ struct Cell {
 
 std::string num(double v) {
   std::ostringstream s;
-  s.precision(17);
+  s.precision(12);  // 0.1 reads 0.1 in the scene files; a cell's figures need no more
   s << v;
   return s.str();
 }
@@ -397,7 +397,8 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
       std::ofstream(file) << cell.lua;
       const CellResult r = run_cell(cell, file);
       wall[{n, rate}] = r.wall_s;
-      if (r.pass) shape[{n, rate}] = r.final_x;
+      // the shape counts wherever the run finished with finite positions (its own checks are its row's)
+      if (r.steps == cell.steps && !r.nonfinite && r.final_x.rows() > 0) shape[{n, rate}] = r.final_x;
       nlohmann::json row = {{"case", cell.name},
                             {"scene", file.string()},
                             {"steps", cell.steps},

@@ -72,6 +72,8 @@ nlohmann::json step_json(const StepReport& r) {
                             {"status", limiting_status(r)},
                             {"solver_status", to_string(r.limiting.status)},
                             {"rescued", r.limiting.rescued},
+                            {"shifted_factorisations", r.limiting.numerics.shifted},
+                            {"shortened_steps", r.limiting.numerics.shortened},
                             {"iterations", r.limiting.iterations},
                             {"rounds", r.limiting.rounds},
                             {"zones", r.limiting.zones},
@@ -89,6 +91,8 @@ nlohmann::json step_json(const StepReport& r) {
                        {"failsafe_zones", r.collisions.failsafe_zones},
                        {"solver_iterations", r.collisions.solver_iterations},
                        {"rescued", r.collisions.rescued},
+                       {"shifted_factorisations", r.collisions.numerics.shifted},
+                       {"shortened_steps", r.collisions.numerics.shortened},
                        {"message", r.collisions.message}};
   return j;
 }
@@ -122,6 +126,8 @@ void RunSummary::add(const StepReport& r) {
   worst_violation_ = std::max(worst_violation_, r.verdict.max_violation);
   rescued_strain_ += r.limiting.rescued;
   rescued_collisions_ += r.collisions.rescued;
+  numerics_strain_ += r.limiting.numerics;
+  numerics_collisions_ += r.collisions.numerics;
 }
 
 void RunSummary::write(nlohmann::json& summary) const {
@@ -148,6 +154,10 @@ void RunSummary::write(nlohmann::json& summary) const {
                          {"strain_broken", strain_broken_},
                          {"max_violation", number_or_null(worst_violation_)}};
   summary["rescued"] = {{"strain", rescued_strain_}, {"collisions", rescued_collisions_}};
+  summary["numerics"] = {
+      {"strain", {{"shifted_factorisations", numerics_strain_.shifted}, {"shortened_steps", numerics_strain_.shortened}}},
+      {"collisions",
+       {{"shifted_factorisations", numerics_collisions_.shifted}, {"shortened_steps", numerics_collisions_.shortened}}}};
   summary["newton_iterations_mean"] = double(newton_total_) / n;
   summary["newton_capped_steps"] = capped_;
   if (limiting_)

@@ -54,6 +54,66 @@ Vec3 convex_support(const ConvexBody& b, const Vec3& d) {
   return Vec3::Zero();
 }
 
+namespace {
+
+// How far inside the shape's supporting plane the least supporting face of `m` lies (<= 0: every
+// face's plane supports the shape, so the closed mesh contains it).
+double worst_face(const ConvexBody& b, const TriMesh& m) {
+  double worst = -INFINITY;
+  for (int f = 0; f < m.f.rows(); ++f) {
+    const Vec3 a = m.x.row(m.f(f, 0)), c = m.x.row(m.f(f, 1)), d = m.x.row(m.f(f, 2));
+    const Vec3 n = (c - a).cross(d - a);
+    if (!(n.norm() > 0)) continue;
+    const Vec3 u = n.normalized();
+    worst = std::max(worst, u.dot(convex_support(b, u)) - u.dot(a));
+  }
+  return worst;
+}
+
+}  // namespace
+
+CircumscribedMesh circumscribed_mesh(const ObstacleInfo& o, double max_sagitta) {
+  CircumscribedMesh out;
+  const ConvexBody b = convex_body(o);
+  switch (o.shape.kind) {
+    case ShapeKind::Box:
+      out.mesh = make_box_surface(o.shape.size);
+      out.available = true;
+      return out;
+    case ShapeKind::Hull: {
+      const double scale = o.bound_radius > 0 ? o.bound_radius : 1.0;
+      out.mesh = o.body;
+      out.available = worst_face(b, out.mesh) <= 1e-12 * scale;
+      return out;
+    }
+    case ShapeKind::Sphere:
+    case ShapeKind::Capsule: {
+      const double r = o.shape.radius, len = o.shape.kind == ShapeKind::Capsule ? o.shape.length : 0.0;
+      // A triangle of a cell of angle pi / stacks spans about sqrt(2) pi / slices (its diagonal),
+      // and its plane stands about r theta^2 / 2 inside for a half-angle theta: start there and
+      // refine until the grown mesh is within max_sagitta (or 512 slices).
+      const double want = std::max(max_sagitta, 1e-12 * r);
+      int slices = std::clamp(int(std::ceil(M_PI * std::sqrt(r / want))), 16, 512);
+      for (;;) {
+        double R = r;
+        for (int k = 0; k < 60; ++k) {
+          out.mesh = make_capsule(R, len, slices, std::max(8, slices / 2));
+          const double deficit = worst_face(b, out.mesh);
+          if (deficit <= 0) break;
+          R += deficit * 1.01 + 1e-15 * r;
+        }
+        out.sagitta = R - r;
+        out.available = worst_face(b, out.mesh) <= 0;
+        if (out.sagitta <= want || slices >= 512) return out;
+        slices = std::min(512, int(slices * 1.25) + 1);
+      }
+    }
+    case ShapeKind::Mesh:
+      break;
+  }
+  return out;
+}
+
 double rotation_slack(const Mat3& R0, const Mat3& R1, double reach) {
   // The body-frame path R(s)^T w of a point w (relative to the body origin) is an arc of angle
   // theta; it stays within the sagitta reach (1 - cos(theta / 2)) of its chord (theta <= pi).

@@ -22,6 +22,20 @@ ConvexBody convex_body(const ObstacleInfo& o);
 // The shape's farthest point in direction `d` (any length, not zero): argmax over the shape of d . y.
 Vec3 convex_support(const ConvexBody& b, const Vec3& d);
 
+// A closed triangle mesh (body coordinates) that contains the shape and lies within `sagitta` of
+// it: the final contact check's ground truth of its own (issue 17), run through the triangle CCD
+// instead of libccd. Sphere and capsule: the drawing tessellation with its radius grown until
+// every face's plane supports the shape (its sagitta: how far the mesh stands off the surface, at
+// most `max_sagitta` where 512 slices reach it); box: its 12 triangles, exact; hull: the file's
+// mesh when it is its own convex hull (every face's plane supports the vertices), exact.
+// `available` is false for a hull whose file mesh is not convex: its check stays with libccd.
+struct CircumscribedMesh {
+  TriMesh mesh;
+  double sagitta = 0;  // m
+  bool available = false;
+};
+CircumscribedMesh circumscribed_mesh(const ObstacleInfo& o, double max_sagitta);
+
 using Corners = std::array<Vec3, 3>;
 
 // Whether a triangle moving linearly from `a0` to `a1` (world) may come within `margin` of the body

@@ -1,5 +1,7 @@
 #include "engine/collision/detect.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 
 #include "engine/collision/ccd.hpp"
@@ -68,6 +70,24 @@ CollisionGeometry collision_geometry(const Model& model) {
     go.convex = o.convex;
     if (o.convex) {
       go.body = convex_body(o);
+      // a quarter of the thickness: the response keeps cloth a thickness away, so a check mesh
+      // that stands off the shape by less flags only cloth the response left far too close
+      const double thickness = model.collisions ? model.collisions->thickness : 1e-3;
+      CircumscribedMesh cm = circumscribed_mesh(o, thickness / 4);
+      if (cm.available) {
+        go.has_check = true;
+        go.check = std::move(cm.mesh);
+        go.check_edges = unique_edges(go.check.f);
+        go.sagitta = cm.sagitta;
+        go.check_inner = INFINITY;
+        for (int f = 0; f < go.check.f.rows(); ++f) {
+          const Vec3 a = go.check.x.row(go.check.f(f, 0)), b = go.check.x.row(go.check.f(f, 1)),
+                     c = go.check.x.row(go.check.f(f, 2));
+          const Vec3 n = (b - a).cross(c - a);
+          if (n.norm() > 0) go.check_inner = std::min(go.check_inner, n.normalized().dot(a));
+        }
+        go.has_check = go.check_inner > 0;  // the origin inside: scaling about it grows the mesh
+      }
     } else {
       go.tris = o.body.f;
       go.edges = unique_edges(go.tris);
@@ -90,7 +110,7 @@ class Detection {
   }
   void self_pairs();
   void convex_obstacle(int k);
-  void mesh_obstacle(int k);
+  void mesh_obstacle(int k, const Points& body, const Tris& tris, const Edges& edges);
   std::vector<Contact> take() { return std::move(out_); }
 
  private:
@@ -202,17 +222,15 @@ void Detection::convex_obstacle(int k) {
 
 // A triangle-mesh obstacle: its vertices against cloth faces, cloth vertices against its faces,
 // and edges against edges, through the same CCD as the cloth.
-void Detection::mesh_obstacle(int k) {
-  const auto& go = g_.obstacles[k];
-  const ObstacleInfo& info = model_.obstacles[k];
+void Detection::mesh_obstacle(int k, const Points& body, const Tris& otris, const Edges& oedges) {
   const Tris& tris = g_.tris;
-  const Points o0 = posed(info.body.x, p0_[k]), o1 = posed(info.body.x, p1_[k]);
-  const SweptMesh ob{o0, o1, go.tris, go.edges};
+  const Points o0 = posed(body, p0_[k]), o1 = posed(body, p1_[k]);
+  const SweptMesh ob{o0, o1, otris, oedges};
   const Candidates c = obstacle_candidates(cloth_, ob, opt_.threshold);
   narrow(int(c.vf.size()), out_, [&](int i) -> std::optional<Contact> {
     const int v = c.vf[i].vertex;
     if (g_.pinned[v]) return std::nullopt;
-    const int a = go.tris(c.vf[i].face, 0), b = go.tris(c.vf[i].face, 1), d = go.tris(c.vf[i].face, 2);
+    const int a = otris(c.vf[i].face, 0), b = otris(c.vf[i].face, 1), d = otris(c.vf[i].face, 2);
     std::array<Vec3, 4> s0{Vec3(x0_.row(v)), Vec3(o0.row(a)), Vec3(o0.row(b)), Vec3(o0.row(d))};
     std::array<Vec3, 4> s1{Vec3(x1_.row(v)), Vec3(o1.row(a)), Vec3(o1.row(b)), Vec3(o1.row(d))};
     const CcdResult h = pair_ccd(true, s0, s1, co_);
@@ -232,7 +250,7 @@ void Detection::mesh_obstacle(int k) {
   });
   narrow(int(c.ee.size()), out_, [&](int i) -> std::optional<Contact> {
     const auto [a, b] = g_.edges[c.ee[i].a];
-    const auto [e, f] = go.edges[c.ee[i].b];
+    const auto [e, f] = oedges[c.ee[i].b];
     if (!movable({a, b})) return std::nullopt;
     std::array<Vec3, 4> s0{Vec3(x0_.row(a)), Vec3(x0_.row(b)), Vec3(o0.row(e)), Vec3(o0.row(f))};
     std::array<Vec3, 4> s1{Vec3(x1_.row(a)), Vec3(x1_.row(b)), Vec3(o1.row(e)), Vec3(o1.row(f))};
@@ -250,10 +268,23 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
   Detection d(model, g, x0, x1, p0, p1, opt);
   if (opt.self) d.self_pairs();
   for (int k = 0; k < int(g.obstacles.size()); ++k) {
-    if (g.obstacles[k].convex)
+    const CollisionGeometry::Obstacle& go = g.obstacles[k];
+    if (go.convex && opt.ground_truth && go.has_check) {
+      // Its vertices go straight from pose to pose, as a mesh obstacle's do; a body turning by
+      // theta in the step would cut inside its true path by up to bound_radius (1 - cos(theta / 2))
+      // midway, so the mesh grows by that much about the origin (every face's plane moves out by
+      // at least it) for the step.
+      const double c = std::clamp(((p0[k].R.transpose() * p1[k].R).trace() - 1) / 2, -1.0, 1.0);
+      const double slack = model.obstacles[k].bound_radius * (1 - std::cos(std::acos(c) / 2));
+      if (slack > 0)
+        d.mesh_obstacle(k, go.check.x * (1 + slack / go.check_inner), go.check.f, go.check_edges);
+      else
+        d.mesh_obstacle(k, go.check.x, go.check.f, go.check_edges);
+    }
+    else if (go.convex)
       d.convex_obstacle(k);
     else
-      d.mesh_obstacle(k);
+      d.mesh_obstacle(k, model.obstacles[k].body.x, go.tris, go.edges);
   }
   return d.take();
 }

@@ -15,6 +15,9 @@ struct DetectOptions {
   double threshold = 0;  // m: pairs that come this close are contacts
   double gap = 0;        // m: the separation their constraints ask for
   bool self = true;
+  // convex obstacles through their circumscribed meshes and the triangle CCD (CollisionGeometry::
+  // Obstacle::check) instead of libccd: the final check's ground truth of its own
+  bool ground_truth = false;
 };
 
 // Everything detection needs that does not change over a run.
@@ -27,6 +30,12 @@ struct CollisionGeometry {
     ConvexBody body;  // convex
     Tris tris;        // mesh: its triangles and edges
     Edges edges;
+    // convex: a closed mesh containing the shape within `sagitta` (convex.hpp), for ground truth
+    bool has_check = false;
+    TriMesh check;
+    Edges check_edges;
+    double sagitta = 0;
+    double check_inner = 0;  // m: the least distance from the body origin to a face's plane (> 0)
   };
   std::vector<Obstacle> obstacles;
 };

@@ -19,6 +19,7 @@ class IizResponse : public ContactResponse {
     r.zones += zones;
     r.solver_iterations += sr.iterations;
     r.rescued += sr.rescued;
+    r.numerics += sr.numerics;
     if (accepted(sr.status) && !rows_met(p, 0, xs, thickness_)) {
       r.message =
           "projection " + std::string(to_string(sr.status)) + ": contact constraints unmet (" + sr.message + ")";

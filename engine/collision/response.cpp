@@ -84,7 +84,8 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   }
   // the independent check: every pair over the whole step, from the start to the final positions
   const Stopwatch clock;
-  const DetectOptions check{0.0, 0.0, def_.self};
+  // (convex obstacles through their circumscribed meshes, not the libccd calls the response used)
+  const DetectOptions check{0.0, 0.0, def_.self, true};
   r.remaining = int(detect_contacts(model, geom_, x0, x, p0, p1, check).size());
   r.ccd_s += clock.seconds();
   if (r.remaining > 0 && !def_.allow_remaining && r.error.empty())

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "engine/collision/detect.hpp"
+#include "engine/solvers/solver.hpp"
 #include "engine/step/model.hpp"
 
 namespace taut {
@@ -27,6 +28,7 @@ struct CollisionReport {
   int failsafe_zones = 0;     // rigid zones at the end of the fail-safe
   int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
   int rescued = 0;            // zone solves SDPA answered after ipm failed numerically
+  SolveNumerics numerics;     // trouble the zone solves got past (solvers/solver.hpp)
   double ccd_s = 0;           // s: detection (including the final pass)
   double response_s = 0;      // s: projection and fail-safe
   std::string error;          // set when the step cannot go on (the stepper raises it)

@@ -141,6 +141,7 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     r.zones += zones;
     r.solver_iterations += sr.iterations;
     r.rescued += sr.rescued;
+    r.numerics += sr.numerics;
     ok = accepted(sr.status) && rows_met(p, first_contact, xs, thickness_);
     // Without the determinants (a conservative subset) nothing but the limits and the contact rows
     // is left: a certificate here says they cannot all hold, whatever the later levels find.

@@ -206,18 +206,23 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
     }
   }
 
-  // start from the inertial prediction, pinned vertices at their targets
+  // Start from the inertial prediction, or from the start positions where their incremental
+  // potential is lower (pinned vertices at their targets in both). The membrane energy is not
+  // convex: from a prediction that drags a sheet far from its pins (a large dt), Newton can end
+  // in a folded local minimum above the start's energy; from the lower of the two, the step's
+  // potential never ends above the start's, so the step cannot gain energy that way.
+  Points trial = x0;
   x = xhat_;
   for (int i = 0; i < model.num_vertices(); ++i)
-    if (dof_[i] < 0) x.row(i) = target.row(i);
+    if (dof_[i] < 0) x.row(i) = trial.row(i) = target.row(i);
   if (ndof_ == 0) {
     rep.converged = true;
     return rep;
   }
+  if (objective(model, trial, false) < objective(model, x, false)) x = trial;
+  double G = objective(model, x, true);
 
   Eigen::VectorXd d;
-  Points trial(x.rows(), 3);
-  double G = objective(model, x, true);
   for (int it = 0; it < model.newton.max_iterations; ++it) {
     rep.iterations = it + 1;
     assemble(model);

@@ -240,6 +240,7 @@ class IpmSolver final : public ProjectionSolver {
   Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
+  int shifts_ = 0;        // this solve's factorisations that needed a shift
   // iterate
   BigVector<Cone<6>> up_;
   BigVector<Cone<3>> lo_;
@@ -526,7 +527,10 @@ bool IpmSolver::assemble_and_factor() {
       for (int u = 0; u < 3 * nshared_; ++u) val[diag_slot_[u]] += (rel - shifted) * dmax;
       shifted = rel;
       with_serial_library([&] { llt_.factorize(N_); });
-      if (llt_.info() == Eigen::Success) break;
+      if (llt_.info() == Eigen::Success) {
+        ++shifts_;
+        break;
+      }
     }
   }
   prof_[6] += seconds_since(tf);
@@ -592,6 +596,8 @@ constexpr double kStepFraction = 0.99;
 // A numerical failure: this many steps in a row shorter than kVanishedStep; the message adds
 // "looks infeasible" when the best certificate was below kLooksInfeasible.
 constexpr double kVanishedStep = 1e-8, kLooksInfeasible = 1e-2;
+// Halvings of one step whose next iterate cannot be scaled, before the solve gives up (1/256 of it).
+constexpr int kMaxHalvings = 8;
 constexpr int kVanishedSteps = 5;
 
 // One iteration's phases (residuals, infeasibility test, scaling, factorisation, predictor,
@@ -607,7 +613,11 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   for (int i = 0; i < p.num_points(); ++i)
     if (p.fixed[i]) x.row(i) = p.target.row(i);
 
+  shifts_ = 0;
+  int shortened = 0;
   auto finish = [&](SolveStatus st, std::string msg) {
+    rep.numerics.shifted = shifts_;
+    rep.numerics.shortened = shortened;
     rep.status = st;
     rep.message = std::move(msg);
     record_result(rep, p, x);
@@ -737,6 +747,39 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   double best_pcert = std::numeric_limits<double>::infinity();
   int stalls = 0;
   std::vector<double> pres_hist;  // the primal residual at every iteration
+  // The last step's length, and how many times in a row it was halved. A block within rounding of
+  // its cone's boundary (a limit met with equality where the zone is large, sigma ratios near
+  // 1e16 in the normal equations) can pass the step's Cholesky test and still fail the next
+  // iterate's scaling; half the step back along the same direction keeps it inside. Before
+  // (issue 17): "scaling failed" ended the solve, and a zone above the rescue size failed the step.
+  double last_alpha = 0;
+  int halved = 0;
+  auto retreat = [&](double d) {  // moves the iterate by d times the last step's direction
+    for (int i = 0; i < p.num_points(); ++i)
+      if (free_[i] >= 0) x.row(i) += d * dx.segment<3>(3 * free_[i]).transpose();
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper) {
+        up_[k].s += d * up_[k].ds;
+        up_[k].z += d * up_[k].dz;
+      }
+      if (p.elements[k].lower) {
+        lo_[k].s += d * lo_[k].ds;
+        lo_[k].z += d * lo_[k].dz;
+      }
+    }
+    for (auto& sd : sides_) {
+      sd.s += d * sd.ds;
+      sd.z += d * sd.dz;
+    }
+  };
+  auto shorten = [&]() {
+    if (!(last_alpha > 0) || halved >= kMaxHalvings) return false;
+    retreat(-0.5 * last_alpha);
+    last_alpha *= 0.5;
+    ++halved;
+    ++shortened;
+    return true;
+  };
   for (;; ++it) {
     auto tA = Clock::now();
     residuals(x);
@@ -854,11 +897,17 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       if (p.elements[k].lower) ok = lo_[k].scale() && ok;
     }
     prof_[2] += seconds_since(tA);
-    if (!ok) return finish(SolveStatus::NumericalFailure, "scaling failed at iteration " + std::to_string(it));
+    if (!ok && shorten()) continue;
+    if (!ok)
+      return finish(SolveStatus::NumericalFailure,
+                    "scaling failed at iteration " + std::to_string(it) +
+                        (halved > 0 ? " (after halving the step " + std::to_string(halved) + " times)" : ""));
     tA = Clock::now();
     ok = assemble_and_factor();
     prof_[3] += seconds_since(tA);
+    if (!ok && shorten()) continue;
     if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
+    halved = 0;
     const double mu = gap / std::max(degree, 1);
 
     const double cap = 1.0 / kStepFraction;  // a step of kStepFraction of this is a full step
@@ -960,6 +1009,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       sd.s += alpha * sd.ds;
       sd.z += alpha * sd.dz;
     }
+    last_alpha = alpha;
     stalls = alpha < kVanishedStep ? stalls + 1 : 0;
     if (stalls >= kVanishedSteps)
       return finish(SolveStatus::NumericalFailure, "step length vanished at iteration " + std::to_string(it) +

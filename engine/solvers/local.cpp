@@ -164,6 +164,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       SolveReport zr = project(z, solver, s, xz);
       out.iterations += zr.iterations;
       out.rescued += zr.rescued;
+      out.numerics += zr.numerics;
       // Held points (the other points of rows that reach into the zone) can make a zone
       // infeasible that a larger one is not: grow it and solve again in the next pass. Growing
       // frees the held points, so it can help only where the certificate of infeasibility leans

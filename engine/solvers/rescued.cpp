@@ -10,6 +10,7 @@ SolveReport RescuedSolver::solve(const ProjectionProblem& p, Points& x, bool war
   f.solver = primary_->name();
   f.iterations += r.iterations;
   f.rescued = r.rescued + 1;
+  f.numerics += r.numerics;
   f.message = primary_->name() + ": " + r.message + "; solved by " + rescue_->name() + " instead" +
               (f.message.empty() ? "" : ": " + f.message);
   return f;

@@ -58,10 +58,12 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
       update_frames(p, p.fallback);
       const int its = r.iterations, rescued = r.rescued;
+      const SolveNumerics numerics = r.numerics;
       xr = x;
       r = solver.solve(p, xr, false);
       r.iterations += its;
       r.rescued += rescued;
+      r.numerics += numerics;
     }
     for (auto& tp : r.trace) {
       tp.wall_s += start;
@@ -70,6 +72,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
     out.iterations += r.iterations;
     out.rescued += r.rescued;
+    out.numerics += r.numerics;
     out.rounds = round + 1;
     if (r.status != SolveStatus::Optimal) {
       if (round == 0) {

@@ -23,11 +23,23 @@ struct TracePoint {
   int round = 0;  // Kovalsky round (frames), from 0
 };
 
+// Numerical trouble a solve met and got past (issue 17: no silent rescue).
+struct SolveNumerics {
+  int shifted = 0;    // ipm: factorisations that needed a diagonal shift to succeed
+  int shortened = 0;  // ipm: steps halved because the next iterate's scaling failed
+  SolveNumerics& operator+=(const SolveNumerics& o) {
+    shifted += o.shifted;
+    shortened += o.shortened;
+    return *this;
+  }
+};
+
 struct SolveReport {
   std::string solver;
   SolveStatus status = SolveStatus::NumericalFailure;
   int iterations = 0;  // solver iterations over all rounds
   int rescued = 0;     // solves that a second solver answered after this one failed (RescuedSolver)
+  SolveNumerics numerics;
   int rounds = 1;      // frame rounds
   double wall_s = 0;
   double objective = 0;

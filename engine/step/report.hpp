@@ -23,6 +23,7 @@ struct LimitReport {
   SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
   int iterations = 0, rounds = 0, zones = 0;
   int rescued = 0;           // solves SDPA answered after ipm failed numerically
+  SolveNumerics numerics;    // trouble the solves got past (solver.hpp)
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
   double objective = 0;  // sum m |x - x*|^2 moved by the projection

@@ -47,6 +47,7 @@ void add_to_report(LimitReport& r, SolveReport& sr, const std::string& solver, S
   }
   r.iterations += sr.iterations;
   r.rescued += sr.rescued;
+  r.numerics += sr.numerics;
   r.rounds += sr.rounds;
   r.zones += zones;
   r.max_violation = std::max(r.max_violation, sr.max_violation);

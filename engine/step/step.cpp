@@ -93,6 +93,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   l.rounds += r.limiting.rounds;
   l.zones += r.limiting.zones;
   l.rescued += r.limiting.rescued;
+  l.numerics += r.limiting.numerics;
   l.max_violation = std::max(l.max_violation, r.limiting.max_violation);
   l.flipped = std::max(l.flipped, r.limiting.flipped);
   l.objective += r.limiting.objective;
@@ -106,6 +107,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   c.failsafe_zones = std::max(c.failsafe_zones, r.collisions.failsafe_zones);
   c.solver_iterations += r.collisions.solver_iterations;
   c.rescued += r.collisions.rescued;
+  c.numerics += r.collisions.numerics;
   c.ccd_s += r.collisions.ccd_s;
   c.response_s += r.collisions.response_s;
   if (!r.collisions.message.empty()) c.message = r.collisions.message;

@@ -70,10 +70,11 @@ CollisionGeometry collision_geometry(const Model& model) {
     go.convex = o.convex;
     if (o.convex) {
       go.body = convex_body(o);
-      // a quarter of the thickness: the response keeps cloth a thickness away, so a check mesh
-      // that stands off the shape by less flags only cloth the response left far too close
+      // half the thickness, the detection threshold: the response's loop ends only when
+      // detection finds no cloth that close, so a check mesh standing off the shape by less
+      // flags only cloth that the response's own detection would have caught
       const double thickness = model.collisions ? model.collisions->thickness : 1e-3;
-      CircumscribedMesh cm = circumscribed_mesh(o, thickness / 4);
+      CircumscribedMesh cm = circumscribed_mesh(o, thickness / 2);
       if (cm.available) {
         go.has_check = true;
         go.check = std::move(cm.mesh);

@@ -202,7 +202,7 @@ TEST_CASE("final check's ground truth: a moving sphere or capsule against a movi
     const CollisionGeometry g = collision_geometry(m);
     REQUIRE(g.obstacles[0].has_check);
     const double sag = g.obstacles[0].sagitta;
-    CHECK(sag <= 5e-4);
+    CHECK(sag <= 1e-3);  // half the thickness
     DetectOptions truth_opt;
     truth_opt.ground_truth = true;
     for (int trial = 0; trial < 500; ++trial) {

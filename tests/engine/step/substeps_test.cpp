@@ -134,3 +134,41 @@ TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limi
     CHECK(msg.find("substeps.max = 4") != std::string::npos);
   }
 }
+
+TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]") {
+  // An edge of a 1 x 0.5 m sheet turned 0.3 pi in one step: infeasible whole, it holds in two
+  // substeps (verdict_test.cpp). With a budget already spent after the first try, the step fails
+  // with the first try's error instead of retrying.
+  SheetSpec spec;
+  spec.cells = {20, 10};
+  spec.size = {1.0, 0.5};
+  spec.limits = std::array<double, 2>{0.9, 1.1};
+  SimDef d = sheet_def(spec);
+  d.materials[0].limiting.mode = StrainMode::Local;
+  d.gravity = Vec3::Zero();
+  PinDef left, right;
+  left.name = "left";
+  right.name = "right";
+  for (int j = 0; j <= 10; ++j) {
+    left.vertices.push_back(j * 21);
+    right.vertices.push_back(j * 21 + 20);
+  }
+  d.pins = {left, right};
+  PinTransform turn;
+  turn.axis = Vec3::UnitX();
+  turn.angle = 0.3 * 3.141592653589793;
+  for (double budget : {0.0, 1e-9}) {
+    d.substeps.budget_s = budget;
+    const Model m = build_model(d);
+    State s = initial_state(m);
+    set_pin_transform(m, s, 1, turn);
+    Stepper stepper(m);
+    if (budget == 0) {
+      const StepReport r = stepper.step(m, s);
+      CHECK(r.verdict.held());
+      CHECK(r.substeps == 2);
+    } else {
+      CHECK_THROWS_AS(stepper.step(m, s), StepError);
+    }
+  }
+}

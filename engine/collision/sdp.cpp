@@ -60,12 +60,13 @@ std::string why_infeasible(const Model& model, const std::vector<Contact>& conta
     if (!g.vertices.empty() && mesh[size_t(std::max(0, mesh_of(g.vertices[0])))] && mesh_of(g.vertices[0]) >= 0)
       pins.push_back(g.name);
   const bool one = meshes.size() == 1;
-  std::string msg = (one ? "mesh " : "meshes ") + names(meshes) + " cannot keep " + (one ? "its" : "their") +
-                    " strain limits and clear the " + std::to_string(contacts.size()) + " contacts of this step";
+  std::string msg = (one ? "mesh " : "meshes ") + names(meshes) + ": " + (one ? "its" : "their") +
+                    " strain limits (in the step's frames) and the " + std::to_string(contacts.size()) +
+                    " contact rows of this step admit no configuration";
   if (!obstacles.empty())
     msg += ": obstacle(s) " + names(obstacles) + " (infinite mass: they do not give way) press on it in " +
            std::to_string(with_obstacles) + " of them" + (pins.empty() ? "" : " while pins " + names(pins) + " hold it");
-  return msg + "; the projection is certified infeasible (" + sr.message + ")";
+  return msg + "; the projection's convex problem is certified infeasible (" + sr.message + ")";
 }
 
 class SdpResponse : public ContactResponse {

@@ -127,7 +127,7 @@ TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limi
     CHECK(e.stage == "collide");
     CHECK(e.step >= 1);
     CHECK(held == e.step);  // every step before it held
-    CHECK(msg.find("mesh 'sheet' cannot keep its strain limits") != std::string::npos);
+    CHECK(msg.find("mesh 'sheet': its strain limits (in the step's frames) and the ") != std::string::npos);
     CHECK(msg.find("obstacle(s) 'ball'") != std::string::npos);
     CHECK(msg.find("while pins 'corners' hold it") != std::string::npos);
     CHECK(msg.find("certified infeasible") != std::string::npos);

@@ -2,9 +2,12 @@
 
 #include <ccd/ccd.h>
 
+#include "engine/collision/ccd.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 namespace taut {
 
@@ -244,9 +247,30 @@ ConvexPlane convex_plane(const ConvexBody& b, const Pose& p0, const Pose& p1, co
   ccd_vec3_t cs;
   center_shape(&b, &cs);
   const Vec3 fallback = c - Vec3(cs.v[0], cs.v[1], cs.v[2]);
+  // More candidates, each a plane that separates where it can: EPA's direction is only as exact as
+  // its tolerance at the scale of the shapes, and for a box a normal tilted by a few hundredths
+  // puts the supporting plane through a far corner (a triangle resting 1 mm above the middle of
+  // a 1 m box got a plane 7 cm above it, and the response threw it up that far). The triangle's
+  // own normal, the box's face normals and, for spheres and capsules, the direction from their
+  // core to the triangle's closest point are exact in the cases EPA gets slightly wrong.
+  std::vector<Vec3> cands = {Vec3(-n), n, fallback};
+  const Vec3 tn = (y[1] - y[0]).cross(y[2] - y[0]);
+  cands.push_back(tn);
+  cands.push_back(-tn);
+  if (b.kind == ShapeKind::Box)
+    for (int a = 0; a < 3; ++a) {
+      cands.push_back(Vec3::Unit(a));
+      cands.push_back(-Vec3::Unit(a));
+    }
+  if (b.kind == ShapeKind::Sphere || b.kind == ShapeKind::Capsule)
+    for (const double t : {-1.0, 0.0, 1.0}) {
+      const Vec3 q(0, t * b.half_length, 0);
+      const Closest cl = point_triangle_closest(q, y[0], y[1], y[2]);
+      cands.push_back(cl.w[0] * y[0] + cl.w[1] * y[1] + cl.w[2] * y[2] - q);
+    }
   ConvexPlane out;
   double best = -INFINITY;
-  for (const Vec3& cand : {Vec3(-n), n, fallback}) {
+  for (const Vec3& cand : cands) {
     if (!(cand.norm() > 0) || !cand.allFinite()) continue;
     const Vec3 u = cand.normalized();
     const double g = gap_along(b, u, y.data(), 3);

@@ -92,6 +92,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     r.error = std::to_string(r.remaining) + " contacts remain after the response" +
               (r.message.empty() ? "" : " (" + r.message + ")");
   r.response_s = total.seconds() - r.ccd_s;
+  contacts_ = std::move(all);
 }
 
 }  // namespace taut

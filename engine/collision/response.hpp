@@ -58,11 +58,14 @@ class CollisionHandler {
   // strain limiting), replaced by collision-free ones. Fills r.error when the step cannot go on.
   void handle(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0, const std::vector<Pose>& p1,
               CollisionReport& r);
+  // The contacts of the last handle() (its response's constraints), for the velocity update.
+  const std::vector<Contact>& contacts() const { return contacts_; }
 
  private:
   CollisionDef def_;
   CollisionGeometry geom_;
   std::unique_ptr<ContactResponse> response_;
+  std::vector<Contact> contacts_;
 };
 
 }  // namespace taut

@@ -13,11 +13,23 @@
 
 namespace taut {
 
+// A vertex the collision stage pushed off an obstacle, and the most velocity along the contact's
+// normal the step may leave it: what it had before the response, or the obstacle's own. The
+// response's positions stand; only the part of the push that restores the gap (a pair found
+// within half the thickness pushed out to all of it) stays out of the velocity. Without it, a
+// sheet landing on a box at dt 1/2000 s left at about (thickness / 2) / dt and hopped.
+struct VelocityCap {
+  int vertex;
+  Vec3 normal;  // unit, away from the obstacle
+  double cap;   // m/s
+};
+
 // What one step's stages hand each other; nothing here outlives the step.
 struct StepContext {
   Points x0;           // positions at the start of the step
   Points candidate;    // the end-of-step positions so far, refined stage by stage
   Points ref_normals;  // triangle normals at the start, against which "flipped" is measured
+  std::vector<VelocityCap> velocity_caps;  // set by the collide stage, applied by finish
 };
 
 // Backward Euler (dynamics/backward_euler.hpp) from the state into ctx.candidate; moves the
@@ -58,6 +70,7 @@ class CollideStage {
 
  private:
   CollisionHandler handler_;
+  Points before_;  // the candidate before the response (kept only for its buffer)
 };
 
 // Takes the candidate as the new state: velocities from the positions, obstacles at their targets.

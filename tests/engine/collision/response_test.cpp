@@ -78,16 +78,20 @@ TEST_CASE("cloth falling on a sphere stays outside it (sdp and iiz)", "[collisio
     Stepper stepper(model);
     State s = initial_state(model);
     int contacts = 0;
+    double closest = INFINITY;
     for (int i = 0; i < 30; ++i) {
       const StepReport r = stepper.step(model, s);
       contacts += r.collisions.detected;
       CHECK(r.collisions.remaining == 0);
-      // every vertex at least (nearly) the thickness outside the ball: the constraints ask for
-      // 2 mm and the solver meets them to its tolerance (1e-8 relative)
-      for (int v = 0; v < s.x.rows(); ++v) CHECK(Vec3(s.x.row(v)).norm() >= 0.3 + 2e-3 - 1e-6);
+      for (int v = 0; v < s.x.rows(); ++v) closest = std::min(closest, Vec3(s.x.row(v)).norm() - 0.3);
     }
-    INFO(response);
+    INFO(response << ": closest " << closest);
     CHECK(contacts > 0);
+    // Every vertex stays outside the detection threshold, half the 2 mm thickness. A response
+    // pushes its pairs out to the whole thickness, but a resting vertex keeps no velocity from
+    // that push (stage_collide.cpp), so it settles back toward the threshold before the next push:
+    // between half and the whole thickness is where resting cloth lies.
+    CHECK(closest >= 1e-3 - 1e-9);
   }
 }
 
@@ -230,4 +234,39 @@ TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns 
   // every free vertex outside the ball at the end of the step (rows ask for 2 mm)
   for (int v = 0; v < x.rows(); ++v)
     if (!model.pinned[v]) CHECK((Vec3(x.row(v)) - p1[0].t).norm() >= 0.3 + 2e-3 - 1e-6);
+}
+
+TEST_CASE("a sheet resting on a box at dt 1/2000 s stays on it: no hop, no tilted planes", "[collision]") {
+  // Falling from 2 mm (the thickness) above the top of a 1 x 0.2 x 1 m box: a pair found within
+  // half the thickness is pushed out to all of it. Before (issue 17), EPA's plane normal for a
+  // triangle 1 mm above the box's middle came out tilted by a few hundredths, whose supporting
+  // plane passed through a far corner 7 cm up; with that fixed, the push to the whole thickness
+  // in 0.5 ms left the sheet at about 3 m/s, and it rose 26 cm in 0.08 s. Now it rests between
+  // half and the whole thickness above the box, every step within its guarantees.
+  SimDef def = falling_cloth(8, 0.1 + 2e-3);
+  def.dt = 1.0 / 2000;
+  def.materials[0].limiting.mode = StrainMode::Global;
+  ObstacleDef box;
+  box.name = "box";
+  box.shape.kind = ShapeKind::Box;
+  box.shape.size = Vec3(1, 0.2, 1);
+  def.obstacles.push_back(box);
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  int contacts = 0;
+  double lowest = INFINITY, highest = -INFINITY;
+  for (int i = 0; i < 200; ++i) {
+    const StepReport r = stepper.step(model, s);
+    INFO("step " << i << ": " << r.verdict.broken());
+    REQUIRE(r.verdict.held());
+    contacts += r.collisions.detected > 0;
+    if (contacts == 0) continue;  // after the first contact
+    lowest = std::min(lowest, s.x.col(1).minCoeff() - 0.1);
+    highest = std::max(highest, s.x.col(1).maxCoeff() - 0.1);
+  }
+  INFO("gap above the box after the first contact: " << lowest << " to " << highest << " m");
+  CHECK(contacts >= 2);               // it came back down and was pushed again: resting
+  CHECK(lowest > 0);                  // never through the top
+  CHECK(highest <= 2e-3 * 1.01);      // never above the thickness (rows are met within 1%)
 }

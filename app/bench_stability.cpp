@@ -303,7 +303,27 @@ struct CellResult {
   Points final_x;  // for the convergence study
 };
 
-bool finite(const Points& x) { return x.allFinite(); }
+// One row of stability.json.
+nlohmann::json cell_json(const Cell& c, const fs::path& scene, const CellResult& r) {
+  return {{"case", c.name},
+          {"about", c.about},
+          {"scene", scene.string()},
+          {"steps", c.steps},
+          {"steps_run", r.steps},
+          {"budget_s", c.budget_s},
+          {"pass", r.pass},
+          {"nonfinite", r.nonfinite},
+          {"max_violation", r.max_violation},
+          {"flipped", r.flipped},
+          {"remaining", r.remaining},
+          {"energy_growth", r.energy_growth ? nlohmann::json(*r.energy_growth) : nullptr},
+          {"substeps_max", r.substeps_max},
+          {"degraded_steps", r.degraded_steps},
+          {"wall_s", r.wall_s},
+          {"max_step_s", r.max_step_s},
+          {"max_substep_ratio", r.max_substep_ratio},
+          {"message", r.message}};
+}
 
 CellResult run_cell(const Cell& c, const fs::path& scene_file) {
   CellResult res;
@@ -319,7 +339,7 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
     sim.run(c.steps, [&](const StepReport& r) {
       ++res.steps;
       const State& s = sim.state();
-      if (!finite(s.x) || !finite(s.v)) res.nonfinite = true;
+      if (!s.x.allFinite() || !s.v.allFinite()) res.nonfinite = true;
       res.max_violation = std::max(res.max_violation, r.verdict.max_violation);
       res.flipped = std::max(res.flipped, r.verdict.flipped);
       res.remaining += r.verdict.remaining;
@@ -381,7 +401,6 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
   const std::vector<int> rates = quick ? std::vector<int>{25, 50, 100} : std::vector<int>{50, 100, 200};
   const double t_end = quick ? 0.2 : 0.5;
   std::map<std::pair<int, int>, Points> shape;
-  std::map<std::pair<int, int>, double> wall;
   for (int n : ns)
     for (int rate : rates) {
       SheetCell c;
@@ -390,30 +409,16 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
       c.steps = int(std::lround(t_end * rate));
       Cell cell;
       cell.name = "converge_" + std::to_string(n) + "_dt1/" + std::to_string(rate);
+      cell.about = "a hanging sheet of " + std::to_string(n) + " x " + std::to_string(n) + " cells at dt 1/" + std::to_string(rate) + " s";
       cell.lua = sheet_scene(c);
       cell.steps = c.steps;
       cell.budget_s = 600;
       const fs::path file = dir / ("converge_" + std::to_string(n) + "_" + std::to_string(rate) + ".lua");
       std::ofstream(file) << cell.lua;
       const CellResult r = run_cell(cell, file);
-      wall[{n, rate}] = r.wall_s;
       // the shape counts wherever the run finished with finite positions (its own checks are its row's)
       if (r.steps == cell.steps && !r.nonfinite && r.final_x.rows() > 0) shape[{n, rate}] = r.final_x;
-      nlohmann::json row = {{"case", cell.name},
-                            {"scene", file.string()},
-                            {"steps", cell.steps},
-                            {"pass", r.pass},
-                            {"nonfinite", r.nonfinite},
-                            {"max_violation", r.max_violation},
-                            {"flipped", r.flipped},
-                            {"remaining", r.remaining},
-                            {"energy_growth", r.energy_growth ? nlohmann::json(*r.energy_growth) : nullptr},
-                            {"substeps_max", r.substeps_max},
-                            {"degraded_steps", r.degraded_steps},
-                            {"wall_s", r.wall_s},
-                            {"max_step_s", r.max_step_s},
-                            {"message", r.message}};
-      rows.push_back(row);
+      rows.push_back(cell_json(cell, file, r));
     }
   const int nf = ns.back(), rf = rates.back(), n0 = ns.front();
   auto diff = [&](int n, int rate) -> nlohmann::json {
@@ -510,24 +515,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
     std::fflush(stdout);
     const CellResult r = run_cell(c, file);
     all_pass = all_pass && r.pass;
-    rows.push_back({{"case", c.name},
-                    {"about", c.about},
-                    {"scene", file.string()},
-                    {"steps", c.steps},
-                    {"steps_run", r.steps},
-                    {"budget_s", c.budget_s},
-                    {"pass", r.pass},
-                    {"nonfinite", r.nonfinite},
-                    {"max_violation", r.max_violation},
-                    {"flipped", r.flipped},
-                    {"remaining", r.remaining},
-                    {"energy_growth", r.energy_growth ? nlohmann::json(*r.energy_growth) : nullptr},
-                    {"substeps_max", r.substeps_max},
-                    {"degraded_steps", r.degraded_steps},
-                    {"wall_s", r.wall_s},
-                    {"max_step_s", r.max_step_s},
-                    {"max_substep_ratio", r.max_substep_ratio},
-                    {"message", r.message}});
+    rows.push_back(cell_json(c, file, r));
     std::printf("%-24s %s  %d/%d steps, %.1f s, max violation %.3g, substeps up to %d%s%s\n", "",
                 r.pass ? "pass" : "FAIL", r.steps, c.steps, r.wall_s, r.max_violation, r.substeps_max,
                 r.message.empty() ? "" : ": ", r.message.substr(0, 300).c_str());
@@ -562,7 +550,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
   char buf[256];
   for (const auto& r : rows) {
     std::snprintf(buf, sizeof buf, "| %s | %d/%d | %s | %.3g | %d | %d | %s | %d | %d | %.1f | %.2f | ",
-                  r["case"].get<std::string>().c_str(), r.value("steps_run", r["steps"].get<int>()),
+                  r["case"].get<std::string>().c_str(), r["steps_run"].get<int>(),
                   r["steps"].get<int>(), r["pass"].get<bool>() ? "pass" : "**fail**", r["max_violation"].get<double>(),
                   r["flipped"].get<int>(), r["remaining"].get<int>(),
                   r["energy_growth"].is_number() ? num(r["energy_growth"].get<double>()).substr(0, 8).c_str() : "-",

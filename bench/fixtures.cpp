@@ -87,4 +87,23 @@ ProjectionProblem pinned_apart(const Model& model, double offset) {
   return p;
 }
 
+SimDef twisted_sheet() {
+  SheetSpec spec;
+  spec.cells = {20, 10};
+  spec.size = {1.0, 0.5};
+  spec.limits = std::array<double, 2>{0.9, 1.1};
+  SimDef d = sheet_def(spec);
+  d.materials[0].limiting.mode = StrainMode::Local;
+  d.gravity = Vec3::Zero();
+  PinDef left, right;
+  left.name = "left";
+  right.name = "right";
+  for (int j = 0; j <= 10; ++j) {
+    left.vertices.push_back(j * 21);
+    right.vertices.push_back(j * 21 + 20);
+  }
+  d.pins = {left, right};
+  return d;
+}
+
 }  // namespace taut

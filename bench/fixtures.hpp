@@ -32,6 +32,10 @@ PinDef far_corners_pin(const SheetSpec& spec);
 // Every vertex of mesh `m` of `model` on the border of its bounding rectangle (the sheet's plane).
 PinDef border_pin(const Model& model, int m);
 
+// A 1 x 0.5 m sheet of 20 x 10 cells, limits [0.9, 1.1], local mode, no gravity, its left edge
+// held (pin group 0, "left") and its right edge free to be turned (pin group 1, "right").
+SimDef twisted_sheet();
+
 // Positions X scaled by (sx, sy) along x and y about their centre.
 Points scaled(const Points& X, double sx, double sy);
 // The rest positions of a sheet in the XY plane with the corner region x, y > 0.2 stretched by 30%

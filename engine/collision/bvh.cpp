@@ -20,10 +20,6 @@ Edges unique_edges(const Tris& tris) {
 
 namespace {
 
-void grow(Aabb& b, const Vec3& p) {
-  b.lo = b.lo.cwiseMin(p);
-  b.hi = b.hi.cwiseMax(p);
-}
 // inflating every box by the whole thickness keeps every pair within it, rounding included
 Aabb swept(const SweptMesh& m, const int* v, int n, double thickness) {
   Aabb b;

@@ -11,6 +11,10 @@ namespace taut {
 struct Aabb {
   Vec3 lo = Vec3::Constant(INFINITY), hi = Vec3::Constant(-INFINITY);
 };
+inline void grow(Aabb& b, const Vec3& p) {
+  b.lo = b.lo.cwiseMin(p);
+  b.hi = b.hi.cwiseMax(p);
+}
 // closed boxes: touching counts
 inline bool overlap(const Aabb& a, const Aabb& b) {
   return (a.lo.array() <= b.hi.array()).all() && (b.lo.array() <= a.hi.array()).all();

@@ -1,7 +1,6 @@
 #include "engine/collision/detect.hpp"
 
 #include <algorithm>
-#include <cmath>
 #include <optional>
 
 #include "engine/collision/ccd.hpp"
@@ -76,7 +75,6 @@ CollisionGeometry collision_geometry(const Model& model) {
       const double thickness = model.collisions ? model.collisions->thickness : 1e-3;
       CircumscribedMesh cm = circumscribed_mesh(o, thickness / 2);
       if (cm.available) {
-        go.has_check = true;
         go.check = std::move(cm.mesh);
         go.check_edges = unique_edges(go.check.f);
         go.sagitta = cm.sagitta;
@@ -271,18 +269,13 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
   for (int k = 0; k < int(g.obstacles.size()); ++k) {
     const CollisionGeometry::Obstacle& go = g.obstacles[k];
     if (go.convex && opt.ground_truth && go.has_check) {
-      // Its vertices go straight from pose to pose, as a mesh obstacle's do; a body turning by
-      // theta in the step would cut inside its true path by up to bound_radius (1 - cos(theta / 2))
-      // midway, so the mesh grows by that much about the origin (every face's plane moves out by
-      // at least it) for the step.
-      const double c = std::clamp(((p0[k].R.transpose() * p1[k].R).trace() - 1) / 2, -1.0, 1.0);
-      const double slack = model.obstacles[k].bound_radius * (1 - std::cos(std::acos(c) / 2));
-      if (slack > 0)
-        d.mesh_obstacle(k, go.check.x * (1 + slack / go.check_inner), go.check.f, go.check_edges);
-      else
-        d.mesh_obstacle(k, go.check.x, go.check.f, go.check_edges);
-    }
-    else if (go.convex)
+      // Its vertices go straight from pose to pose, as a mesh obstacle's do; a body turning in the
+      // step would cut inside its true path by up to the turn's sagitta at the bound radius
+      // (rotation_slack), so the mesh grows by that much about the origin (every face's plane
+      // moves out by at least it) for the step.
+      const double slack = rotation_slack(p0[k].R, p1[k].R, model.obstacles[k].bound_radius);
+      d.mesh_obstacle(k, go.check.x * (1 + slack / go.check_inner), go.check.f, go.check_edges);
+    } else if (go.convex)
       d.convex_obstacle(k);
     else
       d.mesh_obstacle(k, model.obstacles[k].body.x, go.tris, go.edges);

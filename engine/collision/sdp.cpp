@@ -44,7 +44,7 @@ std::string why_infeasible(const Model& model, const std::vector<Contact>& conta
   for (const Contact& c : contacts) {
     if (c.obstacle >= 0) obstacle[size_t(c.obstacle)] = 1, ++with_obstacles;
     for (const ContactPoint& q : c.p)
-      if (q.vertex >= 0 && mesh_of(q.vertex) >= 0) mesh[size_t(mesh_of(q.vertex))] = 1;
+      if (const int m = q.vertex >= 0 ? mesh_of(q.vertex) : -1; m >= 0) mesh[size_t(m)] = 1;
   }
   auto names = [](const std::vector<std::string>& v) {
     std::string out;
@@ -56,9 +56,10 @@ std::string why_infeasible(const Model& model, const std::vector<Contact>& conta
     if (mesh[m]) meshes.push_back(model.meshes[m].name);
   for (size_t o = 0; o < obstacle.size(); ++o)
     if (obstacle[o]) obstacles.push_back(model.obstacles[o].name);
-  for (const PinGroup& g : model.pins)
-    if (!g.vertices.empty() && mesh[size_t(std::max(0, mesh_of(g.vertices[0])))] && mesh_of(g.vertices[0]) >= 0)
-      pins.push_back(g.name);
+  for (const PinGroup& g : model.pins) {
+    const int m = g.vertices.empty() ? -1 : mesh_of(g.vertices[0]);  // a group lies in one mesh
+    if (m >= 0 && mesh[size_t(m)]) pins.push_back(g.name);
+  }
   const bool one = meshes.size() == 1;
   std::string msg = (one ? "mesh " : "meshes ") + names(meshes) + ": " + (one ? "its" : "their") +
                     " strain limits (in the step's frames) and the " + std::to_string(contacts.size()) +

@@ -6,19 +6,11 @@
 #include <cstdio>
 #include <limits>
 
+#include "engine/collision/bvh.hpp"
+
 namespace taut {
 
 namespace {
-
-struct Box {
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-  Vec3 hi = -Vec3::Constant(std::numeric_limits<double>::infinity());
-  void add(const Vec3& p) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  bool overlaps(const Box& b) const { return (lo.array() <= b.hi.array()).all() && (b.lo.array() <= hi.array()).all(); }
-};
 
 // The furthest any point of the obstacle moves from p0 to p1: its origin's travel plus what the
 // turn moves a point at the bound radius (|R1 - R0| is 2 sin(angle / 2) for a rotation).
@@ -46,23 +38,23 @@ SubstepPlan plan_substeps(const Model& model, const State& state) {
     const double moved = travel(o, p0, p1);
     if (moved <= 0) continue;
     // the obstacle's swept volume lies within the bound sphere around its origin's path
-    Box swept;
+    Aabb swept;
     for (const Vec3& c : {p0.t, p1.t}) {
-      swept.add(c - Vec3::Constant(o.bound_radius + margin));
-      swept.add(c + Vec3::Constant(o.bound_radius + margin));
+      grow(swept, c - Vec3::Constant(o.bound_radius + margin));
+      grow(swept, c + Vec3::Constant(o.bound_radius + margin));
     }
     // the surface triangles whose motion over the step, as it started, may reach it
     double shortest = std::numeric_limits<double>::infinity();
     for (const MeshInfo& m : model.meshes)
       for (int f = 0; f < int(m.surface.rows()); ++f) {
-        Box b;
+        Aabb b;
         for (int i = 0; i < 3; ++i) {
           const int v = m.surface(f, i);
           const Vec3 x = state.x.row(v).transpose();
-          b.add(x);
-          b.add(x + model.dt * state.v.row(v).transpose());
+          grow(b, x);
+          grow(b, x + model.dt * state.v.row(v).transpose());
         }
-        if (!b.overlaps(swept)) continue;
+        if (!overlap(b, swept)) continue;
         for (int i = 0; i < 3; ++i)
           shortest = std::min(shortest, (state.x.row(m.surface(f, i)) - state.x.row(m.surface(f, (i + 1) % 3))).norm());
       }

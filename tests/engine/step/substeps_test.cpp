@@ -139,21 +139,7 @@ TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]"
   // An edge of a 1 x 0.5 m sheet turned 0.3 pi in one step: infeasible whole, it holds in two
   // substeps (verdict_test.cpp). With a budget already spent after the first try, the step fails
   // with the first try's error instead of retrying.
-  SheetSpec spec;
-  spec.cells = {20, 10};
-  spec.size = {1.0, 0.5};
-  spec.limits = std::array<double, 2>{0.9, 1.1};
-  SimDef d = sheet_def(spec);
-  d.materials[0].limiting.mode = StrainMode::Local;
-  d.gravity = Vec3::Zero();
-  PinDef left, right;
-  left.name = "left";
-  right.name = "right";
-  for (int j = 0; j <= 10; ++j) {
-    left.vertices.push_back(j * 21);
-    right.vertices.push_back(j * 21 + 20);
-  }
-  d.pins = {left, right};
+  SimDef d = twisted_sheet();
   PinTransform turn;
   turn.axis = Vec3::UnitX();
   turn.angle = 0.3 * 3.141592653589793;

@@ -185,30 +185,6 @@ TEST_CASE("infeasible: pins pulled past the limits are named with the distance a
   CHECK(stepper.step(model, ok).verdict.held());
 }
 
-namespace {
-
-// A 1 x 0.5 m sheet of 20 x 10 cells, limits [0.9, 1.1], no gravity, its left edge held and its
-// right edge (the group "right") turned about the sheet's long axis.
-SimDef twisted_sheet() {
-  SheetSpec spec;
-  spec.cells = {20, 10};
-  spec.size = {1.0, 0.5};
-  spec.limits = std::array<double, 2>{0.9, 1.1};
-  SimDef d = sheet_def(spec);
-  d.materials[0].limiting.mode = StrainMode::Local;
-  d.gravity = Vec3::Zero();
-  PinDef left, right;
-  left.name = "left";
-  right.name = "right";
-  for (int j = 0; j <= 10; ++j) {
-    left.vertices.push_back(j * 21);
-    right.vertices.push_back(j * 21 + 20);
-  }
-  d.pins = {left, right};
-  return d;
-}
-
-}  // namespace
 
 TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
   // The whole step's frames (from its start) admit no configuration; two substeps, the edge

@@ -69,6 +69,10 @@ nlohmann::json step_json(const StepReport& r) {
   if (r.limiting.active)
     j["strain_limiting"] = {{"solver", r.limiting.solver},
                             {"mode", r.limiting.mode},
+                            {"mode_used", r.limiting.mode_used},
+                            {"why_global", r.limiting.why_global},
+                            {"zone_elements", r.limiting.zone_elements},
+                            {"at_limit", r.limiting.at_limit},
                             {"status", limiting_status(r)},
                             {"solver_status", to_string(r.limiting.status)},
                             {"rescued", r.limiting.rescued},
@@ -81,6 +85,14 @@ nlohmann::json step_json(const StepReport& r) {
                             {"flipped", r.limiting.flipped},
                             {"objective", number_or_null(r.limiting.objective)},
                             {"message", r.limiting.message}};
+  if (r.limiting.active && r.limiting.phases.total > 0) {
+    const SolvePhases& ph = r.limiting.phases;
+    j["strain_limiting"]["phases_s"] = {{"setup", ph.setup},       {"residuals", ph.residuals},
+                                        {"check", ph.check},       {"scale", ph.scale},
+                                        {"assemble", ph.assemble}, {"factor", ph.factor},
+                                        {"solves", ph.solves},     {"directions", ph.directions},
+                                        {"total", ph.total}};
+  }
   if (r.collisions.active)
     j["collisions"] = {{"solver", r.collisions.solver},
                        {"detected", r.collisions.detected},

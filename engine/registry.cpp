@@ -45,6 +45,8 @@ constexpr ResponseEntry kResponses[] = {
 constexpr StrainModeEntry kModes[] = {
     {"global", "one projection of the whole mesh", StrainMode::Global},
     {"local", "zones around the elements that break their limits (the paper's 5.1)", StrainMode::Local},
+    {"auto", "local zones while they are cheaper than one global projection, else global (the default)",
+     StrainMode::Auto},
 };
 
 template <class Entry>

@@ -252,18 +252,7 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<Mat3> gF_;
   // per-element shares of the sums over elements, added in element order (ordered_sum)
   BigVector<double> part_a_, part_b_;
-
- public:
-  double prof_[8] = {0, 0, 0, 0, 0, 0, 0, 0};  // verbose: residuals, check, scale, assemble+factor, directions, solves
-  ~IpmSolver() override {
-    if (settings_.verbose)
-      std::fprintf(stderr,
-                   "ipm time: setup %.3f residuals %.3f check %.3f scale %.3f assemble+factor %.3f directions %.3f "
-                   "(solves %.3f, factor %.3f)\n",
-                   prof_[7], prof_[0], prof_[1], prof_[2], prof_[3], prof_[4], prof_[5], prof_[6]);
-  }
-
- private:  // per element: F-space gradient, gathered in parallel, scattered serially
+  SolvePhases ph_;  // this solve's time by phase (reported in SolveReport::phases)
 };
 
 // Structural signature: a solve reuses the symbolic analysis when this is unchanged.
@@ -533,7 +522,7 @@ bool IpmSolver::assemble_and_factor() {
       }
     }
   }
-  prof_[6] += seconds_since(tf);
+  ph_.factor += seconds_since(tf);
   return llt_.info() == Eigen::Success;
 }
 
@@ -614,10 +603,16 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (p.fixed[i]) x.row(i) = p.target.row(i);
 
   shifts_ = 0;
+  ph_ = SolvePhases{};
   int shortened = 0;
   auto finish = [&](SolveStatus st, std::string msg) {
     rep.numerics.shifted = shifts_;
     rep.numerics.shortened = shortened;
+    // assemble was timed with the factorisation inside it, directions with the solves
+    ph_.assemble -= ph_.factor;
+    ph_.directions -= ph_.solves;
+    ph_.total = seconds_since(t0);
+    rep.phases = ph_;
     rep.status = st;
     rep.message = std::move(msg);
     record_result(rep, p, x);
@@ -651,7 +646,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   {
     const auto ts = Clock::now();
     rebuilt = setup(p);
-    prof_[7] += seconds_since(ts);
+    ph_.setup += seconds_since(ts);
   }
   // Warm start (a later Kovalsky round): the previous solve's duals, which the solver still holds,
   // lifted by wz of the cold start's floor, and slacks at least wth inside S(x) at the given
@@ -783,7 +778,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   for (;; ++it) {
     auto tA = Clock::now();
     residuals(x);
-    prof_[0] += seconds_since(tA);
+    ph_.residuals += seconds_since(tA);
     // measures of progress
     part_a_.assign(ne, 0.0);
     part_b_.assign(ne, 0.0);
@@ -817,7 +812,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     {
       tA = Clock::now();
       const ProblemCheck c = check_problem(p, x);
-      prof_[1] += seconds_since(tA);
+      ph_.check += seconds_since(tA);
       TracePoint tp{seconds_since(t0), c.max_violation, c.flipped, c.objective, pres, dres, rgap, 0};
       rep.trace.push_back(tp);
       if (settings_.verbose)
@@ -896,7 +891,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       if (p.elements[k].upper) ok = up_[k].scale() && ok;
       if (p.elements[k].lower) ok = lo_[k].scale() && ok;
     }
-    prof_[2] += seconds_since(tA);
+    ph_.scale += seconds_since(tA);
     if (!ok && shorten()) continue;
     if (!ok)
       return finish(SolveStatus::NumericalFailure,
@@ -904,7 +899,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
                         (halved > 0 ? " (after halving the step " + std::to_string(halved) + " times)" : ""));
     tA = Clock::now();
     ok = assemble_and_factor();
-    prof_[3] += seconds_since(tA);
+    ph_.assemble += seconds_since(tA);
     if (!ok && shorten()) continue;
     if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
     halved = 0;
@@ -931,7 +926,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       }
       auto tB = Clock::now();
       solve_direction(rhs, dx);
-      prof_[5] += seconds_since(tB);
+      ph_.solves += seconds_since(tB);
       double step = cap;
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(min : step)
       for (long k = 0; k < long(ne); ++k) {
@@ -988,7 +983,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       sd.D = (-sd.s * sd.z - sd.ds * sd.dz + sigma * mu) / sd.z;
     }
     const double alpha = std::min(1.0, kStepFraction * solve_with_D());
-    prof_[4] += seconds_since(tA);
+    ph_.directions += seconds_since(tA);
     if (settings_.verbose) std::fprintf(stderr, "      alpha_a %.3f sigma %.2e alpha %.3f\n", alpha_a, sigma, alpha);
     if (!dx.allFinite())
       return finish(SolveStatus::NumericalFailure, "non-finite direction at iteration " + std::to_string(it));

@@ -16,7 +16,8 @@ namespace {
 // One function: a pass finds seeds, merges and grows zones, solves each and decides whether an
 // infeasible one may grow; the zones, their memory and the report are shared by every part.
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
-                          const LocalSettings& ls, Points& x, int* zones_out, std::vector<char>* zone_memory) {
+                          const LocalSettings& ls, Points& x, int* zones_out, std::vector<char>* zone_memory,
+                          LocalOutcome* outcome) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
   validate(p);
@@ -40,12 +41,33 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   std::vector<char> in_zone(ne, 0);
   if (zone_memory)
     std::copy_n(zone_memory->begin(), std::min(zone_memory->size(), in_zone.size()), in_zone.begin());
+  LocalOutcome oc;
   auto done = [&]() -> SolveReport {
     record_result(out, p, x);
     out.wall_s = elapsed();
+    oc.zones = zones_total;
     if (zones_out) *zones_out = zones_total;
     if (zone_memory) *zone_memory = in_zone;
+    if (outcome) *outcome = oc;
     return out;
+  };
+  // auto: the whole problem instead, from the targets; what the local passes spent stays counted
+  const double global_work = double(ne) * std::max(1, ls.global_iterations);
+  auto go_global = [&](std::string why) -> SolveReport {
+    SolveReport g = project(p, solver, s, x);
+    oc.global_iterations = g.iterations;
+    g.iterations += out.iterations;
+    g.rescued += out.rescued;
+    g.numerics += out.numerics;
+    g.phases += out.phases;
+    g.wall_s = elapsed();
+    oc.zones = zones_total;
+    oc.went_global = true;
+    oc.why_global = std::move(why);
+    if (zones_out) *zones_out = zones_total;
+    if (zone_memory) *zone_memory = in_zone;
+    if (outcome) *outcome = oc;
+    return g;
   };
   out.status = SolveStatus::IterationLimit;
   int rings = std::max(1, ls.rings);
@@ -113,6 +135,12 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     }
     for (int k = 0; k < ne; ++k)
       if (in_zone[k] && has_seed[uf.find(p.elements[k].v[0])]) zones[uf.find(p.elements[k].v[0])].push_back(k);
+    if (ls.auto_global) {
+      long covered = 0;
+      for (const auto& [root, elems] : zones) covered += long(elems.size());
+      if (pass == 0 && double(covered) > ls.global_share * double(ne))
+        return go_global("zones cover " + std::to_string(covered) + " of " + std::to_string(ne) + " elements");
+    }
     zones_total += int(zones.size());
     for (auto& [root, elems] : zones) {
       // the zone's own problem: its elements' points free (unless fixed), anything else a row
@@ -162,9 +190,18 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       }
       Points xz;
       SolveReport zr = project(z, solver, s, xz);
+      oc.zone_elements += long(elems.size());
+      oc.work += long(elems.size()) * zr.iterations;
       out.iterations += zr.iterations;
       out.rescued += zr.rescued;
       out.numerics += zr.numerics;
+      out.phases += zr.phases;
+      // checked after every zone, so that what local mode spends before giving up is bounded by
+      // about global_work of a whole projection (plus one zone)
+      if (ls.auto_global && double(oc.work) > ls.global_work * global_work)
+        return go_global("zones took " + std::to_string(oc.work) + " element-iterations by pass " +
+                         std::to_string(pass + 1) + ", more than " + std::to_string(ls.global_work) +
+                         " of a global projection's estimate");
       // Held points (the other points of rows that reach into the zone) can make a zone
       // infeasible that a larger one is not: grow it and solve again in the next pass. Growing
       // frees the held points, so it can help only where the certificate of infeasibility leans

@@ -21,6 +21,26 @@ struct LocalSettings {
   // an infeasible zone grows only when its certificate puts at least this share of its largest
   // single force on a held (not pinned) point (SolveReport::certificate_force)
   double held_force_share = 1e-2;
+  // Auto mode (issue 18): local zones while they are cheaper than one projection of the whole
+  // problem, decided from counts only (never wall time, so that a run is reproducible). With
+  // `auto_global`, the call projects the whole problem instead (project(), from the targets) when
+  // the first pass's zones cover more than `global_share` of the elements, or once the zones'
+  // work (elements times ipm iterations, summed over every zone solved) exceeds `global_work`
+  // times that of a whole projection, estimated as elements times `global_iterations`.
+  bool auto_global = false;
+  double global_share = 0.5;
+  double global_work = 0.5;
+  int global_iterations = 30;
+};
+
+// What a call of project_local did, beyond its SolveReport.
+struct LocalOutcome {
+  int zones = 0;             // zones solved over all passes
+  long zone_elements = 0;    // their elements, summed
+  long work = 0;             // their elements times their solver iterations, summed
+  bool went_global = false;  // auto: the whole problem was projected instead
+  int global_iterations = 0;  // that projection's own iterations (the next estimate)
+  std::string why_global;    // which rule sent it there
 };
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones
@@ -33,6 +53,6 @@ struct LocalSettings {
 // return it holds this call's zones.
 SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s,
                           const LocalSettings& ls, Points& x, int* zones = nullptr,
-                          std::vector<char>* zone_memory = nullptr);
+                          std::vector<char>* zone_memory = nullptr, LocalOutcome* outcome = nullptr);
 
 }  // namespace taut

@@ -11,6 +11,7 @@ SolveReport RescuedSolver::solve(const ProjectionProblem& p, Points& x, bool war
   f.iterations += r.iterations;
   f.rescued = r.rescued + 1;
   f.numerics += r.numerics;
+  f.phases += r.phases;
   f.message = primary_->name() + ": " + r.message + "; solved by " + rescue_->name() + " instead" +
               (f.message.empty() ? "" : ": " + f.message);
   return f;

@@ -59,11 +59,13 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       update_frames(p, p.fallback);
       const int its = r.iterations, rescued = r.rescued;
       const SolveNumerics numerics = r.numerics;
+      const SolvePhases phases = r.phases;
       xr = x;
       r = solver.solve(p, xr, false);
       r.iterations += its;
       r.rescued += rescued;
       r.numerics += numerics;
+      r.phases += phases;
     }
     for (auto& tp : r.trace) {
       tp.wall_s += start;
@@ -73,6 +75,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     out.iterations += r.iterations;
     out.rescued += r.rescued;
     out.numerics += r.numerics;
+    out.phases += r.phases;
     out.rounds = round + 1;
     if (r.status != SolveStatus::Optimal) {
       if (round == 0) {

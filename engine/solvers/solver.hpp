@@ -34,12 +34,39 @@ struct SolveNumerics {
   }
 };
 
+// Where a solve's wall time went (ipm; other solvers leave it zero). Seconds, summed over the
+// solve's iterations; `other` is the rest of the solve (start, trace, stopping tests).
+struct SolvePhases {
+  double setup = 0;       // structure and CHOLMOD's symbolic analysis (once per structure)
+  double residuals = 0;   // primal and dual residuals
+  double check = 0;       // the trace's violation and flipped count
+  double scale = 0;       // Nesterov-Todd scalings of every cone
+  double assemble = 0;    // the normal matrix, element by element
+  double factor = 0;      // its numeric factorisation
+  double solves = 0;      // its triangular solves (two per iteration)
+  double directions = 0;  // the rest of the predictor and corrector (right-hand sides, step lengths)
+  double total = 0;       // the whole solve
+  SolvePhases& operator+=(const SolvePhases& o) {
+    setup += o.setup;
+    residuals += o.residuals;
+    check += o.check;
+    scale += o.scale;
+    assemble += o.assemble;
+    factor += o.factor;
+    solves += o.solves;
+    directions += o.directions;
+    total += o.total;
+    return *this;
+  }
+};
+
 struct SolveReport {
   std::string solver;
   SolveStatus status = SolveStatus::NumericalFailure;
   int iterations = 0;  // solver iterations over all rounds
   int rescued = 0;     // solves that a second solver answered after this one failed (RescuedSolver)
   SolveNumerics numerics;
+  SolvePhases phases;
   int rounds = 1;      // frame rounds
   double wall_s = 0;
   double objective = 0;

@@ -33,13 +33,13 @@ struct DampingParams {
   double stiffness = 0.0;  // s: force -stiffness * K(x0) * v (K the elastic Hessian at step start)
 };
 
-enum class StrainMode { Global, Local };
+enum class StrainMode { Global, Local, Auto };
 
 // How a material's strain limits are enforced (DESIGN.md section 2, the paper's 4.1 and 5.1).
 struct StrainLimitingDef {
   bool enabled = true;         // false: the limits are only measured
   std::string solver = "ipm";  // ipm, sdpa or narain
-  StrainMode mode = StrainMode::Global;
+  StrainMode mode = StrainMode::Auto;  // issue 18: was global
   double aux_mass = 0.01;    // a triangle's auxiliary vertex: this fraction of its mass / 3
   double tolerance = 1e-8;   // solver tolerance (ipm, sdpa: relative residuals and gap)
   int max_iterations = 100;  // per solve (narain: CG iterations in all)

@@ -20,10 +20,15 @@ struct StageTime {
 struct LimitReport {
   bool active = false;
   std::string solver, mode;
+  std::string mode_used;   // local or global (auto decides per step; local+global over meshes or substeps)
+  std::string why_global;  // auto: the rule that chose global
+  long zone_elements = 0;  // local: elements over every zone solved
+  int at_limit = 0;        // elements at a limit after the projection (within 1% of the limits' width)
   SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
   int iterations = 0, rounds = 0, zones = 0;
   int rescued = 0;           // solves SDPA answered after ipm failed numerically
   SolveNumerics numerics;    // trouble the solves got past (solver.hpp)
+  SolvePhases phases;        // where the solves' time went (ipm)
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
   double objective = 0;  // sum m |x - x*|^2 moved by the projection

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 
 #include "engine/projection/strain_problem.hpp"
 #include "engine/registry.hpp"
@@ -38,9 +39,14 @@ std::string failure_message(const Model& model, int mesh, const ProjectionSolver
   return msg;
 }
 
-void add_to_report(LimitReport& r, SolveReport& sr, const std::string& solver, StrainMode mode, int zones) {
+void add_to_report(LimitReport& r, SolveReport& sr, const std::string& solver, StrainMode mode,
+                   const LocalOutcome& oc) {
   r.solver = solver;
   r.mode = strain_mode_name(mode);
+  const std::string used = mode == StrainMode::Global || oc.went_global ? "global" : "local";
+  r.mode_used = r.mode_used.empty() || r.mode_used == used ? used : "local+global";
+  if (oc.went_global) r.why_global = oc.why_global;
+  r.zone_elements += oc.zone_elements;
   if (int(sr.status) > int(r.status)) {
     r.status = sr.status;
     r.message = sr.message;
@@ -48,12 +54,34 @@ void add_to_report(LimitReport& r, SolveReport& sr, const std::string& solver, S
   r.iterations += sr.iterations;
   r.rescued += sr.rescued;
   r.numerics += sr.numerics;
+  r.phases += sr.phases;
   r.rounds += sr.rounds;
-  r.zones += zones;
+  r.zones += oc.zones;
   r.max_violation = std::max(r.max_violation, sr.max_violation);
   r.flipped += sr.flipped;
   r.objective += sr.objective;
   r.trace = std::move(sr.trace);
+}
+
+// Elements at a limit after the projection: within this share of the limits' width of s_max or
+// s_min (a solved element at its limit is there to about the solver's tolerance).
+constexpr double kAtLimitWidth = 1e-2;
+
+// Auto mode: a step whose last projection left more than this share of its elements at a limit
+// goes global at once. Measured on two 2,048-triangle sheets hanging by two corners (limits
+// [0.999, 1.001]; density 50 kg/m^2): local passes beat a global projection only while fewer than
+// about 15% of the elements were at a limit, and from about 30% on their zones grew over most of
+// the sheet before the work rule sent them global, a step's local work wasted.
+constexpr double kGlobalAtLimitShare = 0.25;
+
+int count_at_limit(const ProjectionProblem& p, const Points& x) {
+  int n = 0;
+  for (const ProjElement& e : p.elements) {
+    const ElementCheck c = check_element(e, x);
+    const double band = kAtLimitWidth * (e.s_max - e.s_min);
+    if ((e.upper && c.sigma_max >= e.s_max - band) || (e.lower && c.sigma_min <= e.s_min + band)) ++n;
+  }
+  return n;
 }
 
 }  // namespace
@@ -97,11 +125,27 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     ProjectionProblem p = strain_problem(model, l.mesh, recent ? valid.x : ctx.x0, ctx.candidate, def.aux_mass);
     Points x;
     SolveReport sr;
-    int zones = 0;
-    if (def.mode == StrainMode::Local)
-      sr = project_local(p, *l.solver, l.settings, LocalSettings{}, x, &zones);
-    else
+    LocalOutcome oc;
+    const bool go_global = def.mode == StrainMode::Global ||
+                           (def.mode == StrainMode::Auto && l.at_limit_share > kGlobalAtLimitShare);
+    if (go_global) {
+      if (def.mode == StrainMode::Auto) {
+        oc.went_global = true;
+        oc.why_global = "the last step left " + std::to_string(int(std::lround(100 * l.at_limit_share))) +
+                        "% of the elements at a limit";
+      }
       sr = project(p, *l.solver, l.settings, x);
+    } else {
+      LocalSettings ls;
+      ls.auto_global = def.mode == StrainMode::Auto;
+      if (l.global_iterations > 0) ls.global_iterations = l.global_iterations;
+      sr = project_local(p, *l.solver, l.settings, ls, x, nullptr, nullptr, &oc);
+    }
+    if (go_global) l.global_iterations = std::max(1, sr.iterations);
+    if (oc.went_global && oc.global_iterations > 0) l.global_iterations = oc.global_iterations;
+    const int at_limit = count_at_limit(p, x);
+    l.at_limit_share = p.elements.empty() ? 0.0 : double(at_limit) / double(p.elements.size());
+    r.at_limit += at_limit;
     // a solver that promises the limits fails the step where it does not meet them; narain, the
     // baseline, promises nothing and says so in its status
     if (sr.status != SolveStatus::Optimal && l.must_meet)
@@ -109,7 +153,7 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     if (!x.topRows(mi.num_vertices).allFinite())
       throw StepError(state.step, "strain", "mesh '" + mi.name + "': positions are not finite");
     ctx.candidate.middleRows(mi.first_vertex, mi.num_vertices) = x.topRows(mi.num_vertices);
-    add_to_report(r, sr, l.solver->name(), def.mode, zones);
+    add_to_report(r, sr, l.solver->name(), def.mode, oc);
   }
 }
 

@@ -56,6 +56,12 @@ class StrainStage {
     std::unique_ptr<ProjectionSolver> solver;
     SolverSettings settings;
     bool must_meet;  // the solver promises the limits (registry.hpp)
+    // auto mode: the iterations of this mesh's last global projection, the estimate of the next
+    // one's cost (a count, so that the choice is reproducible); 0 before the first
+    int global_iterations = 0;
+    // auto mode: the share of this mesh's elements at a limit after its last projection; above
+    // a set share (stage_strain.cpp), the next step's zones would cover more, and it goes global
+    double at_limit_share = 0;
   };
   std::vector<Limiter> limiters_;
 };

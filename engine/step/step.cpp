@@ -92,8 +92,16 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   l.iterations += r.limiting.iterations;
   l.rounds += r.limiting.rounds;
   l.zones += r.limiting.zones;
+  l.zone_elements += r.limiting.zone_elements;
+  l.at_limit = r.limiting.at_limit;
+  if (l.mode_used.empty() || l.mode_used == r.limiting.mode_used)
+    l.mode_used = r.limiting.mode_used;
+  else if (!r.limiting.mode_used.empty())
+    l.mode_used = "local+global";
+  if (!r.limiting.why_global.empty()) l.why_global = r.limiting.why_global;
   l.rescued += r.limiting.rescued;
   l.numerics += r.limiting.numerics;
+  l.phases += r.limiting.phases;
   l.max_violation = std::max(l.max_violation, r.limiting.max_violation);
   l.flipped = std::max(l.flipped, r.limiting.flipped);
   l.objective += r.limiting.objective;

@@ -221,6 +221,10 @@ class IpmSolver final : public ProjectionSolver {
   void certificate_forces(std::vector<double>& out) const;
   bool assemble_and_factor();
   void solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx);
+  // (M + A^T H A) dx element by element, as the dual direction sees the operator
+  void apply_normal(const Eigen::VectorXd& dx, Eigen::VectorXd& out);
+  // solve_direction, then iterative refinement against apply_normal (see the call)
+  void solve_refined(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx);
 
   SolverSettings settings_;
   const ProjectionProblem* prob_ = nullptr;
@@ -240,6 +244,8 @@ class IpmSolver final : public ProjectionSolver {
   Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
+  double shift_ = 0;      // the diagonal shift of the current factorisation (absolute), 0 when none
+  bool refine_ = false;   // this iteration's directions are refined (solve_refined)
   int shifts_ = 0;        // this solve's factorisations that needed a shift
   // iterate
   BigVector<Cone<6>> up_;
@@ -250,6 +256,7 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<MatS> Nc_, Nps_;
   BigVector<Eigen::LLT<MatS>> Ppv_;
   BigVector<Mat3> gF_;
+  BigVector<VecS> elim_;  // per element: its private points' share of the condensed right-hand side
   // per-element shares of the sums over elements, added in element order (ordered_sum)
   BigVector<double> part_a_, part_b_;
   SolvePhases ph_;  // this solve's time by phase (reported in SolveReport::phases)
@@ -404,6 +411,7 @@ void IpmSolver::residuals(const Points& x) {
     gF_[k] = element_adjoint(k, &up_[k].z, &lo_[k].z);
   }
   for (long k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], -1.0, rx_);
+
   for (auto& sd : sides_) {
     const LinearRow& r = p.rows[sd.row];
     sd.rs = sd.s - (sd.sign * row_value(r, x) - sd.sign * sd.bound);
@@ -503,6 +511,7 @@ bool IpmSolver::assemble_and_factor() {
     analysed_ = true;
   }
   const auto tf = Clock::now();
+  shift_ = 0;
   with_serial_library([&] { llt_.factorize(N_); });
   if (llt_.info() != Eigen::Success) {
     // Rows and cones close to their boundary weigh up to about 1e16 times the masses, and the
@@ -518,6 +527,7 @@ bool IpmSolver::assemble_and_factor() {
       with_serial_library([&] { llt_.factorize(N_); });
       if (llt_.info() == Eigen::Success) {
         ++shifts_;
+        shift_ = rel * dmax;
         break;
       }
     }
@@ -526,27 +536,104 @@ bool IpmSolver::assemble_and_factor() {
   return llt_.info() == Eigen::Success;
 }
 
+// Refinement steps after a shifted factorisation (each one sparse product and one solve), and in
+// the end game (solve_refined: each one pass over the elements and one solve).
+constexpr int kRefinements = 4;
+
+void IpmSolver::apply_normal(const Eigen::VectorXd& dx, Eigen::VectorXd& out) {
+  const ProjectionProblem& p = *prob_;
+  out.setZero(3 * nfree_);
+  for (int i = 0; i < p.num_points(); ++i)
+    if (free_[i] >= 0) out.segment<3>(3 * free_[i]) = p.mass[i] * dx.segment<3>(3 * free_[i]);
+  const long ne = long(p.elements.size());
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
+  for (long k = 0; k < ne; ++k) {
+    const auto& e = p.elements[k];
+    const Mat3 dF = dF_of(e, dx);
+    Mat6 U = Mat6::Zero();
+    Mat3 L = Mat3::Zero();
+    if (e.upper) U = up_[k].Wi * upper_map(dF) * up_[k].Wi;
+    if (e.lower) L = lo_[k].Wi * lower_map(e.frame, dF) * lo_[k].Wi;
+    gF_[k] = element_adjoint(k, &U, &L);
+  }
+  for (long k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], 1.0, out);
+  for (const auto& sd : sides_) {
+    const double y = sd.z / sd.s * sd.sign * row_delta(p.rows[sd.row], dx);
+    for (const auto& t : p.rows[sd.row].terms)
+      if (free_[t.point] >= 0) out.segment<3>(3 * free_[t.point]) += y * sd.sign * t.coef;
+  }
+}
+
+void IpmSolver::solve_refined(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx) {
+  solve_direction(rhs, dx);
+  if (!refine_) return;
+  // Near the optimum the condensed matrix carries weights up to ~1e16 times the masses, and its
+  // assembly (the auxiliary points' Schur complements above all) loses the digits that the dual
+  // residual needs: a full step that should zero it left 1e-5. Refining against the operator
+  // applied element by element, the form the dual direction uses, restores them.
+  Eigen::VectorXd r, d, y;
+  double last = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < kRefinements; ++k) {
+    apply_normal(dx, y);
+    r = rhs - y;
+    const double size = r.norm();
+    if (!(size < 0.5 * last)) break;
+    last = size;
+    solve_direction(r, d);
+    dx += d;
+  }
+}
+
 // Solves (M + A^T H A) dx = rhs (rhs over all free unknowns) through the condensed system.
 void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx) {
   const ProjectionProblem& p = *prob_;
   Eigen::VectorXd rs(3 * nshared_);
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0) rs.segment<3>(3 * shared_[i]) = rhs.segment<3>(3 * free_[i]);
-  for (size_t k = 0; k < p.elements.size(); ++k) {
+  // the private points' share of the condensed right-hand side: formed per element in parallel,
+  // added in element order (the same sum with any number of threads)
+  const long ne = long(p.elements.size());
+  elim_.resize(size_t(ne));
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
+  for (long k = 0; k < ne; ++k) {
     const ElemLocal& L = local_[k];
     if (L.npv == 0 || L.nsh == 0) continue;
     const auto& e = p.elements[k];
     VecS rp(3 * L.npv);
     for (int i = 0; i < L.npv; ++i) rp.segment<3>(3 * i) = rhs.segment<3>(3 * free_[e.v[L.pv[i]]]);
-    const VecS t = Nps_[k].transpose() * Ppv_[k].solve(rp);
-    for (int j = 0; j < L.nsh; ++j) rs.segment<3>(3 * shared_[e.v[L.sh[j]]]) -= t.segment<3>(3 * j);
+    elim_[k] = Nps_[k].transpose() * Ppv_[k].solve(rp);
+  }
+  for (long k = 0; k < ne; ++k) {
+    const ElemLocal& L = local_[k];
+    if (L.npv == 0 || L.nsh == 0) continue;
+    const auto& e = p.elements[k];
+    for (int j = 0; j < L.nsh; ++j) rs.segment<3>(3 * shared_[e.v[L.sh[j]]]) -= elim_[k].segment<3>(3 * j);
   }
   Eigen::VectorXd ds;
   if (nshared_ > 0) with_serial_library([&] { ds = llt_.solve(rs); });
+  if (nshared_ > 0 && shift_ > 0) {
+    // The factor is of N + shift I: iterative refinement against N itself (the shifted diagonal
+    // minus the shift) recovers N's direction. Without it, one shifted factorisation near the
+    // optimum (24 x 24 sheet, one corner stretched 30% at [0.95, 1.05]) raised the dual residual
+    // from 7e-8 to 2e-5, and the solve ended in scaling failures 25 iterations later.
+    const auto N = N_.selfadjointView<Eigen::Lower>();
+    double last = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < kRefinements; ++k) {
+      const Eigen::VectorXd r = rs - (N * ds - shift_ * ds);
+      const double size = r.norm();
+      if (!(size < last)) break;
+      last = size;
+      Eigen::VectorXd d;
+      with_serial_library([&] { d = llt_.solve(r); });
+      ds += d;
+    }
+  }
   dx.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0) dx.segment<3>(3 * free_[i]) = ds.segment<3>(3 * shared_[i]);
-  for (size_t k = 0; k < p.elements.size(); ++k) {
+  // private points belong to one element each: back-substitution in parallel
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
+  for (long k = 0; k < ne; ++k) {
     const ElemLocal& L = local_[k];
     if (L.npv == 0) continue;
     const auto& e = p.elements[k];
@@ -588,6 +675,9 @@ constexpr double kVanishedStep = 1e-8, kLooksInfeasible = 1e-2;
 // Halvings of one step whose next iterate cannot be scaled, before the solve gives up (1/256 of it).
 constexpr int kMaxHalvings = 8;
 constexpr int kVanishedSteps = 5;
+// Directions are refined once the gap is within this multiple of the tolerance (the end game)
+// while the dual residual is not yet within it, and after a shifted factorisation.
+constexpr double kRefineGap = 100.0;
 
 // One iteration's phases (residuals, infeasibility test, scaling, factorisation, predictor,
 // corrector, update) share the iterate, the cones and the running measures of progress, so the
@@ -807,6 +897,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
     const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), kTiny});
     const double dres = rx_.norm() / dscale;
+
     const double fobj = 0.5 * projection_objective(p, x);
     const double rgap = gap / std::max(fobj, f_floor);
     {
@@ -903,6 +994,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (!ok && shorten()) continue;
     if (!ok) return finish(SolveStatus::NumericalFailure, "factorisation failed at iteration " + std::to_string(it));
     halved = 0;
+    refine_ = shift_ > 0 || (rgap <= kRefineGap * tol && dres > tol);
     const double mu = gap / std::max(degree, 1);
 
     const double cap = 1.0 / kStepFraction;  // a step of kStepFraction of this is a full step
@@ -925,7 +1017,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           if (free_[t.point] >= 0) rhs.segment<3>(3 * free_[t.point]) += y * sd.sign * t.coef;
       }
       auto tB = Clock::now();
-      solve_direction(rhs, dx);
+      solve_refined(rhs, dx);
       ph_.solves += seconds_since(tB);
       double step = cap;
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne))) reduction(min : step)
@@ -971,7 +1063,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     double gap_a = ordered_sum(part_a_);
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
-    const double sigma = std::pow(std::clamp(gap_a / std::max(gap, kTiny), 0.0, 1.0), 3);
+    // Once the gap is within tolerance, the complementarity target stays where it is (sigma = 1):
+    // pushing mu further down only worsens the normal matrix's conditioning, and the residuals
+    // still fall by (1 - alpha) per step. Measured: a 24 x 24 sheet with one corner stretched 30%
+    // at [0.95, 1.05] reached a gap of 1e-10 with the dual residual stuck at 1e-8 to 7e-8, then a
+    // shifted factorisation raised it to 2e-5 and the solve failed; with this rule it ends optimal.
+    const double sigma = rgap <= tol ? 1.0 : std::pow(std::clamp(gap_a / std::max(gap, kTiny), 0.0, 1.0), 3);
     // corrector
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {

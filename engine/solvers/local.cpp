@@ -107,7 +107,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
             }
         frontier = std::move(next);
       }
-      rings = int(std::min<long>(long(rings) * std::max(1, ls.ring_factor), ne));
+      if (pass + 1 >= ls.ring_factor_from) rings = int(std::min<long>(long(rings) * std::max(1, ls.ring_factor), ne));
     }
     // violated rows pull their points' elements in, and join their points into one zone
     std::vector<int> violated_rows;
@@ -189,7 +189,9 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         z.rows.push_back(row);
       }
       Points xz;
-      SolveReport zr = project(z, solver, s, xz);
+      SolverSettings zs = s;
+      zs.warm_first_round = false;  // a zone is a new problem: duals held from another would mislead
+      SolveReport zr = project(z, solver, zs, xz);
       oc.zone_elements += long(elems.size());
       oc.work += long(elems.size()) * zr.iterations;
       out.iterations += zr.iterations;

@@ -18,6 +18,7 @@ struct LocalSettings {
   // then takes a few passes instead of one per ring)
   int rings = 1;
   int ring_factor = 1;
+  int ring_factor_from = 1;  // the first pass whose rings are multiplied (0-based; 1: from the second)
   // an infeasible zone grows only when its certificate puts at least this share of its largest
   // single force on a held (not pinned) point (SolveReport::certificate_force)
   double held_force_share = 1e-2;

@@ -28,6 +28,10 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x) 
   r.flipped = c.flipped;
 }
 
+namespace {
+constexpr double kGainPerFrameChange2 = 10.0;
+}  // namespace
+
 SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
@@ -52,7 +56,18 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
   for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
     const double start = elapsed();
     xr = x;
-    SolveReport r = solver.solve(p, xr, round > 0);
+    SolveReport r = solver.solve(p, xr, round > 0 || s.warm_first_round);
+    if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) {
+      // the last step's duals led nowhere: the cold start decides
+      const int its = r.iterations;
+      const SolveNumerics numerics = r.numerics;
+      const SolvePhases phases = r.phases;
+      xr = x;
+      r = solver.solve(p, xr, false);
+      r.iterations += its;
+      r.numerics += numerics;
+      r.phases += phases;
+    }
     if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
@@ -107,7 +122,13 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       out.flipped = r.flipped;
     }
     if (!solver.uses_frames() || small || !improved) break;
-    if (update_frames(p, x) < 1e-12) break;  // same frames, same problem
+    // The next round's relative gain was 0.25 to 2.5 times the square of the largest change of an
+    // element's frame (Frobenius norm of R_new - R_old), measured on 2,048-triangle sheets hanging
+    // at [0.999, 1.001] and carrying 500 times their weight: a round whose frames moved less than
+    // that bound allows (with a margin of 4 over the largest ratio) is not worth its iterations.
+    const double change = update_frames(p, x);
+    if (change < 1e-12) break;  // same frames, same problem
+    if (kGainPerFrameChange2 * change * change < s.round_tolerance) break;
   }
   out.wall_s = elapsed();
   return out;

@@ -89,6 +89,10 @@ struct SolverSettings {
   double narain_mu = 1e3;         // narain: fixed penalty
   int max_rounds = 10;            // Kovalsky frame rounds
   double round_tolerance = 1e-3;  // stop rounds when the objective falls by less than this, relatively
+  // The first round starts from the duals the solver holds from its last solve of a problem of the
+  // same structure (in a simulation: the last step's); ipm only, and solved again cold when that
+  // start does not reach optimal. For the strain stage's whole-mesh projections (stage_strain.cpp).
+  bool warm_first_round = false;
   bool verbose = false;
 };
 

@@ -74,6 +74,14 @@ constexpr double kAtLimitWidth = 1e-2;
 // the sheet before the work rule sent them global, a step's local work wasted.
 constexpr double kGlobalAtLimitShare = 0.25;
 
+// Local and auto modes: after two passes of one ring, a zone's rings double from pass to pass
+// (1, 1, 2, 4, ...). A pinned sheet under tight limits pushes each pass's projection one ring
+// further out; with one ring per pass, a 2,048-triangle sheet at [0.999, 1.001] took 13 passes and
+// 4.7 s per step, doubling from the second pass 5 passes and 1.6 s (medians of 20 steps); but
+// hanging_cloth, which needs two passes, then took 30 ms instead of 20 (its second pass solved
+// zones two rings wider).
+constexpr int kRingFactor = 2, kRingFactorFrom = 2;
+
 int count_at_limit(const ProjectionProblem& p, const Points& x) {
   int n = 0;
   for (const ProjElement& e : p.elements) {
@@ -101,6 +109,10 @@ StrainStage::StrainStage(const Model& model) {
     l.settings.tolerance = mat.limiting.tolerance;
     l.settings.max_iterations = mat.limiting.max_iterations;
     l.settings.max_rounds = mat.limiting.max_rounds;
+    // a whole-mesh projection is close to the last step's: ipm starts from its duals (solver.hpp).
+    // Measured over 16 steps of 2,048-triangle sheets: median ipm iterations 26 to 24 at limits
+    // [0.999, 1.001], 16 to 13.5 at 500 times the default density.
+    l.settings.warm_first_round = true;
     l.solver = make_solver(mat.limiting.solver, l.settings);
     l.must_meet = find_strain_solver(mat.limiting.solver)->promises.meets_limits;
     limiters_.push_back(std::move(l));
@@ -138,6 +150,8 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     } else {
       LocalSettings ls;
       ls.auto_global = def.mode == StrainMode::Auto;
+      ls.ring_factor = kRingFactor;
+      ls.ring_factor_from = kRingFactorFrom;
       if (l.global_iterations > 0) ls.global_iterations = l.global_iterations;
       sr = project_local(p, *l.solver, l.settings, ls, x, nullptr, nullptr, &oc);
     }

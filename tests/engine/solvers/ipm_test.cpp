@@ -163,3 +163,78 @@ TEST_CASE("projection: ipm gives the same bits with one thread and with three", 
   CHECK(it1 == it3);
   CHECK((x1 - x3).cwiseAbs().maxCoeff() == 0.0);
 }
+
+TEST_CASE("projection: frame rounds stop within round_tolerance of the objective that rounds converge to",
+          "[projection]") {
+  // The rule that skips a round whose frames barely moved (solver.cpp) may not cost more than
+  // round_tolerance (relative) of the objective: compared with rounds run until the frames stop.
+  Model model = limited_sheet(16, 8, 0.95, 1.05, 1.0, 0.5);
+  const Points cand = scaled(model.X, 1.3, 0.8);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  SolverSettings all = s;
+  all.round_tolerance = 0;  // only identical frames stop the rounds
+  all.max_rounds = 30;
+  auto ipm2 = make_ipm_solver(all);
+  ProjectionProblem q = strain_problem(model, 0, model.X, cand, 0.01);
+  Points y;
+  const SolveReport ra = project(q, *ipm2, all, y);
+  REQUIRE(ra.status == SolveStatus::Optimal);
+  INFO("rounds " << r.rounds << " vs " << ra.rounds << ", objective " << r.objective << " vs " << ra.objective);
+  CHECK(r.rounds <= ra.rounds);
+  CHECK(r.objective <= ra.objective * (1 + s.round_tolerance));
+  CHECK(r.objective >= ra.objective * (1 - 1e-6));  // the converged rounds are the lower bound here
+}
+
+TEST_CASE("projection: a first round warm-started from the last solve's duals gives the cold start's answer",
+          "[projection]") {
+  // Two problems of the same structure, as two steps of a simulation: the second, started from the
+  // first one's duals, ends where a cold start ends (to the solver's tolerance); and a warm start
+  // from the duals of a very different problem still ends optimal (solved again cold if need be).
+  Model model = limited_sheet(12, 12, 0.95, 1.05);
+  SolverSettings warm;
+  warm.warm_first_round = true;
+  SolverSettings cold;
+  auto ipm_w = make_ipm_solver(warm);
+  auto ipm_c = make_ipm_solver(cold);
+  Points x;
+  for (const double stretch : {1.2, 1.21, 0.7}) {
+    const Points cand = scaled(model.X, stretch, 1.0);
+    ProjectionProblem pw = strain_problem(model, 0, model.X, cand, 0.01);
+    ProjectionProblem pc = strain_problem(model, 0, model.X, cand, 0.01);
+    Points xw, xc;
+    const SolveReport rw = project(pw, *ipm_w, warm, xw);
+    const SolveReport rc = project(pc, *ipm_c, cold, xc);
+    INFO("stretch " << stretch << ": iterations warm " << rw.iterations << ", cold " << rc.iterations);
+    REQUIRE(rw.status == SolveStatus::Optimal);
+    REQUIRE(rc.status == SolveStatus::Optimal);
+    // both within the ipm's gap tolerance (1e-8 of the objective) of the same optimum
+    CHECK(std::abs(rw.objective - rc.objective) <= 1e-6 * rc.objective);
+    CHECK(check_problem(pw, xw).max_violation <= 1e-7);
+    CHECK(check_problem(pw, xw).flipped == 0);
+  }
+}
+
+TEST_CASE("projection: ipm's end game keeps the dual residual (a corner stretched 30% on a 24 x 24 sheet)",
+          "[projection]") {
+  // Before issue 18 this projection reached a gap of 1e-10 with the dual residual stuck just above
+  // the tolerance, a shifted factorisation then raised it to 2e-5, and the solve ended in scaling
+  // failures (numerical_failure at iteration 50). Holding mu once the gap is within tolerance and
+  // refining the directions there make it end optimal.
+  Model model = limited_sheet(24, 24, 0.95, 1.05);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  ProjectionProblem p = strain_problem(model, 0, model.X, stretched_corner(model), 0.01);
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x);
+  INFO(r.message);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  CHECK(r.numerics.shortened == 0);
+  const ProblemCheck c = check_problem(p, x);
+  CHECK(c.max_violation <= 1e-9);
+  CHECK(c.flipped == 0);
+}

@@ -157,3 +157,63 @@ TEST_CASE("projection: local mode does not grow a zone whose infeasibility is it
   CHECK(ra.status == SolveStatus::Infeasible);
   CHECK(ra.rounds > 1);
 }
+
+TEST_CASE("projection: auto mode stays local on a small violation and goes global on a large one", "[projection]") {
+  // auto is exactly local or exactly global (the same solves from the targets), never a mixture
+  Model model = limited_sheet(24, 24, 0.95, 1.05);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  LocalSettings automatic;
+  automatic.auto_global = true;
+  SECTION("a small corner stretched 10%: local") {
+    Points cand = model.X;
+    for (int i = 0; i < cand.rows(); ++i)
+      if (model.X(i, 0) > 0.35 && model.X(i, 1) > 0.35) cand(i, 0) += 0.1 * (model.X(i, 0) - 0.35);
+    ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+    Points xa, xl;
+    LocalOutcome oc;
+    const SolveReport ra = project_local(p, *ipm, s, automatic, xa, nullptr, nullptr, &oc);
+    INFO(ra.message);
+    REQUIRE(ra.status == SolveStatus::Optimal);
+    INFO(oc.why_global);
+    CHECK_FALSE(oc.went_global);
+    CHECK(oc.zones >= 1);
+    CHECK(oc.work > 0);
+    ProjectionProblem pl = strain_problem(model, 0, model.X, cand, 0.01);
+    const SolveReport rl = project_local(pl, *ipm, s, LocalSettings{}, xl);
+    REQUIRE(rl.status == SolveStatus::Optimal);
+    CHECK((xa - xl).cwiseAbs().maxCoeff() == 0.0);
+  }
+  SECTION("the whole sheet stretched: global at once, from the first pass's coverage") {
+    const Points cand = scaled(model.X, 1.2, 1.0);
+    ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+    Points xa, xg;
+    LocalOutcome oc;
+    const SolveReport ra = project_local(p, *ipm, s, automatic, xa, nullptr, nullptr, &oc);
+    REQUIRE(ra.status == SolveStatus::Optimal);
+    CHECK(oc.went_global);
+    CHECK(oc.zones == 0);  // no zone was solved before the switch
+    CHECK(oc.why_global.find("cover") != std::string::npos);
+    CHECK(oc.global_iterations == ra.iterations);
+    ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
+    const SolveReport rg = project(pg, *ipm, s, xg);
+    REQUIRE(rg.status == SolveStatus::Optimal);
+    CHECK((xa - xg).cwiseAbs().maxCoeff() == 0.0);
+  }
+  SECTION("zones that cost more than the estimate of a global projection: global, their work counted") {
+    const Points cand = stretched_corner(model);  // 30% over a ninth of the sheet
+    ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+    LocalSettings cheap_global = automatic;
+    cheap_global.global_iterations = 1;  // a global projection estimated at one iteration
+    cheap_global.global_work = 0.01;     // local may spend 1% of that
+    Points xa;
+    LocalOutcome oc;
+    const SolveReport ra = project_local(p, *ipm, s, cheap_global, xa, nullptr, nullptr, &oc);
+    REQUIRE(ra.status == SolveStatus::Optimal);
+    CHECK(oc.went_global);
+    CHECK(oc.zones >= 1);
+    CHECK(oc.why_global.find("element-iterations") != std::string::npos);
+    CHECK(ra.iterations > oc.global_iterations);  // the zones' iterations are in the total
+    CHECK(check_problem(p, xa).max_violation <= 10 * s.tolerance);
+  }
+}

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "app/bench_dynamic.hpp"
 #include "app/plot_script.hpp"
 #include "app/report.hpp"
 #include "app/util.hpp"
@@ -218,6 +219,7 @@ int bench_strain(const BenchOptions& opt) {
     all.cases.clear();
     std::vector<std::string> names;
     for (const auto& c : all_cases(all)) names.push_back(c.name);
+    for (const auto& c : dynamic_cases(opt.quick)) names.push_back(c.name);
     for (const auto& want : opt.cases)
       if (std::find(names.begin(), names.end(), want) == names.end()) {
         std::string known;
@@ -309,6 +311,28 @@ int bench_strain(const BenchOptions& opt) {
     if (c.name.rfind("scale_", 0) == 0 && !done.empty())
       scaling.emplace_back(double(base.elements.size()), done[0].rep.wall_s);
     out["cases"].push_back(jc);
+  }
+  // dynamic cases: simulations whose strain stage is timed step by step (bench_dynamic.cpp)
+  out["dynamic"] = nlohmann::json::array();
+  for (const DynamicCase& c : dynamic_cases(opt.quick)) {
+    if (!opt.cases.empty() && std::find(opt.cases.begin(), opt.cases.end(), c.name) == opt.cases.end()) continue;
+    std::fprintf(stderr, "%s: %s, %d steps in local, global and auto mode\n", c.name.c_str(), c.description.c_str(),
+                 c.steps);
+    try {
+      out["dynamic"].push_back(run_dynamic_case(c, opt.out, opt.repeats, failed));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "taut bench strain: %s\n", e.what());
+      return 1;
+    }
+    const auto& jc = out["dynamic"].back();
+    std::fprintf(stderr, "  auto's median over the better of local and global: %.2f\n", jc["auto_over_best"].get<double>());
+    // what has been measured so far is kept, whatever comes next
+    try {
+      write_json((fs::path(opt.out) / "bench.json").string(), out);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "taut bench strain: %s\n", e.what());
+      return 1;
+    }
   }
   if (scaling.size() >= 2) {
     // least-squares slope of log(wall) against log(elements)

@@ -14,6 +14,7 @@ struct BenchOptions {
   bool quick = false;              // small meshes only (a smoke test of the whole pipeline)
   bool plots = true;
   bool sdpa_everywhere = false;  // also run sdpa on the large cases (slow: about a minute each)
+  int repeats = 1;               // dynamic cases: runs per mode, one after the other (medians over runs)
 };
 
 // Exit status: 0 done, 1 a solver failed where it must not (ipm or sdpa not optimal), 2 bad input.

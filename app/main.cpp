@@ -124,7 +124,11 @@ int main(int argc, char** argv) {
       "Writes OUT/bench.json, OUT/traces/CASE_SOLVER.csv and OUT/plots/CASE.png");
   bstrain->add_option("--out,-o", bench.out, "Output directory (created if missing)")->required();
   bstrain->add_option("--case", bench.cases,
-                      "Run only these cases (fig4_099, fig4_090, fig2, fig6, three_solvers, scale_N)");
+                      "Run only these cases (fig4_099, fig4_090, fig2, fig6, three_solvers, scale_N, and the\n"
+                      "dynamic ones: dynamic_tight, dynamic_large, dynamic_heavy, dynamic_hanging_cloth)");
+  bstrain->add_option("--repeat", bench.repeats,
+                      "Dynamic cases: runs per mode, one after the other; medians over the runs (default 1)")
+      ->check(CLI::Range(1, 100));
   bstrain->add_flag("--quick", bench.quick, "Small meshes only: checks the pipeline in seconds, not the figures");
   bstrain->add_flag("!--no-plots", bench.plots, "Write no plots (no python3 needed)");
   bstrain->add_flag("--sdpa-everywhere", bench.sdpa_everywhere,

@@ -75,6 +75,38 @@ def main(d):
         fig.tight_layout()
         fig.savefig(os.path.join(d, "plots", "scaling.png"), dpi=110)
         plt.close(fig)
+    for case in bench.get("dynamic", []):
+        # the strain stage's time and ipm's iterations per step, one line per mode
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        for run in case["runs"]:
+            rows = []
+            with open(os.path.join(d, run["trace_csv"]), newline="") as f:
+                rows = list(csv.DictReader(f))
+            if not rows:
+                continue
+            steps = [int(r["step"]) for r in rows]
+            label = "%s (median %.3f s%s)" % (run["mode"], run["strain_s_median"],
+                                              ", stopped" if run["stopped"] else "")
+            a1.plot(steps, [max(float(r["strain_s"]), 1e-5) for r in rows], marker=".", label=label)
+            a2.plot(steps, [int(r["iterations"]) for r in rows], marker=".", label=run["mode"])
+            if run["mode"] == "auto":
+                g = [(int(r["step"]), float(r["strain_s"])) for r in rows if r["mode_used"] == "global"]
+                if g:
+                    a1.plot([s for s, _ in g], [max(t, 1e-5) for _, t in g], "s", mfc="none", color="k", ms=6,
+                            label="auto chose global")
+        a1.set_yscale("log")
+        a1.set_ylabel("strain stage (s)")
+        a2.set_ylabel("ipm iterations (all zones and rounds)")
+        for a in (a1, a2):
+            a.set_xlabel("step")
+            a.grid(True, which="both", alpha=0.3)
+            a.legend(fontsize=7)
+        lo, hi = case["limits"]
+        fig.suptitle("%s: %d triangles, limits [%g, %g], %g kg/m^2 (auto / better of the others: %.2f)" %
+                     (case["case"], case["triangles"], lo, hi, case["density"], case["auto_over_best"]), fontsize=10)
+        fig.tight_layout()
+        fig.savefig(os.path.join(d, "plots", case["case"] + ".png"), dpi=110)
+        plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -225,8 +225,22 @@ three = [c for c in b["cases"] if c["case"] == "three_solvers"][0]
 obj = {r["solver"]: r["objective"] for r in three["results"] if r["solver"] != "narain"}
 assert abs(obj["ipm"] - obj["sdpa"]) <= 1e-6 * obj["sdpa"], obj
 assert b["scaling"]["exponent"] > 0
+# the dynamic cases (issue 18): each mode stepped, within the limits, a plot per case
+dyn = {c["case"]: c for c in b["dynamic"]}
+for n in ("dynamic_tight", "dynamic_large", "dynamic_heavy", "dynamic_hanging_cloth"):
+    c = dyn[n]
+    assert [r["mode"] for r in c["runs"]] == ["local", "global", "auto"], c
+    for r in c["runs"]:
+        assert r["steps_run"] == c["steps"] and not r["stopped"], r
+        assert r["max_violation"] <= 1e-6 and r["flipped"] == 0, r
+        assert os.path.getsize(os.path.join(d, r["trace_csv"])) > 0 and os.path.exists(r["scene"])
+    assert c["auto_over_best"] > 0
+    assert os.path.getsize(os.path.join(d, "plots", n + ".png")) > 0
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
+"$taut" bench strain --out "$tmp/bench_bad" --case dynamic_nothing >/dev/null 2>"$tmp/err"; rc=$?
+check "taut bench strain --case with an unknown name exits 2" status_is $rc 2
+check "... naming the dynamic cases among the known ones" contains "$tmp/err" "dynamic_tight"
 
 # the collision benchmark (docs/bench.md): its help, bad input, then the pipeline on few steps
 "$taut" bench collision --help >"$tmp/bchelp" 2>&1; rc=$?

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 
@@ -185,6 +186,11 @@ class IpmSolver final : public ProjectionSolver {
   }
   std::string name() const override { return "ipm"; }
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
+  std::vector<double> save_duals() const override;
+  void restore_duals(const std::vector<double>& d) override {
+    pending_ = d;
+    restore_pending_ = true;
+  }
 
  private:
   bool setup(const ProjectionProblem& p);  // true when the structure (and analysis) was rebuilt
@@ -244,6 +250,10 @@ class IpmSolver final : public ProjectionSolver {
   Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
+  // duals handed in by restore_duals for the next solve (which then ignores what it holds)
+  std::vector<double> pending_;
+  bool restore_pending_ = false;
+  bool load_duals(const std::vector<double>& d);  // into up_, lo_, sides_; false when of another structure
   double shift_ = 0;      // the diagonal shift of the current factorisation (absolute), 0 when none
   bool refine_ = false;   // this iteration's directions are refined (solve_refined)
   int shifts_ = 0;        // this solve's factorisations that needed a shift
@@ -261,6 +271,16 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<double> part_a_, part_b_;
   SolvePhases ph_;  // this solve's time by phase (reported in SolveReport::phases)
 };
+
+// A structure's fingerprint (FNV-1a over its signature), stored with saved duals.
+double fingerprint(const std::vector<int>& sig) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const int v : sig) {
+    h ^= std::uint64_t(std::uint32_t(v));
+    h *= 1099511628211ull;
+  }
+  return double(h >> 11);  // 53 bits: exact in a double
+}
 
 // Structural signature: a solve reuses the symbolic analysis when this is unchanged.
 std::vector<int> structure_of(const ProjectionProblem& p) {
@@ -536,6 +556,31 @@ bool IpmSolver::assemble_and_factor() {
   return llt_.info() == Eigen::Success;
 }
 
+// Saved duals: the structure's fingerprint and element count, then per element its upper and lower
+// dual blocks (36 and 9 values). Rows' duals always start cold (below), so they are not kept.
+std::vector<double> IpmSolver::save_duals() const {
+  if (!warm_ok_ || !prob_) return {};
+  std::vector<double> d = {fingerprint(signature_), double(up_.size())};
+  d.reserve(2 + 45 * up_.size());
+  for (size_t k = 0; k < up_.size(); ++k) {
+    d.insert(d.end(), up_[k].z.data(), up_[k].z.data() + 36);
+    d.insert(d.end(), lo_[k].z.data(), lo_[k].z.data() + 9);
+  }
+  return d;
+}
+
+bool IpmSolver::load_duals(const std::vector<double>& d) {
+  if (d.size() != 2 + 45 * up_.size() || d[0] != fingerprint(signature_) || d[1] != double(up_.size()))
+    return false;
+  size_t i = 2;
+  for (size_t k = 0; k < up_.size(); ++k) {
+    std::copy_n(d.begin() + long(i), 36, up_[k].z.data());
+    std::copy_n(d.begin() + long(i) + 36, 9, lo_[k].z.data());
+    i += 45;
+  }
+  return true;
+}
+
 // Refinement steps after a shifted factorisation (each one sparse product and one solve), and in
 // the end game (solve_refined: each one pass over the elements and one solve).
 constexpr int kRefinements = 4;
@@ -744,7 +789,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   // 13.0), 13% on Fig. 4's three rounds; the cold start's shift of s_max / 2 would throw the
   // feasible point away.
   const double wth = kWarmSlack, wz = kWarmDualLift;
-  const bool warm_start = warm && !rebuilt && warm_ok_;
+  bool duals_ok = warm_ok_ && !rebuilt;
   warm_ok_ = false;
   const size_t ne = p.elements.size();
   up_.resize(ne);
@@ -758,6 +803,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     if (std::isfinite(p.rows[k].lo)) sides_.push_back({int(k), 1.0, p.rows[k].lo, 0, 0, 0, 0, 0, 0});
     if (std::isfinite(p.rows[k].hi)) sides_.push_back({int(k), -1.0, p.rows[k].hi, 0, 0, 0, 0, 0, 0});
   }
+  if (restore_pending_) {  // the caller's duals, not what this solver holds
+    duals_ok = load_duals(pending_);
+    pending_.clear();
+    restore_pending_ = false;
+  }
+  const bool warm_start = warm && duals_ok;
   int degree = 0;
   for (const auto& e : p.elements) degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
   degree += int(sides_.size());

@@ -20,6 +20,8 @@ class RescuedSolver : public ProjectionSolver {
   std::string name() const override { return primary_->name(); }
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
   bool uses_frames() const override { return primary_->uses_frames(); }
+  std::vector<double> save_duals() const override { return primary_->save_duals(); }
+  void restore_duals(const std::vector<double>& d) override { primary_->restore_duals(d); }
 
  private:
   std::unique_ptr<ProjectionSolver> primary_, rescue_;

@@ -105,6 +105,12 @@ class ProjectionSolver {
   virtual SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) = 0;
   // Whether the solver uses the elements' frames (then project() runs Kovalsky rounds).
   virtual bool uses_frames() const { return true; }
+  // A warm start across calls that the caller keeps (a simulation's State): the duals of the last
+  // solve when it ended optimal (empty otherwise, and for solvers without one), and, before a
+  // call, the duals to start from instead of whatever the solver holds (empty: none). The next
+  // solve uses them when `warm` asks for it and its problem has their structure.
+  virtual std::vector<double> save_duals() const { return {}; }
+  virtual void restore_duals(const std::vector<double>& /*duals*/) {}
 };
 
 // Fills the report's objective, max_violation and flipped from the final positions (every solver's

@@ -73,6 +73,12 @@ constexpr double kAtLimitWidth = 1e-2;
 // about 15% of the elements were at a limit, and from about 30% on their zones grew over most of
 // the sheet before the work rule sent them global, a step's local work wasted.
 constexpr double kGlobalAtLimitShare = 0.25;
+// Auto mode: after a step whose local zones were abandoned for their cost, this many steps go
+// global at once before local is tried again, so that the work wasted is spread over them. On
+// the 18,432-triangle sheet at [0.99, 1.01] few elements are at a limit (under 2%), yet every
+// step's zones outgrew the global estimate: without the hold, each step paid about half a global
+// projection for nothing.
+constexpr int kGlobalHold = 4;
 
 // Local and auto modes: after two passes of one ring, a zone's rings double from pass to pass
 // (1, 1, 2, 4, ...). A pinned sheet under tight limits pushes each pass's projection one ring
@@ -138,13 +144,22 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     Points x;
     SolveReport sr;
     LocalOutcome oc;
-    const bool go_global = def.mode == StrainMode::Global ||
-                           (def.mode == StrainMode::Auto && l.at_limit_share > kGlobalAtLimitShare);
+    // what the last step left: auto's counts and the duals of its last global projection (State,
+    // so that a restored run continues exactly as the uninterrupted one)
+    if (state.strain_memory.size() != model.meshes.size()) state.strain_memory.resize(model.meshes.size());
+    StrainMemory& mem = state.strain_memory[size_t(l.mesh)];
+    l.solver->restore_duals(mem.duals);
+    const bool held_global = def.mode == StrainMode::Auto && mem.global_hold > 0;
+    const bool go_global = def.mode == StrainMode::Global || held_global ||
+                           (def.mode == StrainMode::Auto && mem.at_limit_share > kGlobalAtLimitShare);
+    if (mem.global_hold > 0) --mem.global_hold;
     if (go_global) {
       if (def.mode == StrainMode::Auto) {
         oc.went_global = true;
-        oc.why_global = "the last step left " + std::to_string(int(std::lround(100 * l.at_limit_share))) +
-                        "% of the elements at a limit";
+        oc.why_global = held_global ? "local zones outgrew a global projection's cost within the last " +
+                                          std::to_string(kGlobalHold + 1) + " steps"
+                                    : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
+                                          "% of the elements at a limit";
       }
       sr = project(p, *l.solver, l.settings, x);
     } else {
@@ -152,13 +167,16 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
       ls.auto_global = def.mode == StrainMode::Auto;
       ls.ring_factor = kRingFactor;
       ls.ring_factor_from = kRingFactorFrom;
-      if (l.global_iterations > 0) ls.global_iterations = l.global_iterations;
+      if (mem.global_iterations > 0) ls.global_iterations = mem.global_iterations;
       sr = project_local(p, *l.solver, l.settings, ls, x, nullptr, nullptr, &oc);
     }
-    if (go_global) l.global_iterations = std::max(1, sr.iterations);
-    if (oc.went_global && oc.global_iterations > 0) l.global_iterations = oc.global_iterations;
+    if (go_global) mem.global_iterations = std::max(1, sr.iterations);
+    if (oc.went_global && oc.global_iterations > 0) mem.global_iterations = oc.global_iterations;
+    if (oc.went_global && !go_global && oc.zones > 0) mem.global_hold = kGlobalHold;  // local work was wasted
+    // the next step's whole-mesh projection starts from these (a local step's zones leave none)
+    mem.duals = go_global || oc.went_global ? l.solver->save_duals() : std::vector<double>{};
     const int at_limit = count_at_limit(p, x);
-    l.at_limit_share = p.elements.empty() ? 0.0 : double(at_limit) / double(p.elements.size());
+    mem.at_limit_share = p.elements.empty() ? 0.0 : double(at_limit) / double(p.elements.size());
     r.at_limit += at_limit;
     // a solver that promises the limits fails the step where it does not meet them; narain, the
     // baseline, promises nothing and says so in its status

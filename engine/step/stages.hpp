@@ -56,12 +56,7 @@ class StrainStage {
     std::unique_ptr<ProjectionSolver> solver;
     SolverSettings settings;
     bool must_meet;  // the solver promises the limits (registry.hpp)
-    // auto mode: the iterations of this mesh's last global projection, the estimate of the next
-    // one's cost (a count, so that the choice is reproducible); 0 before the first
-    int global_iterations = 0;
-    // auto mode: the share of this mesh's elements at a limit after its last projection; above
-    // a set share (stage_strain.cpp), the next step's zones would cover more, and it goes global
-    double at_limit_share = 0;
+    // what the mesh carries from step to step (auto's counts, the duals) is in State::strain_memory
   };
   std::vector<Limiter> limiters_;
 };

@@ -21,6 +21,15 @@ constexpr double kValidViolation = 1e-6;
 // Older than this many steps, a cloth may have turned since, and its frames would mislead.
 constexpr int kValidSteps = 10;
 
+// What the strain stage carries from one step to the next for one strain-limited mesh (issue 18):
+// auto mode's counts, and the duals its next whole-mesh projection starts from.
+struct StrainMemory {
+  int global_iterations = 0;  // iterations of the mesh's last global projection (auto's estimate); 0: none yet
+  double at_limit_share = 0;  // share of its elements at a limit after the last projection
+  int global_hold = 0;        // auto: steps left that go global at once
+  std::vector<double> duals;  // the last global projection's duals (ProjectionSolver::save_duals); empty: none
+};
+
 struct State {
   Points x, v;    // positions (m) and velocities (m/s)
   Points target;  // end-of-step positions of pinned vertices (other rows unused)
@@ -37,6 +46,7 @@ struct State {
   ValidConfiguration last_valid;
   // each element's strain at x, measured at the end of the last step (or by measure_state)
   std::vector<ElementStrain> tri_strain, tet_strain;
+  std::vector<StrainMemory> strain_memory;  // per mesh (empty until the strain stage runs)
 };
 
 State initial_state(const Model& model);

@@ -147,14 +147,26 @@ TEST_CASE("projection: a step that starts turned over is set right against the l
 
 TEST_CASE("step: a State saved mid-run and restored into a new stepper continues the run bit for bit", "[step]") {
   // Everything a step reads from earlier steps is in State (the last configuration within the
-  // limits, scripted poses): a fresh Stepper given a copy continues exactly. The soft cloth breaks
-  // its limits in integration, so the strain stage works in every step.
-  const Model model = build_model(hanging_cloth_def(0.95, 1.05, 5.0));
+  // limits, scripted poses, auto mode's counts and the duals a global projection starts from): a
+  // fresh Stepper given a copy continues exactly as the uninterrupted run. At [0.99, 1.01] the
+  // soft cloth breaks its limits in integration in the steps compared, and in global mode each
+  // projection is warm-started from the last step's duals.
+  SimDef def = hanging_cloth_def(0.99, 1.01, 5.0);
+  def.materials[0].limiting.mode = StrainMode::Global;
+  const Model model = build_model(def);
   State s = initial_state(model);
+  State through;  // the uninterrupted run's state after 10 steps
+  bool warm = false;
   {
     Stepper stepper(model);
     for (int k = 0; k < 5; ++k) stepper.step(model, s);
+    through = s;
+    for (int k = 0; k < 5; ++k) {
+      const StepReport r = stepper.step(model, through);
+      warm = warm || (r.limiting.mode_used == "global" && !through.strain_memory.at(0).duals.empty());
+    }
   }
+  CHECK(warm);  // the warm start was exercised
   REQUIRE(s.last_valid.x.rows() == s.x.rows());
   const State saved = s;
   auto run_on = [&](State st) {
@@ -164,6 +176,8 @@ TEST_CASE("step: a State saved mid-run and restored into a new stepper continues
   };
   const State a = run_on(saved), b = run_on(saved);
   CHECK(a.step == 10);
+  CHECK((a.x - through.x).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((a.v - through.v).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.x - b.x).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.v - b.v).cwiseAbs().maxCoeff() == 0.0);
   CHECK(a.last_valid.step == b.last_valid.step);

@@ -190,6 +190,7 @@ class IpmSolver final : public ProjectionSolver {
   void restore_duals(const std::vector<double>& d) override {
     pending_ = d;
     restore_pending_ = true;
+    warm_ok_ = false;  // what this solver holds no longer counts
   }
 
  private:
@@ -559,6 +560,7 @@ bool IpmSolver::assemble_and_factor() {
 // Saved duals: the structure's fingerprint and element count, then per element its upper and lower
 // dual blocks (36 and 9 values). Rows' duals always start cold (below), so they are not kept.
 std::vector<double> IpmSolver::save_duals() const {
+  if (restore_pending_) return pending_;  // no solve since restore_duals: the caller's, unchanged
   if (!warm_ok_ || !prob_) return {};
   std::vector<double> d = {fingerprint(signature_), double(up_.size())};
   d.reserve(2 + 45 * up_.size());

@@ -75,9 +75,9 @@ constexpr double kAtLimitWidth = 1e-2;
 constexpr double kGlobalAtLimitShare = 0.25;
 // Auto mode: after a step whose local zones were abandoned for their cost, this many steps go
 // global at once before local is tried again, so that the work wasted is spread over them. On
-// the 18,432-triangle sheet at [0.99, 1.01] few elements are at a limit (under 2%), yet every
-// step's zones outgrew the global estimate: without the hold, each step paid about half a global
-// projection for nothing.
+// the 18,432-triangle sheet at [0.99, 1.01] fewer than 25% of the elements were at a limit, yet
+// every step's zones outgrew the global estimate from step 8 on: without the hold, each step paid
+// for its local passes and then for the global projection (1.52 times global over 24 steps).
 constexpr int kGlobalHold = 4;
 
 // Local and auto modes: after two passes of one ring, a zone's rings double from pass to pass
@@ -170,7 +170,8 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
       if (mem.global_iterations > 0) ls.global_iterations = mem.global_iterations;
       sr = project_local(p, *l.solver, l.settings, ls, x, nullptr, nullptr, &oc);
     }
-    if (go_global) mem.global_iterations = std::max(1, sr.iterations);
+    // (a projection that had nothing to do says nothing about the cost of the next one)
+    if (go_global && sr.iterations > 0) mem.global_iterations = sr.iterations;
     if (oc.went_global && oc.global_iterations > 0) mem.global_iterations = oc.global_iterations;
     if (oc.went_global && !go_global && oc.zones > 0) mem.global_hold = kGlobalHold;  // local work was wasted
     // the next step's whole-mesh projection starts from these (a local step's zones leave none)

@@ -238,3 +238,41 @@ TEST_CASE("projection: ipm's end game keeps the dual residual (a corner stretche
   CHECK(c.max_violation <= 1e-9);
   CHECK(c.flipped == 0);
 }
+
+TEST_CASE("projection: ipm's saved duals make a fresh solver continue exactly as the one that saved them",
+          "[projection]") {
+  // The strain stage keeps the duals in State (save_duals / restore_duals): given them, a new
+  // solver must give the same bits as the old one, whatever else the old one holds.
+  Model model = limited_sheet(10, 10, 0.95, 1.05);
+  SolverSettings s;
+  s.warm_first_round = true;
+  auto a = make_ipm_solver(s);
+  ProjectionProblem p1 = strain_problem(model, 0, model.X, scaled(model.X, 1.2, 1.0), 0.01);
+  Points x1;
+  REQUIRE(project(p1, *a, s, x1).status == SolveStatus::Optimal);
+  const std::vector<double> d = a->save_duals();
+  REQUIRE(d.size() == 2 + 45 * p1.elements.size());
+  a->restore_duals(d);
+  CHECK(a->save_duals() == d);  // nothing solved since: the duals handed in, unchanged
+  auto b = make_ipm_solver(s);
+  b->restore_duals(d);
+  ProjectionProblem pa = strain_problem(model, 0, model.X, scaled(model.X, 1.22, 1.0), 0.01);
+  ProjectionProblem pb = pa;
+  Points xa, xb;
+  const SolveReport ra = project(pa, *a, s, xa);
+  const SolveReport rb = project(pb, *b, s, xb);
+  REQUIRE(ra.status == SolveStatus::Optimal);
+  CHECK(ra.iterations == rb.iterations);
+  CHECK((xa - xb).cwiseAbs().maxCoeff() == 0.0);
+  // duals of another structure are not used: a cold start, as a fresh solver's
+  Model other = limited_sheet(8, 8, 0.95, 1.05);
+  auto c = make_ipm_solver(s), fresh = make_ipm_solver(s);
+  c->restore_duals(d);
+  ProjectionProblem qc = strain_problem(other, 0, other.X, scaled(other.X, 1.2, 1.0), 0.01);
+  ProjectionProblem qf = qc;
+  Points xc, xf;
+  fresh->restore_duals({});
+  const SolveReport rc = project(qc, *c, s, xc), rf = project(qf, *fresh, s, xf);
+  CHECK(rc.iterations == rf.iterations);
+  CHECK((xc - xf).cwiseAbs().maxCoeff() == 0.0);
+}

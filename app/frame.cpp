@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 namespace taut {
 
@@ -122,9 +123,14 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.strain.max_violation) row("violation", "%.2e", *s.strain.max_violation);
   row("flipped", "%d", s.strain.flipped);
   if (s.step > 0) row("newton", "%d iterations", s.newton_iterations);
-  if (s.step > 0 && s.limiting.active)
-    row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), s.limiting.mode.c_str(), s.limiting.iterations,
+  if (s.step > 0 && s.limiting.active) {
+    // auto names what it chose this step: "auto (global)"
+    const std::string mode = s.limiting.mode == "auto" && !s.limiting.mode_used.empty()
+                                 ? "auto (" + s.limiting.mode_used + ")"
+                                 : s.limiting.mode;
+    row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), mode.c_str(), s.limiting.iterations,
         s.limiting_status.empty() ? to_string(s.limiting.status) : s.limiting_status.c_str());
+  }
   if (s.step > 0 && s.collisions.active)
     row("contacts", "%d found, %d left, %d it.%s", s.collisions.detected, s.collisions.remaining,
         s.collisions.iterations, s.collisions.failsafe ? ", fail-safe" : "");

@@ -128,6 +128,7 @@ void RunSummary::add(const StepReport& r) {
     limiting_iterations_ += r.limiting.iterations;
     limiting_rounds_ += r.limiting.rounds;
     not_optimal_ += limiting_status(r) != "optimal";
+    global_steps_ += r.limiting.mode_used.find("global") != std::string::npos;
   }
   if (!r.verdict.held()) {
     ++degraded_;
@@ -176,7 +177,8 @@ void RunSummary::write(nlohmann::json& summary) const {
     summary["strain_limiting"] = {{"solver", limiting_solver_},
                                   {"iterations_mean", double(limiting_iterations_) / n},
                                   {"rounds_mean", double(limiting_rounds_) / n},
-                                  {"steps_not_optimal", not_optimal_}};
+                                  {"steps_not_optimal", not_optimal_},
+                                  {"global_steps", global_steps_}};
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) {

@@ -37,6 +37,7 @@ class RunSummary {
   std::string limiting_solver_;
   long limiting_iterations_ = 0, limiting_rounds_ = 0;
   int not_optimal_ = 0;
+  int global_steps_ = 0;  // steps whose strain projection was global (mode_used), auto mode's choice included
   int degraded_ = 0, contacts_broken_ = 0, inversion_broken_ = 0, strain_broken_ = 0;
   double worst_violation_ = 0;
   long rescued_strain_ = 0, rescued_collisions_ = 0;  // solves SDPA answered for ipm

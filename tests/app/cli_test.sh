@@ -109,9 +109,11 @@ for k in ("integrate", "strain", "finish", "measure", "total", "render", "write"
     assert k in s["wall_s"], k
 sl = s["strain_limiting"]
 assert sl["solver"] == "ipm" and sl["mode"] == "local" and sl["status"] == "optimal", sl
-for k in ("iterations", "rounds", "zones", "max_violation", "flipped", "objective"):
+for k in ("iterations", "rounds", "zones", "max_violation", "flipped", "objective", "zone_elements", "at_limit"):
     assert k in sl, k
+assert sl["mode_used"] == "local" and sl["why_global"] == "", sl   # local mode never goes global
 assert r["summary"]["strain_limiting"]["steps_not_optimal"] == 0
+assert r["summary"]["strain_limiting"]["global_steps"] == 0
 for k in ("max_sigma", "min_sigma", "max_violation", "flipped"):
     assert k in s["strain"], k
 assert "render" not in r["steps"][2]["wall_s"]   # frames only every 4th step

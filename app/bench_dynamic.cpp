@@ -19,22 +19,15 @@
 namespace taut {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
-}
-
 // hanging_cloth.lua's scene with its resolution, limits and density changed, no frames
 std::string hanging_scene(const DynamicCase& c, const std::string& mode) {
   std::ostringstream s;
   s << "-- taut bench strain, dynamic case " << c.name << " (" << mode << "): " << c.description << "\n"
     << "return {\n  name = \"" << c.name << "_" << mode << "\",\n  dt = 1 / 100, steps = " << c.steps
     << ",\n  gravity = {0, -9.81, 0},\n"
-    << "  materials = { cotton = { kind = \"cloth\", density = " << num(c.density)
+    << "  materials = { cotton = { kind = \"cloth\", density = " << bench_number(c.density)
     << ", stretch = 500, shear = 50, bend = 1e-5,\n"
-    << "    damping = { mass = 0.05 }, strain_limits = {" << num(c.lo) << ", " << num(c.hi) << "},\n"
+    << "    damping = { mass = 0.05 }, strain_limits = {" << bench_number(c.lo) << ", " << bench_number(c.hi) << "},\n"
     << "    strain_limiting = { solver = \"ipm\", mode = \"" << mode << "\" } } },\n"
     << "  meshes = { { name = \"sheet\", material = \"cotton\",\n"
     << "    grid = { size = {1, 1}, resolution = {" << c.cells << ", " << c.cells
@@ -82,8 +75,8 @@ RunResult run_once(const std::filesystem::path& scene, const DynamicCase& c) {
       row.flipped = r.verdict.flipped;
       res.steps.push_back(row);
       if (clock.seconds() > c.budget_s && int(res.steps.size()) < c.steps)
-        throw BudgetOut("its budget of " + num(c.budget_s) + " s ran out after " + std::to_string(res.steps.size()) +
-                        " of " + std::to_string(c.steps) + " steps");
+        throw BudgetOut("its budget of " + bench_number(c.budget_s) + " s ran out after " +
+                        std::to_string(res.steps.size()) + " of " + std::to_string(c.steps) + " steps");
     });
   } catch (const BudgetOut& e) {
     res.stopped = e.what();
@@ -93,8 +86,6 @@ RunResult run_once(const std::filesystem::path& scene, const DynamicCase& c) {
   res.wall_s = clock.seconds();
   return res;
 }
-
-double median_of(std::vector<double> v) { return v.empty() ? 0.0 : median(v); }
 
 }  // namespace
 
@@ -125,9 +116,14 @@ std::vector<DynamicCase> dynamic_cases(bool quick) {
 nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::path& out, int repeats, bool& failed) {
   namespace fs = std::filesystem;
   fs::create_directories(out / "scenes");
-  nlohmann::json jc = {{"case", c.name},      {"description", c.description}, {"triangles", 2 * c.cells * c.cells},
-                       {"limits", {c.lo, c.hi}}, {"density", c.density},      {"steps", c.steps},
-                       {"budget_s", c.budget_s}, {"repeats", repeats}};
+  nlohmann::json jc = {{"case", c.name},
+                       {"description", c.description},
+                       {"triangles", 2 * c.cells * c.cells},
+                       {"limits", {c.lo, c.hi}},
+                       {"density", c.density},
+                       {"steps", c.steps},
+                       {"budget_s", c.budget_s},
+                       {"repeats", repeats}};
   jc["runs"] = nlohmann::json::array();
   std::map<std::string, double> medians;
   for (const std::string mode : {"local", "global", "auto"}) {
@@ -139,10 +135,9 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
       last = run_once(scene, c);
       std::vector<double> t;
       for (const StepRow& s : last.steps) t.push_back(s.strain_s);
-      run_medians.push_back(median_of(t));
+      run_medians.push_back(median(t));
       std::fprintf(stderr, "  %-7s run %d: %zu steps, strain stage median %.4f s%s%s\n", mode.c_str(), k + 1,
-                   last.steps.size(), run_medians.back(), last.stopped.empty() ? "" : "; ",
-                   last.stopped.c_str());
+                   last.steps.size(), run_medians.back(), last.stopped.empty() ? "" : "; ", last.stopped.c_str());
       if (last.stopped.rfind("failed", 0) == 0) failed = true;
     }
     const std::string csv = "traces/" + c.name + "_" + mode + ".csv";
@@ -168,7 +163,7 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
       flipped = std::max(flipped, s.flipped);
       if (s.mode_used == "global") ++global_steps;
     }
-    const double med = median_of(run_medians);
+    const double med = median(run_medians);
     medians[mode] = med;
     jc["runs"].push_back({{"mode", mode},
                           {"scene", scene.string()},
@@ -176,8 +171,8 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
                           {"stopped", last.stopped},
                           {"strain_s_median", med},
                           {"strain_s_median_per_run", run_medians},
-                          {"iterations_median", median_of(its)},
-                          {"rounds_median", median_of(rounds)},
+                          {"iterations_median", median(its)},
+                          {"rounds_median", median(rounds)},
                           {"global_steps", global_steps},
                           {"max_violation", viol},
                           {"flipped", flipped},

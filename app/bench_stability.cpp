@@ -7,8 +7,8 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -46,13 +46,6 @@ struct Cell {
   std::function<void(const fs::path&)> inputs;  // writes the mesh files the scene reads, if any
 };
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(12);  // 0.1 reads 0.1 in the scene files; a cell's figures need no more
-  s << v;
-  return s.str();
-}
-
 // A square sheet of `n` x `n` cells and side `size` m in the XY plane, hanging by its top corners.
 struct SheetCell {
   int n = 16;
@@ -69,18 +62,18 @@ struct SheetCell {
 std::string sheet_scene(const SheetCell& c) {
   const double h = c.size / 2, eps = c.size * 1e-6;
   std::ostringstream s;
-  s << "return {\n  dt = " << num(c.dt) << ", steps = " << c.steps << ",\n"
-    << "  materials = { cloth = { kind = \"cloth\", density = " << num(c.density) << ", stretch = " << num(c.stretch)
-    << ", shear = " << num(c.stretch / 10) << ",\n"
-    << "    strain_limits = {" << num(c.lo) << ", " << num(c.hi) << "}, strain_limiting = { mode = \"" << c.mode
-    << "\" } } },\n";
+  s << "return {\n  dt = " << bench_number(c.dt) << ", steps = " << c.steps << ",\n"
+    << "  materials = { cloth = { kind = \"cloth\", density = " << bench_number(c.density)
+    << ", stretch = " << bench_number(c.stretch) << ", shear = " << bench_number(c.stretch / 10) << ",\n"
+    << "    strain_limits = {" << bench_number(c.lo) << ", " << bench_number(c.hi) << "}, strain_limiting = { mode = \""
+    << c.mode << "\" } } },\n";
   if (c.mesh.empty())
-    s << "  meshes = { { name = \"sheet\", material = \"cloth\", grid = { size = {" << num(c.size) << ", "
-      << num(c.size) << "}, resolution = {" << c.n << ", " << c.n << "}, plane = \"xy\" } } },\n";
+    s << "  meshes = { { name = \"sheet\", material = \"cloth\", grid = { size = {" << bench_number(c.size) << ", "
+      << bench_number(c.size) << "}, resolution = {" << c.n << ", " << c.n << "}, plane = \"xy\" } } },\n";
   else
     s << "  meshes = { { name = \"sheet\", material = \"cloth\", file = \"" << c.mesh << "\" } },\n";
-  s << "  pins = { { name = \"top\", mesh = \"sheet\", where = function(x, y, z) return y > " << num(h - eps)
-    << " and math.abs(x) > " << num(h - eps) << " end } },\n"
+  s << "  pins = { { name = \"top\", mesh = \"sheet\", where = function(x, y, z) return y > " << bench_number(h - eps)
+    << " and math.abs(x) > " << bench_number(h - eps) << " end } },\n"
     << c.extra << "  render = false,\n}\n";
   return s.str();
 }
@@ -101,7 +94,7 @@ std::string ball_scene(double speed, int layers, int n, int steps) {
        "\"global\" } } },\n"
     << "  meshes = meshes, pins = pins,\n"
     << "  obstacles = { { name = \"ball\", sphere = { radius = 0.1 }, position = {0, 0, -0.15}, velocity = {0, 0, "
-    << num(speed) << "} } },\n"
+    << bench_number(speed) << "} } },\n"
     << "  collisions = { thickness = 2e-3 },\n  render = false,\n}\n";
   return s.str();
 }
@@ -110,7 +103,7 @@ std::string ball_scene(double speed, int layers, int n, int steps) {
 std::string solid_scene(double young, int steps) {
   std::ostringstream s;
   s << "return {\n  dt = 0.01, steps = " << steps << ",\n"
-    << "  materials = { rubber = { kind = \"solid\", density = 1000, young = " << num(young)
+    << "  materials = { rubber = { kind = \"solid\", density = 1000, young = " << bench_number(young)
     << ", poisson = 0.49,\n    strain_limits = {0.95, 1.05} } },\n"
     << "  meshes = { { name = \"beam\", material = \"rubber\", box = { size = {0.5, 0.1, 0.1}, resolution = {10, 2, 2} "
        "} } },\n"
@@ -160,14 +153,15 @@ std::vector<Cell> cells(bool quick) {
     c.steps = steps;
     char name[32];
     std::snprintf(name, sizeof name, "stretch_%g", k);
-    sheet(name, "cloth stretch stiffness " + num(k) + " N/m, 16 x 16 cells hanging by two corners", c, 120);
+    sheet(name, "cloth stretch stiffness " + bench_number(k) + " N/m, 16 x 16 cells hanging by two corners", c, 120);
   }
   for (double young : {50.0, 2e11}) {
     Cell cell;
     char name[32];
     std::snprintf(name, sizeof name, "solid_young_%g", young);
     cell.name = name;
-    cell.about = "a strain-limited cantilever of tetrahedra, Young's modulus " + num(young) + " Pa, Poisson 0.49";
+    cell.about =
+        "a strain-limited cantilever of tetrahedra, Young's modulus " + bench_number(young) + " Pa, Poisson 0.49";
     cell.steps = steps;
     cell.lua = solid_scene(young, cell.steps);
     cell.budget_s = 120;
@@ -232,7 +226,8 @@ std::vector<Cell> cells(bool quick) {
     const std::string one = cell.lua.substr(cell.lua.find("  pins = "));
     const std::string pins =
         "  pins = { { name = \"left\", mesh = \"sheet\", where = function(x, y, z) return y > 0.499999 and x < "
-        "-0.499999 end },\n           { name = \"top\", mesh = \"sheet\", where = function(x, y, z) return y > 0.499999 "
+        "-0.499999 end },\n           { name = \"top\", mesh = \"sheet\", where = function(x, y, z) return y > "
+        "0.499999 "
         "and x > 0.499999 end } },\n";
     cell.lua = cell.lua.substr(0, cell.lua.find("  pins = ")) + pins + one.substr(one.find('\n') + 1);
     cell.budget_s = 120;
@@ -248,7 +243,7 @@ std::vector<Cell> cells(bool quick) {
       char name[48];
       std::snprintf(name, sizeof name, "ball_%gms_%s", v, layers == 1 ? "sheet" : "three_layers");
       cell.name = name;
-      cell.about = "a ball of radius 0.1 m at " + num(v) + " m/s through " +
+      cell.about = "a ball of radius 0.1 m at " + bench_number(v) + " m/s through " +
                    (layers == 1 ? std::string("a sheet") : std::string("three layers")) + " hanging by two corners";
       cell.steps = quick ? 4 : 8;
       cell.lua = ball_scene(v, layers, quick ? 16 : 24, cell.steps);
@@ -353,10 +348,10 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
       const double e = r.energy;
       e_max = std::max(e_max, e);
       exchanged = std::max(exchanged, std::abs(e - e0));
-      if (res.nonfinite) throw std::runtime_error("a position or velocity is not finite after step " +
-                                                  std::to_string(r.step));
+      if (res.nonfinite)
+        throw std::runtime_error("a position or velocity is not finite after step " + std::to_string(r.step));
       if (clock.seconds() > c.budget_s && res.steps < c.steps)
-        throw std::runtime_error("the cell's budget of " + num(c.budget_s) + " s ran out after " +
+        throw std::runtime_error("the cell's budget of " + bench_number(c.budget_s) + " s ran out after " +
                                  std::to_string(res.steps) + " of " + std::to_string(c.steps) + " steps");
     });
     res.final_x = sim.state().x;
@@ -373,18 +368,21 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
   }
   std::vector<std::string> why;
   if (!c.expect_failure.empty()) {
-    if (!failure) why.push_back("expected a clean stop (\"" + c.expect_failure + "\"), the run finished");
-    else if (failure->find(c.expect_failure) == std::string::npos) why.push_back("stopped, but not as expected: " + *failure);
-    else res.message = "stopped as expected: " + *failure;
+    if (!failure)
+      why.push_back("expected a clean stop (\"" + c.expect_failure + "\"), the run finished");
+    else if (failure->find(c.expect_failure) == std::string::npos)
+      why.push_back("stopped, but not as expected: " + *failure);
+    else
+      res.message = "stopped as expected: " + *failure;
   } else if (failure) {
     why.push_back(*failure);
   }
   if (res.nonfinite) why.push_back("non-finite values");
   if (res.degraded_steps > 0) why.push_back(std::to_string(res.degraded_steps) + " step(s) broke a guarantee");
   if (res.energy_growth && *res.energy_growth > kEnergyGrowth)
-    why.push_back("energy grew by " + num(*res.energy_growth) + " of the energy exchanged");
+    why.push_back("energy grew by " + bench_number(*res.energy_growth) + " of the energy exchanged");
   if (res.max_substep_ratio > kSubstepSpread)
-    why.push_back("a substep took " + num(res.max_substep_ratio) + " times the median substep");
+    why.push_back("a substep took " + bench_number(res.max_substep_ratio) + " times the median substep");
   res.pass = why.empty();
   if (!why.empty()) {
     std::string m;
@@ -409,7 +407,8 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
       c.steps = int(std::lround(t_end * rate));
       Cell cell;
       cell.name = "converge_" + std::to_string(n) + "_dt1/" + std::to_string(rate);
-      cell.about = "a hanging sheet of " + std::to_string(n) + " x " + std::to_string(n) + " cells at dt 1/" + std::to_string(rate) + " s";
+      cell.about = "a hanging sheet of " + std::to_string(n) + " x " + std::to_string(n) + " cells at dt 1/" +
+                   std::to_string(rate) + " s";
       cell.lua = sheet_scene(c);
       cell.steps = c.steps;
       cell.budget_s = 600;
@@ -457,8 +456,11 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
     if (rate != rf) by_dt.push_back(diff(nf, rate));
   check(by_mesh, "refining the mesh");
   check(by_dt, "refining dt");
-  return {{"t_end", t_end}, {"reference", {{"cells", nf}, {"dt", 1.0 / rf}}}, {"distances", table},
-          {"closer", closer}, {"message", msg}};
+  return {{"t_end", t_end},
+          {"reference", {{"cells", nf}, {"dt", 1.0 / rf}}},
+          {"distances", table},
+          {"closer", closer},
+          {"message", msg}};
 }
 
 }  // namespace
@@ -489,14 +491,13 @@ int bench_stability(const BenchStabilityOptions& opt) {
   }
   const bool with_convergence =
       opt.cases.empty() || std::find(opt.cases.begin(), opt.cases.end(), "convergence") != opt.cases.end();
-  nlohmann::json j = {{"bench", "stability"},
-                      {"machine", machine_description()},
-                      {"command", opt.command},
-                      {"quick", opt.quick},
-                      {"criteria",
-                       {{"energy_growth_max", kEnergyGrowth},
-                        {"substep_spread_max", kSubstepSpread},
-                        {"strain_held", kStrainHeld}}}};
+  nlohmann::json j = {
+      {"bench", "stability"},
+      {"machine", machine_description()},
+      {"command", opt.command},
+      {"quick", opt.quick},
+      {"criteria",
+       {{"energy_growth_max", kEnergyGrowth}, {"substep_spread_max", kSubstepSpread}, {"strain_held", kStrainHeld}}}};
   std::vector<nlohmann::json> rows;
   bool all_pass = true;
   for (const Cell& c : all) {
@@ -545,27 +546,30 @@ int bench_stability(const BenchStabilityOptions& opt) {
   }
   // the table
   std::ofstream md(out / "stability.md");
-  md << "| case | steps | pass | max violation | flipped | remaining | energy growth | substeps max | degraded | wall s "
+  md << "| case | steps | pass | max violation | flipped | remaining | energy growth | substeps max | degraded | wall "
+        "s "
         "| max step s | message |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char buf[256];
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "| %s | %d/%d | %s | %.3g | %d | %d | %s | %d | %d | %.1f | %.2f | ",
-                  r["case"].get<std::string>().c_str(), r["steps_run"].get<int>(),
-                  r["steps"].get<int>(), r["pass"].get<bool>() ? "pass" : "**fail**", r["max_violation"].get<double>(),
-                  r["flipped"].get<int>(), r["remaining"].get<int>(),
-                  r["energy_growth"].is_number() ? num(r["energy_growth"].get<double>()).substr(0, 8).c_str() : "-",
-                  r["substeps_max"].get<int>(), r["degraded_steps"].get<int>(), r["wall_s"].get<double>(),
-                  r["max_step_s"].get<double>());
+    std::snprintf(
+        buf, sizeof buf, "| %s | %d/%d | %s | %.3g | %d | %d | %s | %d | %d | %.1f | %.2f | ",
+        r["case"].get<std::string>().c_str(), r["steps_run"].get<int>(), r["steps"].get<int>(),
+        r["pass"].get<bool>() ? "pass" : "**fail**", r["max_violation"].get<double>(), r["flipped"].get<int>(),
+        r["remaining"].get<int>(),
+        r["energy_growth"].is_number() ? bench_number(r["energy_growth"].get<double>()).substr(0, 8).c_str() : "-",
+        r["substeps_max"].get<int>(), r["degraded_steps"].get<int>(), r["wall_s"].get<double>(),
+        r["max_step_s"].get<double>());
     std::string m = r["message"].get<std::string>();
     std::replace(m.begin(), m.end(), '|', '/');
     md << buf << m << " |\n";
   }
   if (j.contains("convergence")) {
-    md << "\nConvergence (final shapes against " << j["convergence"]["reference"].dump() << ", at t = "
-       << j["convergence"]["t_end"].get<double>() << " s): ";
+    md << "\nConvergence (final shapes against " << j["convergence"]["reference"].dump()
+       << ", at t = " << j["convergence"]["t_end"].get<double>() << " s): ";
     for (const auto& d : j["convergence"]["distances"])
-      md << d["cells"].get<int>() << " cells, dt " << num(d["dt"].get<double>()).substr(0, 6) << ": "
-         << (d["max_distance_m"].is_number() ? num(d["max_distance_m"].get<double>()).substr(0, 8) : "-") << " m; ";
+      md << d["cells"].get<int>() << " cells, dt " << bench_number(d["dt"].get<double>()).substr(0, 6) << ": "
+         << (d["max_distance_m"].is_number() ? bench_number(d["max_distance_m"].get<double>()).substr(0, 8) : "-")
+         << " m; ";
     md << (j["convergence"]["closer"].get<bool>() ? "closer with each refinement" : "NOT closer with each refinement")
        << "\n";
   }

@@ -11,6 +11,9 @@ namespace taut {
 // 0 for no values (callers that must tell "none" from 0 check for empty first).
 double median(std::vector<double> v);
 double mean(const std::vector<double>& v);
+// A number as the benches write it into scene files and messages: 12 significant digits, so that
+// 0.1 reads 0.1 (a bench's figures need no more).
+std::string bench_number(double v);
 
 // A progress line on stderr: rewritten in place on a terminal (at most five times a second);
 // without one, a line every few seconds when `lines` is set, else nothing.

@@ -9,9 +9,7 @@
 #include "engine/union_find.hpp"
 
 namespace taut {
-namespace {
-
-}  // namespace
+namespace {}  // namespace
 
 // One function: a pass finds seeds, merges and grows zones, solves each and decides whether an
 // infeasible one may grow; the zones, their memory and the report are shared by every part.
@@ -39,16 +37,18 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     if (p.fixed[i]) x.row(i) = p.target.row(i);
   const double detect = ls.detect_factor * s.tolerance;
   std::vector<char> in_zone(ne, 0);
-  if (zone_memory)
-    std::copy_n(zone_memory->begin(), std::min(zone_memory->size(), in_zone.size()), in_zone.begin());
+  if (zone_memory) std::copy_n(zone_memory->begin(), std::min(zone_memory->size(), in_zone.size()), in_zone.begin());
   LocalOutcome oc;
-  auto done = [&]() -> SolveReport {
-    record_result(out, p, x);
-    out.wall_s = elapsed();
+  auto publish = [&] {  // the outputs besides the report
     oc.zones = zones_total;
     if (zones_out) *zones_out = zones_total;
     if (zone_memory) *zone_memory = in_zone;
     if (outcome) *outcome = oc;
+  };
+  auto done = [&]() -> SolveReport {
+    record_result(out, p, x);
+    out.wall_s = elapsed();
+    publish();
     return out;
   };
   // auto: the whole problem instead, from the targets; what the local passes spent stays counted
@@ -61,12 +61,9 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     g.numerics += out.numerics;
     g.phases += out.phases;
     g.wall_s = elapsed();
-    oc.zones = zones_total;
     oc.went_global = true;
     oc.why_global = std::move(why);
-    if (zones_out) *zones_out = zones_total;
-    if (zone_memory) *zone_memory = in_zone;
-    if (outcome) *outcome = oc;
+    publish();
     return g;
   };
   out.status = SolveStatus::IterationLimit;

@@ -57,30 +57,23 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     const double start = elapsed();
     xr = x;
     SolveReport r = solver.solve(p, xr, round > 0 || s.warm_first_round);
-    if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) {
-      // the last step's duals led nowhere: the cold start decides
-      const int its = r.iterations;
-      const SolveNumerics numerics = r.numerics;
-      const SolvePhases phases = r.phases;
+    // the first round solved again from a cold start; what the earlier try spent stays counted
+    auto again_cold = [&] {
+      const SolveReport first = r;
       xr = x;
       r = solver.solve(p, xr, false);
-      r.iterations += its;
-      r.numerics += numerics;
-      r.phases += phases;
-    }
+      r.iterations += first.iterations;
+      r.rescued += first.rescued;
+      r.numerics += first.numerics;
+      r.phases += first.phases;
+    };
+    // the last step's duals led nowhere: the cold start decides
+    if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
     if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
       update_frames(p, p.fallback);
-      const int its = r.iterations, rescued = r.rescued;
-      const SolveNumerics numerics = r.numerics;
-      const SolvePhases phases = r.phases;
-      xr = x;
-      r = solver.solve(p, xr, false);
-      r.iterations += its;
-      r.rescued += rescued;
-      r.numerics += numerics;
-      r.phases += phases;
+      again_cold();
     }
     for (auto& tp : r.trace) {
       tp.wall_s += start;

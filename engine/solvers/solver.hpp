@@ -35,7 +35,7 @@ struct SolveNumerics {
 };
 
 // Where a solve's wall time went (ipm; other solvers leave it zero). Seconds, summed over the
-// solve's iterations; `other` is the rest of the solve (start, trace, stopping tests).
+// solve's iterations; `total` less the phases is the rest (start, stopping tests).
 struct SolvePhases {
   double setup = 0;       // structure and CHOLMOD's symbolic analysis (once per structure)
   double residuals = 0;   // primal and dual residuals

@@ -77,7 +77,8 @@ constexpr double kGlobalAtLimitShare = 0.25;
 // global at once before local is tried again, so that the work wasted is spread over them. On
 // the 18,432-triangle sheet at [0.99, 1.01] fewer than 25% of the elements were at a limit, yet
 // every step's zones outgrew the global estimate from step 8 on: without the hold, each step paid
-// for its local passes and then for the global projection (1.52 times global over 24 steps).
+// for its local passes and then for the global projection (auto's median 14.6 s per step over 24
+// steps, global's 9.6 s over 29; with the hold 9.9 s over 24).
 constexpr int kGlobalHold = 4;
 
 // Local and auto modes: after two passes of one ring, a zone's rings double from pass to pass

@@ -212,7 +212,8 @@ TEST_CASE("projection: a first round warm-started from the last solve's duals gi
     INFO("stretch " << stretch << ": iterations warm " << rw.iterations << ", cold " << rc.iterations);
     REQUIRE(rw.status == SolveStatus::Optimal);
     REQUIRE(rc.status == SolveStatus::Optimal);
-    // both within the ipm's gap tolerance (1e-8 of the objective) of the same optimum
+    // the same optimum to 1e-6 relative: each round is solved to a gap of 1e-8, and only the round
+    // rule (round_tolerance 1e-3) could set the two apart, by stopping them a round apart
     CHECK(std::abs(rw.objective - rc.objective) <= 1e-6 * rc.objective);
     CHECK(check_problem(pw, xw).max_violation <= 1e-7);
     CHECK(check_problem(pw, xw).flipped == 0);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/bench.hpp"
+#include "app/cli.hpp"
 #include "app/ccd_queries.hpp"
 #include "app/repl.hpp"
 #include "app/run.hpp"
@@ -14,6 +15,7 @@
 // Long because it declares every subcommand and flag in one place, as CLI11 reads them (and as
 // --help prints them); each subcommand's work is a function of its own in app/.
 int main(int argc, char** argv) {
+  namespace cli = taut::cli;
   CLI::App app{
       "taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
       "results are a JSON report and headless-rendered frames with strain heatmaps."};
@@ -28,9 +30,9 @@ int main(int argc, char** argv) {
   cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
   cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
   cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::integer_at_least(0));
   cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::integer_at_least(1));
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
   cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
   cmd->add_flag("--strict", run.strict,
@@ -44,16 +46,16 @@ int main(int argc, char** argv) {
                   "Also write the simulated meshes at every frame (frame 0 = initial state, then every render.every "
                   "steps, with or without --no-frames) as OUT/meshes/NNNN.obj or .ply, one file per frame holding "
                   "all meshes (solids: their boundary)")
-      ->check(CLI::IsMember({"obj", "ply"}));
-  cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+      ->check(cli::one_of({"obj", "ply"}));
+  cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   cmd->add_option("--lua-instructions", run.limits.instructions, "Instruction budget per call into the scene script")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::integer_at_least(1))
       ->capture_default_str();
   cmd->add_option("--lua-memory-mb", memory_mb, "Memory limit of the scene script, MiB")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::number_above(0))
       ->capture_default_str();
   cmd->add_option("--lua-seconds", run.limits.seconds, "Wall-time limit per call into the scene script, s")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::number_above(0))
       ->capture_default_str();
   cmd->footer(
       "Exit status: 0 success, every step's guarantees held; 1 failure during the run (names the step and\n"
@@ -71,20 +73,26 @@ int main(int argc, char** argv) {
                        "Where a failing frame's actual image NNNN.png and NNNN_diff.png go, and report.json "
                        "(default: TMPDIR/taut-snapshot/SCENE)");
   snap_cmd->add_option("--steps", snap.run.steps, "Number of steps (overrides the scene's 'steps')")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::integer_at_least(0));
   snap_cmd->add_option("--every", snap.run.every, "Steps between frames (overrides render.every)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::integer_at_least(1));
   snap_cmd->add_option("--tolerance", snap.tolerance, "Largest fraction of a frame's pixels that may differ")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(cli::number_in(0, 1))
       ->capture_default_str();
   snap_cmd
       ->add_option("--threshold", snap.threshold,
                    "A pixel differs when some channel differs by more than this (0..255)")
-      ->check(CLI::Range(0, 255))
+      ->check(cli::integer_in(0, 255))
       ->capture_default_str();
-  snap_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  snap_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
+  snap_cmd->add_option("--lua-instructions", snap.run.limits.instructions, "Instruction budget per call into the scene script")
+      ->check(cli::integer_at_least(1))
+      ->capture_default_str();
   snap_cmd->add_option("--lua-memory-mb", snap_memory_mb, "Memory limit of the scene script, MiB")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::number_above(0))
+      ->capture_default_str();
+  snap_cmd->add_option("--lua-seconds", snap.run.limits.seconds, "Wall-time limit per call into the scene script, s")
+      ->check(cli::number_above(0))
       ->capture_default_str();
   snap_cmd->footer(
       "Exit status: 0 every frame matches (or --update wrote the references), 1 a frame differs, a\n"
@@ -97,18 +105,18 @@ int main(int argc, char** argv) {
                          "('ok', 'error: ...' or what the command prints); snapshots go to OUT/NAME.png");
   repl_cmd->add_option("scene", repl.scene, "Scene script (Lua)")->required();
   repl_cmd->add_option("--out,-o", repl.out, "Directory of the snapshots (created if missing)")->required();
-  repl_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  repl_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   repl_cmd
       ->add_option("--lua-instructions", repl.limits.instructions, "Instruction budget per command (and for the scene)")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::integer_at_least(1))
       ->capture_default_str();
   repl_cmd->add_option("--lua-memory-mb", repl_memory_mb, "Memory limit of each command's Lua state, MiB")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::number_above(0))
       ->capture_default_str();
   repl_cmd
       ->add_option("--lua-seconds", repl.limits.seconds,
                    "Wall-time limit per command (checked while its Lua code runs), s")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::number_above(0))
       ->capture_default_str();
   repl_cmd->footer(
       "Commands: step(n), snapshot(name), set(key, value), click(label), stats(), quit().\n"
@@ -128,12 +136,12 @@ int main(int argc, char** argv) {
                       "dynamic ones: dynamic_tight, dynamic_large, dynamic_heavy, dynamic_hanging_cloth)");
   bstrain->add_option("--repeat", bench.repeats,
                       "Dynamic cases: runs per mode, one after the other; medians over the runs (default 1)")
-      ->check(CLI::Range(1, 100));
+      ->check(cli::integer_in(1, 100));
   bstrain->add_flag("--quick", bench.quick, "Small meshes only: checks the pipeline in seconds, not the figures");
   bstrain->add_flag("!--no-plots", bench.plots, "Write no plots (no python3 needed)");
   bstrain->add_flag("--sdpa-everywhere", bench.sdpa_everywhere,
                     "Also run sdpa on the large cases (about a minute each)");
-  bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bstrain->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bstrain->footer(
       "Exit status: 0 done, 1 ipm or sdpa did not reach optimal somewhere (or writing failed), 2 bad input.\n"
       "See docs/solvers.md for what each case measures.");
@@ -154,10 +162,10 @@ int main(int argc, char** argv) {
                                      ->add_option("--steps", bcoll_steps,
                                                   "Steps per scene (overrides the "
                                                   "scene's 'steps' and --quick)")
-                                     ->check(CLI::NonNegativeNumber);
+                                     ->check(cli::integer_at_least(0));
   bcoll_cmd->add_flag("--quick", bcoll.quick, "The first 10 steps of each scene: checks the pipeline, not the table");
   bcoll_cmd->add_flag("!--no-plots", bcoll.plots, "Write no plots (no python3 needed)");
-  bcoll_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bcoll_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bcoll_cmd->footer(
       "Exit status: 0 done (iiz failures are recorded, not fatal: it is the baseline), 1 an sdp run\n"
       "failed (or writing failed), 2 bad input (a missing scene file, a scene without collisions).\n"
@@ -173,7 +181,7 @@ int main(int argc, char** argv) {
   bstab_cmd->add_option("--case", bstab.cases, "Run only these cells (names as in stability.md; 'convergence')");
   bstab_cmd->add_flag("--quick", bstab.quick, "A reduced matrix: smaller and shorter cells, under 3 minutes here");
   bstab_cmd->add_flag("!--no-plots", bstab.plots, "Write no plot (no python3 needed)");
-  bstab_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  bstab_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bstab_cmd->footer(
       "A cell passes when nothing is NaN or infinite, every step holds every guarantee (or the expected\n"
       "clean stop happens), the energy does not grow in cells without driving input, and no substep\n"
@@ -186,14 +194,14 @@ int main(int argc, char** argv) {
       "FRAMES frames. Writes OUT/bench.json and OUT/frame.png");
   brender_cmd->add_option("--out,-o", brender.out, "Output directory (created if missing)")->required();
   brender_cmd->add_option("--frames", brender.frames, "Timed frames")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::integer_at_least(1))
       ->capture_default_str();
   brender_cmd->add_option("--triangles", brender.triangles, "Triangles of the sheet (about)")
-      ->check(CLI::Range(2, 2000000))
+      ->check(cli::integer_in(2, 2000000))
       ->capture_default_str();
-  brender_cmd->add_option("--width", brender.width, "Frame width")->check(CLI::Range(16, 8192))->capture_default_str();
+  brender_cmd->add_option("--width", brender.width, "Frame width")->check(cli::integer_in(16, 8192))->capture_default_str();
   brender_cmd->add_option("--height", brender.height, "Frame height")
-      ->check(CLI::Range(16, 8192))
+      ->check(cli::integer_in(16, 8192))
       ->capture_default_str();
   brender_cmd->footer("Exit status: 0 done, 1 rendering failed, 2 bad input. See docs/snapshots.md.");
   taut::CcdQueriesOptions ccdq;
@@ -205,20 +213,21 @@ int main(int argc, char** argv) {
   ccd_cmd->add_flag("--json", ccdq.json, "Print the figures as JSON");
   ccd_cmd->add_flag("--verbose,-v", ccdq.verbose, "Also name every false positive on stderr");
   ccd_cmd->add_option("--repeat", ccdq.repeat, "Passes over the data (timings cover all passes)")
-      ->check(CLI::PositiveNumber)
+      ->check(cli::integer_at_least(1))
       ->capture_default_str();
   ccd_cmd->add_option("--thickness", ccdq.thickness, "Minimum separation d (labels are for d = 0)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::number_at_least(0))
       ->capture_default_str();
   ccd_cmd
       ->add_option("--tolerance", ccdq.tolerance, "Size, relative to the query, below which a box counts as a contact")
-      ->check(CLI::NonNegativeNumber)
+      ->check(cli::number_at_least(0))
       ->capture_default_str();
   ccd_cmd->footer(
       "Exit status: 0 no false negative, 1 some false negative (each is named on stderr),\n"
       "2 bad input (a malformed file, named with its line). Method and figures: docs/collisions.md.");
   app.footer("Run 'taut run --help' for the options of a command.");
 
+  cli::name_types(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -228,7 +237,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    std::fprintf(stderr, "%s\n", cli::parse_error_line(app, e).c_str());
     return 2;
   }
   if (threads > 0) omp_set_num_threads(threads);

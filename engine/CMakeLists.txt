@@ -9,6 +9,7 @@ add_library(taut_engine STATIC
   measure/strain.cpp
   step/step.cpp
   step/state.cpp
+  step/state_io.cpp
   step/stage_integrate.cpp
   step/stage_strain.cpp
   step/stage_collide.cpp

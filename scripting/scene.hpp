@@ -56,8 +56,9 @@ struct ScriptMotion {
 // The script behind a scene, kept alive for its per-step callback.
 class SceneScript {
  public:
+  // on_step_line: where on_step is defined (its results have no source lines of their own)
   SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref, std::vector<std::string> pin_names,
-              std::vector<std::string> obstacle_names = {});
+              std::vector<std::string> obstacle_names = {}, int on_step_line = 0);
   bool has_on_step() const { return on_step_ref_ >= 0; }
   // Calls on_step(t, step) for the step that ends at time t; returns the pin and obstacle motions.
   // Throws SceneError.
@@ -68,6 +69,7 @@ class SceneScript {
   std::string file_;
   int on_step_ref_;
   std::vector<std::string> pin_names_, obstacle_names_;
+  int on_step_line_;
 };
 
 struct LoadedScene {

@@ -800,9 +800,12 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     lua_pop(L, 1);
   }
 
-  int on_step = -1;
+  int on_step = -1, on_step_line = 0;
   if (r.field(top, "on_step")) {
     if (!lua_isfunction(L, -1)) r.expected("on_step", "a function(t, step)", -1);
+    lua_Debug ar;
+    lua_pushvalue(L, -1);
+    if (lua_getinfo(L, ">S", &ar) && ar.linedefined > 0) on_step_line = ar.linedefined;
     on_step = luaL_ref(L, LUA_REGISTRYINDEX);
   }
   lua_settop(L, 0);
@@ -814,7 +817,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
     throw SceneError(path + ": " + e.what());
   }
   out.script =
-      std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names), std::move(obstacle_names));
+      std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names), std::move(obstacle_names),
+                                    on_step_line);
   return out;
 }
 
@@ -824,12 +828,14 @@ void ScriptMotion::apply(const Model& model, State& state) const {
 }
 
 SceneScript::SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref,
-                         std::vector<std::string> pin_names, std::vector<std::string> obstacle_names)
+                         std::vector<std::string> pin_names, std::vector<std::string> obstacle_names,
+                         int on_step_line)
     : lua_(std::move(lua)),
       file_(std::move(file)),
       on_step_ref_(on_step_ref),
       pin_names_(std::move(pin_names)),
-      obstacle_names_(std::move(obstacle_names)) {}
+      obstacle_names_(std::move(obstacle_names)),
+      on_step_line_(on_step_line) {}
 
 ScriptMotion SceneScript::on_step(double t, int step) {
   ScriptMotion out;
@@ -842,7 +848,8 @@ ScriptMotion SceneScript::on_step(double t, int step) {
   const std::string where = "on_step at step " + std::to_string(step);
   if (!lua_->call(2, 1, err))
     throw SceneError(err.rfind(file_, 0) == 0 ? err + " (" + where + ")" : file_ + ": " + where + ": " + err);
-  Reader r(L, file_, nullptr, where);
+  // its result's keys have no lines of their own: name the function's
+  Reader r(L, on_step_line_ > 0 ? file_ + ":" + std::to_string(on_step_line_) : file_, nullptr, where);
   if (lua_isnil(L, -1)) {
     lua_pop(L, 1);
     return out;

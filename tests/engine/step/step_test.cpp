@@ -5,6 +5,7 @@
 #include "bench/fixtures.hpp"
 #include "engine/projection/strain_problem.hpp"
 #include "engine/solvers/ipm.hpp"
+#include "engine/step/state_io.hpp"
 #include "engine/step/step.hpp"
 
 using namespace taut;
@@ -174,11 +175,30 @@ TEST_CASE("step: a State saved mid-run and restored into a new stepper continues
     for (int k = 0; k < 5; ++k) REQUIRE(stepper.step(model, st).limiting.status == SolveStatus::Optimal);
     return st;
   };
-  const State a = run_on(saved), b = run_on(saved);
+  // b: through bytes (state_io, the checkpoints' format), which must keep every bit
+  const State a = run_on(saved), b = run_on(load_state(save_state(saved), model));
   CHECK(a.step == 10);
   CHECK((a.x - through.x).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.v - through.v).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.x - b.x).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.v - b.v).cwiseAbs().maxCoeff() == 0.0);
   CHECK(a.last_valid.step == b.last_valid.step);
+}
+
+TEST_CASE("step: a State's bytes are refused when truncated, altered in length or of another model", "[step]") {
+  const Model model = build_model(hanging_cloth_def(0.99, 1.01, 5.0));
+  State s = initial_state(model);
+  Stepper stepper(model);
+  stepper.step(model, s);
+  const std::string bytes = save_state(s);
+  CHECK(load_state(bytes, model).x == s.x);
+  CHECK_THROWS_AS(load_state(bytes.substr(0, bytes.size() - 1), model), StateFormatError);
+  CHECK_THROWS_AS(load_state(bytes + "x", model), StateFormatError);
+  CHECK_THROWS_AS(load_state("TAUTST00" + bytes.substr(8), model), StateFormatError);  // another version
+  std::string huge = bytes;
+  for (int i = 8; i < 16; ++i) huge[size_t(i)] = char(0xff);  // x's row count
+  CHECK_THROWS_AS(load_state(huge, model), StateFormatError);
+  SheetSpec other;
+  other.cells = {4, 4};
+  CHECK_THROWS_AS(load_state(bytes, sheet_model(other)), StateFormatError);
 }

@@ -16,7 +16,7 @@ taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_bench.py kPlotScript plot_scr
 taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_collision.py kPlotCollisionScript plot_collision_script.hpp)
 taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_stability.py kPlotStabilityScript plot_stability_script.hpp)
 
-add_executable(taut main.cpp cli.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
+add_executable(taut main.cpp cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
 target_include_directories(taut PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(taut PRIVATE taut_engine taut_fixtures taut_scripting taut_render CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 # the default scene folder when not run from the repository root

@@ -34,7 +34,17 @@ int main(int argc, char** argv) {
   cmd->add_option("--every", run.every, "Steps between frames (overrides the scene's render.every)")
       ->check(cli::integer_at_least(1));
   cmd->add_flag("!--no-frames", run.frames, "Write no images (no GL context is created)");
-  cmd->add_flag("--quiet,-q", run.quiet, "No progress line and no summary on stdout");
+  cmd->add_flag("--quiet,-q", run.quiet,
+                "No progress on stderr (rewritten in place on a terminal, else a line every 5 s) and no summary on "
+                "stdout; warnings and errors still go to stderr");
+  cmd->add_option("--checkpoint-every", run.checkpoint_every,
+                  "Write the whole run state to OUT/checkpoints/step_NNNNNNNN.ckpt after every N steps (the newest "
+                  "two are kept; SIGINT and SIGTERM always write one)")
+      ->check(cli::integer_at_least(1));
+  cmd->add_flag("--resume", run.resume,
+                "Continue from the newest checkpoint in OUT/checkpoints: the same report figures and frames as an "
+                "uninterrupted run (the scene, its meshes and the frame and export options must be unchanged; "
+                "--steps may grow)");
   cmd->add_flag("--strict", run.strict,
                 "Fail the run (exit 1) at the first step that breaks a guarantee (contacts left, an element "
                 "turned over, a strain limit missed by more than 1e-6) instead of finishing it degraded (exit 3); "
@@ -59,8 +69,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   cmd->footer(
       "Exit status: 0 success, every step's guarantees held; 1 failure during the run (names the step and\n"
-      "stage); 2 bad input; 3 the run finished but some step broke a guarantee (a warning line per step,\n"
-      "summary.status \"degraded\").\n"
+      "stage; the report includes the failing step); 2 bad input; 3 the run finished but some step broke a\n"
+      "guarantee (a warning line per step, summary.status \"degraded\"); 130 or 143 stopped by SIGINT or\n"
+      "SIGTERM (the step in progress abandoned; report, checkpoint and last frame written; --resume goes on).\n"
       "Scene format: docs/scenes.md. Report format: docs/report.md.");
   taut::SnapshotOptions snap;
   double snap_memory_mb = memory_mb;

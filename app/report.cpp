@@ -143,8 +143,81 @@ void RunSummary::add(const StepReport& r) {
   numerics_collisions_ += r.collisions.numerics;
 }
 
+void RunSummary::add_failure(const std::string& stage) {
+  if (limiting_ || step_s_.empty()) not_optimal_ += stage == "strain";
+}
+
+nlohmann::json RunSummary::save() const {
+  nlohmann::json stages = nlohmann::json::array();
+  for (const auto& st : stage_s_) {
+    nlohmann::json one = nlohmann::json::array();
+    for (const StageTime& t : st) one.push_back({t.name, t.seconds});
+    stages.push_back(std::move(one));
+  }
+  return {{"step_s", step_s_},
+          {"stage_s", stages},
+          {"max_sigma", max_sigma_},
+          {"min_sigma", min_sigma_},
+          {"max_flipped", max_flipped_},
+          {"newton_total", newton_total_},
+          {"capped", capped_},
+          {"violation", violation_ ? nlohmann::json(*violation_) : nlohmann::json(nullptr)},
+          {"limiting", limiting_},
+          {"limiting_solver", limiting_solver_},
+          {"limiting_iterations", limiting_iterations_},
+          {"limiting_rounds", limiting_rounds_},
+          {"not_optimal", not_optimal_},
+          {"global_steps", global_steps_},
+          {"degraded", degraded_},
+          {"contacts_broken", contacts_broken_},
+          {"inversion_broken", inversion_broken_},
+          {"strain_broken", strain_broken_},
+          {"worst_violation", worst_violation_},
+          {"rescued_strain", rescued_strain_},
+          {"rescued_collisions", rescued_collisions_},
+          {"numerics_strain", {numerics_strain_.shifted, numerics_strain_.shortened}},
+          {"numerics_collisions", {numerics_collisions_.shifted, numerics_collisions_.shortened}}};
+}
+
+RunSummary RunSummary::restore(const nlohmann::json& j) {
+  RunSummary s;
+  j.at("step_s").get_to(s.step_s_);
+  for (const auto& one : j.at("stage_s")) {
+    std::vector<StageTime> st;
+    for (const auto& t : one) st.push_back({t.at(0).get<std::string>(), t.at(1).get<double>()});
+    s.stage_s_.push_back(std::move(st));
+  }
+  j.at("max_sigma").get_to(s.max_sigma_);
+  j.at("min_sigma").get_to(s.min_sigma_);
+  j.at("max_flipped").get_to(s.max_flipped_);
+  j.at("newton_total").get_to(s.newton_total_);
+  j.at("capped").get_to(s.capped_);
+  if (!j.at("violation").is_null()) s.violation_ = j.at("violation").get<double>();
+  j.at("limiting").get_to(s.limiting_);
+  j.at("limiting_solver").get_to(s.limiting_solver_);
+  j.at("limiting_iterations").get_to(s.limiting_iterations_);
+  j.at("limiting_rounds").get_to(s.limiting_rounds_);
+  j.at("not_optimal").get_to(s.not_optimal_);
+  j.at("global_steps").get_to(s.global_steps_);
+  j.at("degraded").get_to(s.degraded_);
+  j.at("contacts_broken").get_to(s.contacts_broken_);
+  j.at("inversion_broken").get_to(s.inversion_broken_);
+  j.at("strain_broken").get_to(s.strain_broken_);
+  j.at("worst_violation").get_to(s.worst_violation_);
+  j.at("rescued_strain").get_to(s.rescued_strain_);
+  j.at("rescued_collisions").get_to(s.rescued_collisions_);
+  j.at("numerics_strain").at(0).get_to(s.numerics_strain_.shifted);
+  j.at("numerics_strain").at(1).get_to(s.numerics_strain_.shortened);
+  j.at("numerics_collisions").at(0).get_to(s.numerics_collisions_.shifted);
+  j.at("numerics_collisions").at(1).get_to(s.numerics_collisions_.shortened);
+  return s;
+}
+
 void RunSummary::write(nlohmann::json& summary) const {
-  if (step_s_.empty()) return;
+  if (step_s_.empty()) {
+    if (not_optimal_ > 0) summary["strain_limiting"] = {{"steps_not_optimal", not_optimal_}};
+    return;
+  }
   double sum = 0;
   for (double s : step_s_) sum += s;
   nlohmann::json per_stage = nlohmann::json::object();
@@ -181,21 +254,9 @@ void RunSummary::write(nlohmann::json& summary) const {
                                   {"global_steps", global_steps_}};
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".part";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(tmp + ": cannot open for writing");
-    out << j.dump(1) << '\n';
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(tmp + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot rename into place: " + ec.message());
-}
+void write_json(const std::string& path, const nlohmann::json& j) { 
+  // replace: a file name or message that is not UTF-8 must not cost the report
+  write_file_atomically(path, j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+ }
 
 }  // namespace taut

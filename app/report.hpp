@@ -21,11 +21,17 @@ nlohmann::json number_or_null(double v);
 class RunSummary {
  public:
   void add(const StepReport& r);
+  // A step that failed at `stage` (it has no report): counted as not optimal when its strain
+  // stage failed.
+  void add_failure(const std::string& stage);
   int steps() const { return int(step_s_.size()); }
   // steps whose verdict broke a guarantee
   int degraded() const { return degraded_; }
   // The figures above into `summary` (nothing when no step was taken).
   void write(nlohmann::json& summary) const;
+  // Everything above, exactly (doubles keep their bits through CBOR), for checkpoints.
+  nlohmann::json save() const;
+  static RunSummary restore(const nlohmann::json& j);
 
  private:
   std::vector<double> step_s_;

@@ -1,16 +1,25 @@
 #include "app/run.hpp"
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <regex>
 
+#include "app/checkpoint.hpp"
 #include "app/frame.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "app/util.hpp"
 #include "engine/mesh/export.hpp"
+#include "engine/step/state_io.hpp"
+#include "engine/stop.hpp"
 #include "render/headless.hpp"
 #include "render/renderer.hpp"
 
@@ -24,11 +33,16 @@ namespace {
 constexpr int kSheetTiles = 64;
 constexpr int kTileWidth = 320;
 
-// Frames left by an earlier run in the same directory would mix with this run's.
-void remove_stale_files(const fs::path& dir, const std::regex& name) {
+// Frames left by an earlier run in the same directory would mix with this run's: those numbered
+// `from` and up go (a resumed run keeps the frames before its checkpoint). `name`'s first group
+// is the number.
+void remove_stale_files(const fs::path& dir, const std::regex& name, int from) {
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_regular_file(ec) && std::regex_match(e.path().filename().string(), name)) fs::remove(e.path(), ec);
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    std::smatch m;
+    const std::string file = e.path().filename().string();
+    if (e.is_regular_file(ec) && std::regex_match(file, m, name) && std::stol(m[1]) >= from) fs::remove(e.path(), ec);
+  }
 }
 
 // A failure of one of the run's outputs (not of a step): names its stage.
@@ -90,6 +104,7 @@ class FrameWriter {
       write_png((dir_ / name).string(), img);
     }
     write_s_.push_back(clock.seconds());
+    steps_.push_back(state.step);
     if (opt_.contact_sheet) thumbs_.push_back(downscale(img, std::max(1, (img.width + kTileWidth - 1) / kTileWidth)));
     ++count_;
   }
@@ -110,10 +125,30 @@ class FrameWriter {
     return {{"file", "contact_sheet.png"}, {"columns", columns}, {"frames", which}};
   }
   int count() const { return count_; }
+  // the step of the last frame written; -1 before any
+  int last_step() const { return steps_.empty() ? -1 : steps_.back(); }
+  nlohmann::json save() const {
+    return {{"count", count_}, {"steps", steps_}, {"render_s", render_s_}, {"write_s", write_s_}};
+  }
+  // A resumed run's frames so far (their thumbnails read back from DIR/frames); throws RenderError.
+  void restore(const nlohmann::json& j) {
+    count_ = j.at("count").get<int>();
+    j.at("steps").get_to(steps_);
+    j.at("render_s").get_to(render_s_);
+    j.at("write_s").get_to(write_s_);
+    if (!opt_.contact_sheet) return;
+    for (int f = 0; f < count_; ++f) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%04d.png", f);
+      const Image img = read_png((dir_ / name).string());
+      thumbs_.push_back(downscale(img, std::max(1, (img.width + kTileWidth - 1) / kTileWidth)));
+    }
+  }
   double last_render_s() const { return render_s_.back(); }
   double last_write_s() const { return write_s_.back(); }
   void summarise(nlohmann::json& summary) const {
     if (count_ > 0) summary["frame_s"] = {{"render_median", median(render_s_)}, {"write_median", median(write_s_)}};
+    summary["frame_steps"] = steps_;
     if (gl_) summary["renderer"] = gl_->description();
   }
 
@@ -124,6 +159,7 @@ class FrameWriter {
   std::unique_ptr<Renderer> renderer_;
   FrameSpec spec_;
   int count_ = 0;
+  std::vector<int> steps_;  // the step each frame shows
   std::vector<double> render_s_, write_s_;
   std::vector<Image> thumbs_;
 };
@@ -144,25 +180,35 @@ class MeshExporter {
       throw OutputError("export", e.what());
     }
     ++count_;
+    last_step_ = state.step;
   }
   int count() const { return count_; }
+  int last_step() const { return last_step_; }
+  nlohmann::json save() const { return {{"count", count_}, {"last_step", last_step_}}; }
+  void restore(const nlohmann::json& j) {
+    count_ = j.at("count").get<int>();
+    last_step_ = j.at("last_step").get<int>();
+  }
 
  private:
   std::string ext_;
   fs::path dir_;
   int count_ = 0;
+  int last_step_ = -1;
 };
 
 // Creates OUT (and its frames/ and meshes/ as the run needs them) and clears what an earlier run
-// left there; an empty string, or why it could not.
-std::string prepare_output(const RunOptions& opt, bool frames_to_disk) {
+// left there from frame `keep_frames` and mesh file `keep_meshes` on; an empty string, or why not.
+std::string prepare_output(const RunOptions& opt, bool frames_to_disk, int keep_frames, int keep_meshes) {
   const fs::path out(opt.out);
   std::error_code ec;
   fs::create_directories(frames_to_disk ? out / "frames" : out, ec);
   if (!ec && !opt.export_format.empty()) fs::create_directories(out / "meshes", ec);
   if (ec || !fs::is_directory(out)) return "--out " + opt.out + ": cannot create directory: " + ec.message();
-  if (frames_to_disk) remove_stale_files(out / "frames", std::regex(R"(\d{4,}\.png(\.part)?)"));
-  if (!opt.export_format.empty()) remove_stale_files(out / "meshes", std::regex(R"(\d{4,}\.(obj|ply)(\.part)?)"));
+  if (::access(out.c_str(), W_OK) != 0) return "--out " + opt.out + ": cannot write there: " + std::strerror(errno);
+  if (frames_to_disk) remove_stale_files(out / "frames", std::regex(R"((\d{4,})\.png(\.part)?)"), keep_frames);
+  if (!opt.export_format.empty())
+    remove_stale_files(out / "meshes", std::regex(R"((\d{4,})\.(obj|ply)(\.part)?)"), keep_meshes);
   return "";
 }
 
@@ -180,10 +226,75 @@ void warn_newton_cap(const StepReport& r, const Model& model) {
                r.step, model.newton.max_iterations, r.newton.update, model.newton.tolerance);
 }
 
+// The signal that asked the run to stop (0: none). A second one ends the process at once, as if
+// nothing had caught the first.
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void on_stop_signal(int sig) {
+  if (g_stop_signal != 0) {
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+    return;
+  }
+  g_stop_signal = sig;
+  request_stop();
+}
+
+// SIGINT and SIGTERM ask the run to stop (the step in progress gives way, engine/stop.hpp) for the
+// run's lifetime. SIGXFSZ is ignored, so that a file-size limit fails a write (one clear line)
+// instead of killing the process.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    clear_stop();
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+    struct sigaction ignore {};
+    ignore.sa_handler = SIG_IGN;
+    sigemptyset(&ignore.sa_mask);
+    sigaction(SIGXFSZ, &ignore, &old_xfsz_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+    sigaction(SIGXFSZ, &old_xfsz_, nullptr);
+    clear_stop();
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  int signal() const { return g_stop_signal; }
+  static const char* name(int sig) { return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal"; }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {}, old_xfsz_ {};
+};
+
+// Rest positions, dt and element counts: a checkpoint of another model is refused even when the
+// scene's text is the same (a mesh file it reads changed).
+std::string model_hash(const Model& m) {
+  std::string b(reinterpret_cast<const char*>(m.X.data()), sizeof(double) * size_t(m.X.size()));
+  b.append(reinterpret_cast<const char*>(&m.dt), sizeof m.dt);
+  b += "," + std::to_string(m.tris.size()) + "," + std::to_string(m.tets.size());
+  return bytes_hash(b);
+}
+
+// report.json is rewritten during a run at most this often (s), and never more than a twentieth of
+// the time: a run killed by anything it cannot catch keeps its figures up to a few seconds before.
+constexpr double kReportInterval = 5.0;
+// The end of step k (counted from 1) without the float noise of adding dt k times.
+double step_time(const Model& model, int k) { return k * model.dt; }
+constexpr double kReportShare = 20.0;
+
 }  // namespace
 
-// Load, prepare the output, then the run loop with its frames, exports and report. Long because
-// it is the one place where every output of a run is wired together; each output is a class above.
+// Load, resume, prepare the output, then the run loop with its frames, exports, checkpoints and
+// report. Long because it is the one place where every output of a run is wired together, with
+// each way a run can end (done, failed, interrupted); each output is a class above.
 int run_command(const RunOptions& opt) {
   // bad input: exit 2
   std::unique_ptr<Simulation> sim;
@@ -204,16 +315,62 @@ int run_command(const RunOptions& opt) {
   }
   const Scene& scene = sim->scene();
   const Model& model = sim->model();
-  const State& state = sim->state();
+  State& state = sim->state();
   const bool frames = opt.frames && scene.render.enabled;
   const bool frames_to_disk = frames && !opt.on_frame;
-  if (const std::string why = prepare_output(opt, frames_to_disk); !why.empty()) {
+  const fs::path out(opt.out), report_path = out / "report.json", checkpoint_dir = out / "checkpoints";
+  FrameWriter images(opt, out / "frames");
+  MeshExporter meshes(ext, out / "meshes");
+  // what fixes the outputs' schedule: a resumed run must keep it
+  const nlohmann::json schedule = {{"every", scene.render.every},      {"frames", frames},
+                                   {"export", ext},                    {"contact_sheet", opt.contact_sheet},
+                                   {"strict", model.strict},           {"overlay", scene.render.overlay},
+                                   {"width", scene.render.width},      {"height", scene.render.height}};
+  nlohmann::json steps = nlohmann::json::array(), resumes = nlohmann::json::array();
+  RunSummary totals;
+  bool warned_cap = false;
+
+  // --resume: the newest checkpoint, checked against this scene, model and schedule (exit 2)
+  int frames_kept = 0, meshes_kept = 0;
+  if (opt.resume) {
+    const std::optional<fs::path> file = latest_checkpoint(checkpoint_dir);
+    auto refuse = [&](const std::string& why) {
+      std::fprintf(stderr, "taut: --resume: %s\n", why.c_str());
+      return 2;
+    };
+    if (!file)
+      return refuse("no checkpoint in " + checkpoint_dir.string() +
+                    " (a run writes them with --checkpoint-every N, and when SIGINT or SIGTERM stops it)");
+    try {
+      const RunCheckpoint c = read_checkpoint(*file);
+      if (c.scene_hash != file_hash(opt.scene))
+        return refuse(file->string() + " was written for another text of " + opt.scene +
+                      " (it changed since); run it afresh without --resume");
+      if (c.model_hash != model_hash(model))
+        return refuse(file->string() + " was written for another model of " + opt.scene +
+                      " (a mesh file it reads changed?); run it afresh without --resume");
+      for (const auto& [key, value] : schedule.items())
+        if (c.options.value(key, nlohmann::json()) != value)
+          return refuse(file->string() + " was written with " + key + " = " + c.options.value(key, nlohmann::json()).dump() +
+                        ", this run has " + value.dump() + " (frames and exports would not line up)");
+      state = load_state(c.state, model);
+      steps = c.run.at("steps");
+      totals = RunSummary::restore(c.run.at("totals"));
+      warned_cap = c.run.at("warned_cap").get<bool>();
+      meshes.restore(c.run.at("meshes"));
+      resumes = c.run.at("resumes");
+      images.restore(c.run.at("frames"));
+      frames_kept = images.count();
+      meshes_kept = meshes.count();
+      resumes.push_back({{"from_step", c.step}, {"checkpoint", file->filename().string()}});
+    } catch (const std::exception& e) {  // StateFormatError, RenderError (a frame gone), json's
+      return refuse(file->string() + ": " + e.what());
+    }
+  }
+  if (const std::string why = prepare_output(opt, frames_to_disk, frames_kept, meshes_kept); !why.empty()) {
     std::fprintf(stderr, "taut: %s\n", why.c_str());
     return 2;
   }
-  const fs::path out(opt.out), report_path = out / "report.json";
-  FrameWriter images(opt, out / "frames");
-  MeshExporter meshes(ext, out / "meshes");
 
   nlohmann::json report = {{"scene", scene.name},
                            {"scene_file", scene.path},
@@ -229,14 +386,19 @@ int run_command(const RunOptions& opt) {
                              {"obstacle_travel", model.substeps.obstacle_travel},
                              {"budget_s", model.substeps.budget_s}}},
                            {"strict", model.strict}};
-  nlohmann::json steps = nlohmann::json::array();
-  RunSummary totals;
+  if (!resumes.empty()) report["resumed"] = resumes;
   nlohmann::json contact;  // the contact sheet's summary, once written
-  auto finish = [&](const std::string& status, const std::string& error) {
-    nlohmann::json summary = {
-        {"status", status}, {"steps", int(steps.size())}, {"simulated_s", state.t}, {"frames", images.count()}};
+  std::string checkpoint_file;
+  const int completed_at_start = state.step;
+  // report.json as the run stands; throws std::runtime_error when it cannot be written
+  auto write_report = [&](const std::string& status, const std::string& error) {
+    nlohmann::json summary = {{"status", status},
+                              {"steps", totals.steps()},
+                              {"simulated_s", state.t},
+                              {"frames", images.count()}};
     if (meshes.enabled()) summary["meshes_exported"] = meshes.count();
     if (!contact.is_null()) summary["contact_sheet"] = contact;
+    if (!checkpoint_file.empty()) summary["checkpoint"] = checkpoint_file;
     if (!error.empty()) summary["error"] = error;
     totals.write(summary);
     images.summarise(summary);
@@ -244,26 +406,100 @@ int run_command(const RunOptions& opt) {
     report["summary"] = summary;
     write_json(report_path.string(), report);
   };
-  // a failure during the run: exit 1 (2 for the scene's own script), the report written as far as it got
-  auto fail = [&](const std::string& where, const std::string& msg, int status) {
-    std::fprintf(stderr, "taut: %s%s\n", where.c_str(), msg.c_str());
+  auto save_checkpoint = [&](const State& s) {
+    RunCheckpoint c;
+    c.step = s.step;
+    c.scene_hash = file_hash(opt.scene);
+    c.model_hash = model_hash(model);
+    c.options = schedule;
+    c.state = save_state(s);
+    c.run = {{"steps", steps},
+             {"totals", totals.save()},
+             {"warned_cap", warned_cap},
+             {"frames", images.save()},
+             {"meshes", meshes.save()},
+             {"resumes", resumes}};
+    checkpoint_file = fs::relative(write_checkpoint(checkpoint_dir, c), out).string();
+  };
+  // The last state rendered and exported, when the frame schedule left it out (a run of 10
+  // steps at every = 4 ends with a frame of step 10); nothing for a state that is not finite.
+  OverlayStats ov;
+  auto show_last = [&](const State& s) {
+    if (!s.x.allFinite()) return false;
+    if (frames && images.last_step() != s.step) images.write(scene, model, s, ov);
+    if (meshes.enabled() && meshes.last_step() != s.step) meshes.write(model, s);
+    return true;
+  };
+  // A failure during the run: exit 1. The report gets the failing step (its stage and error, and
+  // its state's strain as far as it got) and, with frames or export on, so does the output.
+  // `kind`: the step failed in its script callback (the state is as the last step left it), in a
+  // stage (the state is as far as the step got), or one of the outputs of a completed step failed.
+  enum class Failed { OnStep, Stage, Output };
+  auto fail = [&](int step, const std::string& stage, const std::string& msg, Failed kind) {
+    const std::string line = "step " + std::to_string(step) + ", stage " + stage + ": " + msg;
+    std::fprintf(stderr, "taut: %s\n", line.c_str());
+    const bool advanced = kind == Failed::Stage;
+    nlohmann::json entry = {{"step", step},
+                            {"t", step_time(model, step + 1)},
+                            {"failed", true},
+                            {"stage", stage},
+                            {"error", msg},
+                            {"verdict", {{"held", false}, {"failed", stage}}}};
+    std::string shown;
     try {
-      finish("failed", msg);
-    } catch (...) {
+      if (advanced) {  // the state the step left, measured against its own normals
+        StrainStats stats;
+        measure_state(model, state, stats);
+        entry["strain"] = strain_json(stats);
+        entry["strain"]["measured"] = "the failing state against its own normals (turned elements cannot be told)";
+        if (!show_last(state)) shown = "the failing state has non-finite positions: not rendered or exported";
+      }
+      contact = images.write_contact_sheet(out);
+    } catch (const std::exception& e) {
+      shown = std::string("the failing state could not be shown: ") + e.what();
     }
-    return status;
+    if (!shown.empty()) entry["output"] = shown;
+    if (kind != Failed::Output) {
+      steps.push_back(std::move(entry));
+      totals.add_failure(stage);
+    }
+    try {
+      write_report("failed", line);
+      std::fprintf(stderr, "taut: report (status failed): %s\n", report_path.string().c_str());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "taut: the report could not be written either: %s\n", e.what());
+    }
+    return 1;
   };
 
+  StopSignals signals;
+  State last;  // the last completed state: a signal abandons the step in progress
+  int failed_step = state.step;
+  std::string stage = "start";
   try {
     if (frames) images.open(scene, model);  // the only place a GL context is made
-    OverlayStats ov;
-    measure_state(model, sim->state(), ov.strain);
-    if (frames) images.write(scene, model, state, ov);
-    meshes.write(model, state);
-    Progress progress(scene.name, scene.sim.steps, !opt.quiet);
+    measure_state(model, state, ov.strain);
+    if (!opt.resume) {
+      if (frames) images.write(scene, model, state, ov);
+      meshes.write(model, state);
+    }
+    Progress progress(scene.name, scene.sim.steps, !opt.quiet, true, completed_at_start);
     const Stopwatch clock;
-    bool warned_cap = false;
-    sim->run(scene.sim.steps, [&](const StepReport& r) {
+    double last_report = 0, report_cost = 0;
+    last = state;
+    while (state.step < scene.sim.steps && !stop_requested()) {
+      failed_step = state.step;
+      stage = "step";
+      StepReport r;
+      try {
+        r = sim->advance();
+      } catch (const SceneError& e) {
+        return fail(failed_step, "on_step", e.what(), Failed::OnStep);
+      } catch (const StepError& e) {
+        return fail(e.step, e.stage, e.detail, Failed::Stage);
+      } catch (const StopRequested&) {
+        break;
+      }
       if (!r.verdict.held()) warn_degraded(r);
       if (r.newton.capped && !warned_cap) {
         warned_cap = true;
@@ -276,36 +512,67 @@ int run_command(const RunOptions& opt) {
       ov.limiting_status = limiting_status(r);
       ov.collisions = r.collisions;
       if (opt.overlay_wall_times) ov.wall = r.wall;
+      totals.add(r);
+      steps.push_back(std::move(sj));
       const bool frame_step = state.step % scene.render.every == 0;
+      stage = "render";
       if (frames && frame_step) {
         images.write(scene, model, state, ov);
-        sj["wall_s"]["render"] = images.last_render_s();
-        sj["wall_s"]["write"] = images.last_write_s();
+        steps.back()["wall_s"]["render"] = images.last_render_s();
+        steps.back()["wall_s"]["write"] = images.last_write_s();
       }
+      stage = "export";
       if (frame_step) meshes.write(model, state);
-      steps.push_back(std::move(sj));
-      totals.add(r);  // with steps[]: a step whose frame failed is in neither
-      progress.update(state.step, clock.seconds());
-    });
+      last = state;
+      stage = "checkpoint";
+      if (opt.checkpoint_every > 0 && state.step % opt.checkpoint_every == 0) save_checkpoint(state);
+      stage = "report";
+      if (clock.seconds() - last_report >= std::max(kReportInterval, kReportShare * report_cost)) {
+        const Stopwatch write_clock;
+        write_report("running", "");
+        report_cost = write_clock.seconds();
+        last_report = clock.seconds();
+      }
+      progress.update(state.step, clock.seconds(), state.t);
+    }
+    failed_step = state.step;
+    if (stop_requested()) {  // SIGINT or SIGTERM: keep the last completed state, say where it is
+      state = last;
+      const int sig = signals.signal();
+      const std::string name = StopSignals::name(sig);
+      stage = "checkpoint";
+      save_checkpoint(state);
+      stage = "render";
+      show_last(state);
+      contact = images.write_contact_sheet(out);
+      stage = "report";
+      write_report("interrupted", "stopped by " + name + " during step " + std::to_string(state.step) + "; the " +
+                                      std::to_string(state.step) + " completed steps are kept");
+      std::fprintf(stderr,
+                   "taut: stopped by %s during step %d: the step in progress was abandoned; report %s, checkpoint "
+                   "%s (taut run %s --out %s --resume continues)\n",
+                   name.c_str(), state.step, report_path.string().c_str(), (out / checkpoint_file).string().c_str(),
+                   shell_quote(opt.scene).c_str(), shell_quote(opt.out).c_str());
+      return 128 + sig;
+    }
+    stage = "render";
+    show_last(state);
     contact = images.write_contact_sheet(out);
-    finish(totals.degraded() > 0 ? "degraded" : "ok", "");
-  } catch (const SceneError& e) {
-    return fail("", e.what(), 2);
-  } catch (const StepError& e) {
-    return fail(opt.scene + ": ", e.what(), 1);
+    stage = "report";
+    write_report(totals.degraded() > 0 ? "degraded" : "ok", "");
   } catch (const OutputError& e) {
-    return fail("", "step " + std::to_string(state.step) + ", stage " + e.stage + ": " + e.what(), 1);
+    return fail(failed_step, e.stage, e.what(), Failed::Output);
   } catch (const RenderError& e) {
-    return fail("", "step " + std::to_string(state.step) + ", stage render: " + e.what(), 1);
-  } catch (const std::exception& e) {
-    return fail("", "step " + std::to_string(state.step) + ": " + e.what(), 1);
+    return fail(failed_step, "render", e.what(), Failed::Output);
+  } catch (const std::exception& e) {  // a write that failed (report, checkpoint), or anything else
+    return fail(failed_step, stage, e.what(), Failed::Output);
   }
 
   if (totals.degraded() > 0)
     std::fprintf(stderr, "taut: %s: %d of %d steps broke a guarantee (summary.verdicts in %s)\n", opt.scene.c_str(),
                  totals.degraded(), totals.steps(), report_path.string().c_str());
   if (!opt.quiet) {
-    std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), int(steps.size()), state.t);
+    std::printf("%s: %d steps, %.3f s simulated\n", scene.name.c_str(), totals.steps(), state.t);
     std::printf("report: %s\n", report_path.string().c_str());
     const int nf = images.count();
     if (nf > 0 && frames_to_disk)

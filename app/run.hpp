@@ -21,6 +21,8 @@ struct RunOptions {
   std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
   bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
+  int checkpoint_every = 0;  // > 0: OUT/checkpoints/step_NNNNNNNN.ckpt after every this many steps
+  bool resume = false;       // continue from the newest checkpoint in OUT/checkpoints
   SandboxLimits limits;
   // When set, each frame goes here (frame number, image) instead of OUT/frames/NNNN.png; `taut
   // snapshot` compares them. It may throw RenderError, which fails the run like a write error.
@@ -28,7 +30,8 @@ struct RunOptions {
 };
 
 // Exit status: 0 success, every step's guarantees held; 1 failure during the run; 2 bad input;
-// 3 the run completed but some step broke a guarantee (the report's verdicts say which).
+// 3 the run completed but some step broke a guarantee (the report's verdicts say which); 130 or
+// 143 stopped by SIGINT or SIGTERM (the last completed state checkpointed, the report written).
 int run_command(const RunOptions& opt);
 
 }  // namespace taut

@@ -1,6 +1,11 @@
 #include "app/util.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
 
 #include <algorithm>
 #include <cstdio>
@@ -37,18 +42,25 @@ constexpr double kTerminalInterval = 0.2;  // s between rewrites on a terminal
 constexpr double kLogInterval = 5.0;       // s between lines in a log: short logs, still a sign of life
 }  // namespace
 
-Progress::Progress(std::string label, int total, bool enabled, bool lines)
-    : label_(std::move(label)), total_(total), enabled_(enabled), tty_(isatty(STDERR_FILENO)), lines_(lines) {}
+Progress::Progress(std::string label, int total, bool enabled, bool lines, int start)
+    : label_(std::move(label)),
+      total_(total),
+      start_(start),
+      enabled_(enabled),
+      tty_(isatty(STDERR_FILENO)),
+      lines_(lines) {}
 
-void Progress::update(int done, double elapsed) {
+void Progress::update(int done, double elapsed, double simulated) {
   if (!enabled_ || (!tty_ && !lines_)) return;
   const auto now = Clock::now();
   const double since = std::chrono::duration<double>(now - last_).count();
-  if (done > 1 && done < total_ && since < (tty_ ? kTerminalInterval : kLogInterval)) return;
+  if (done > start_ + 1 && done < total_ && since < (tty_ ? kTerminalInterval : kLogInterval)) return;
   last_ = now;
-  const double per_step = done > 0 ? elapsed / done : 0.0;
-  std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %.1f ms/step, %.0f s left%s", tty_ ? "\r" : "", label_.c_str(), done,
-               total_, elapsed, 1e3 * per_step, per_step * (total_ - done), tty_ ? "   " : "\n");
+  const double per_step = done > start_ ? elapsed / (done - start_) : 0.0;
+  char sim[48] = "";
+  if (simulated >= 0) std::snprintf(sim, sizeof sim, ", t = %.4g s", simulated);
+  std::fprintf(stderr, "%s%s: step %d/%d%s, %.1f s, %.1f ms/step, %.0f s left%s", tty_ ? "\r" : "", label_.c_str(),
+               done, total_, sim, elapsed, 1e3 * per_step, per_step * (total_ - done), tty_ ? "   " : "\n");
   if (tty_ && done == total_) std::fprintf(stderr, "\n");
 }
 
@@ -56,6 +68,33 @@ void Progress::finish(int done, double elapsed, const std::string& status) {
   if (!enabled_) return;
   std::fprintf(stderr, "%s%s: step %d/%d, %.1f s, %s%s\n", tty_ ? "\r" : "", label_.c_str(), done, total_, elapsed,
                status.c_str(), tty_ ? "   " : "");
+}
+
+void write_file_atomically(const std::string& path, const std::string& bytes, bool sync) {
+  const std::string part = path + ".part";
+  auto fail = [&](int err) {
+    ::unlink(part.c_str());
+    throw std::runtime_error(path + ": cannot write: " + std::strerror(err));
+  };
+  const int fd = ::open(part.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(errno);
+  for (size_t at = 0; at < bytes.size();) {
+    const ssize_t n = ::write(fd, bytes.data() + at, bytes.size() - at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      fail(err);
+    }
+    at += size_t(n);
+  }
+  if (sync && ::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    fail(err);
+  }
+  if (::close(fd) != 0) fail(errno);
+  if (::rename(part.c_str(), path.c_str()) != 0) fail(errno);
 }
 
 std::string shell_quote(const std::string& a) {

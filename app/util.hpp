@@ -19,18 +19,25 @@ std::string bench_number(double v);
 // without one, a line every few seconds when `lines` is set, else nothing.
 class Progress {
  public:
-  Progress(std::string label, int total, bool enabled, bool lines = false);
-  // `done` of `total` steps after `elapsed` seconds.
-  void update(int done, double elapsed);
+  // `start`: the steps already done when it starts (a resumed run), left out of ms/step
+  Progress(std::string label, int total, bool enabled, bool lines = false, int start = 0);
+  // `done` of `total` steps after `elapsed` seconds; `simulated`: the simulated time reached, s
+  // (left out when negative).
+  void update(int done, double elapsed, double simulated = -1);
   // The last line, ended (a run's outcome after it).
   void finish(int done, double elapsed, const std::string& status);
 
  private:
   std::string label_;
-  int total_;
+  int total_, start_;
   bool enabled_, tty_, lines_;
   Clock::time_point last_{};
 };
+
+// Writes `bytes` to PATH.part, then renames it to PATH: the file is complete or absent, never
+// partial. `sync`: also flushed to the disk before the rename (checkpoints). Throws
+// std::runtime_error "PATH: cannot write: REASON" (a full disk, a vanished folder), leaving no .part.
+void write_file_atomically(const std::string& path, const std::string& bytes, bool sync = false);
 
 // 'a' for the shell, whatever a holds.
 std::string shell_quote(const std::string& a);

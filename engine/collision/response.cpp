@@ -1,4 +1,5 @@
 #include "engine/collision/response.hpp"
+#include "engine/stop.hpp"
 
 #include <algorithm>
 #include <map>
@@ -51,6 +52,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   ContactIndex seen;
   std::string why;  // why the loop ended with contacts
   for (int it = 0;; ++it) {
+    check_stop();
     Stopwatch clock;
     std::vector<Contact> found = detect_contacts(model, geom_, x0, x, p0, p1, det);
     r.ccd_s += clock.seconds();

@@ -1,4 +1,5 @@
 #include "engine/dynamics/backward_euler.hpp"
+#include "engine/stop.hpp"
 
 #include "engine/blas.hpp"
 
@@ -224,6 +225,7 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
 
   Eigen::VectorXd d;
   for (int it = 0; it < model.newton.max_iterations; ++it) {
+    check_stop();
     rep.iterations = it + 1;
     assemble(model);
     if (!analysed_) {

@@ -1,4 +1,5 @@
 #include "engine/solvers/ipm.hpp"
+#include "engine/stop.hpp"
 #include "engine/timer.hpp"
 
 #include "engine/blas.hpp"
@@ -919,6 +920,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     return true;
   };
   for (;; ++it) {
+    check_stop();
     auto tA = Clock::now();
     residuals(x);
     ph_.residuals += seconds_since(tA);

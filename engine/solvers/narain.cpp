@@ -1,4 +1,5 @@
 #include "engine/solvers/narain.hpp"
+#include "engine/stop.hpp"
 
 #include "engine/timer.hpp"
 
@@ -422,6 +423,7 @@ SolveReport NarainSolver::solve(const ProjectionProblem& p, Points& x, bool warm
     alglib::mincgcreate(ua, state);
     alglib::mincgsetxrep(state, true);
     while (total < budget) {
+      check_stop();  // between batches: nothing may be thrown through ALGLIB's own frames
       alglib::mincgsetcond(state, kEpsG, kEpsF, kEpsX, std::min(inner, budget - total));
       if (sub > 0) alglib::mincgrestartfrom(state, ua);
       alglib::mincgsuggeststep(state, kSuggestedStepPerUnknown * n);

@@ -1,4 +1,5 @@
 #include "engine/solvers/solver.hpp"
+#include "engine/stop.hpp"
 
 #include <chrono>
 #include <stdexcept>
@@ -54,6 +55,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
   }
   Points xr;
   for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
+    check_stop();
     const double start = elapsed();
     xr = x;
     SolveReport r = solver.solve(p, xr, round > 0 || s.warm_first_round);

@@ -1,4 +1,5 @@
 #include "engine/step/step.hpp"
+#include "engine/stop.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -36,6 +37,7 @@ StepReport Stepper::attempt(const Model& model, State& state) {
   r.step = state.step;
   const auto start = clock::now();
   for (const auto& stage : stages_) {
+    check_stop();
     const auto t0 = clock::now();
     stage.run(model, state, ctx_, r);
     const double secs = std::chrono::duration<double>(clock::now() - t0).count();

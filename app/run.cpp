@@ -363,8 +363,9 @@ int run_command(const RunOptions& opt) {
       frames_kept = images.count();
       meshes_kept = meshes.count();
       resumes.push_back({{"from_step", c.step}, {"checkpoint", file->filename().string()}});
-    } catch (const std::exception& e) {  // StateFormatError, RenderError (a frame gone), json's
-      return refuse(file->string() + ": " + e.what());
+    } catch (const std::exception& e) {  // read_checkpoint's (naming the file), StateFormatError, RenderError, json's
+      const std::string what = e.what();
+      return refuse(what.rfind(file->string(), 0) == 0 ? what : file->string() + ": " + what);
     }
   }
   if (const std::string why = prepare_output(opt, frames_to_disk, frames_kept, meshes_kept); !why.empty()) {
@@ -447,7 +448,9 @@ int run_command(const RunOptions& opt) {
                             {"verdict", {{"held", false}, {"failed", stage}}}};
     std::string shown;
     try {
-      if (advanced) {  // the state the step left, measured against its own normals
+      if (!advanced) {  // the last completed state, shown as the run's end
+        show_last(state);
+      } else {  // the state the step left, measured against its own normals
         StrainStats stats;
         measure_state(model, state, stats);
         entry["strain"] = strain_json(stats);

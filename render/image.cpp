@@ -1,5 +1,8 @@
 #include "render/image.hpp"
 
+#include <cerrno>
+#include <cstring>
+
 #include <stb_image.h>
 #include <stb_image_write.h>
 
@@ -19,17 +22,19 @@ void write_png(const std::string& path, const Image& image) {
   };
   if (!stbi_write_png_to_func(sink, &bytes, image.width, image.height, 4, image.rgba.data(), image.width * 4))
     throw RenderError(path + ": cannot encode PNG");
+  // PATH.part renamed into place: a frame is whole or absent
   const std::string tmp = path + ".part";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw RenderError(tmp + ": cannot open for writing");
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  if (std::fclose(f) != 0 || !ok) {
+  auto fail = [&](int err) {
     std::remove(tmp.c_str());
-    throw RenderError(tmp + ": write failed (disk full?)");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw RenderError(path + ": cannot rename into place: " + ec.message());
+    throw RenderError(path + ": cannot write: " + std::strerror(err));
+  };
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) fail(errno);
+  int err = 0;
+  if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size() || std::fflush(f) != 0) err = errno ? errno : EIO;
+  if (std::fclose(f) != 0 && !err) err = errno;
+  if (err) fail(err);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail(errno);
 }
 
 Image read_png(const std::string& path) {

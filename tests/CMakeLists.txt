@@ -41,6 +41,9 @@ endif()
 # the taut command end to end: exit codes, messages, what a run leaves
 add_test(NAME "taut cli" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/cli_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)
+# faults and bad input: flag errors, failures during a run, checkpoints, signals and resume (issue 21)
+add_test(NAME "taut faults" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/faults_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
+set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT 600)
 
 # snapshot tests: fixed small scenes rendered by `taut snapshot` against stored reference frames.
 # Tolerance: at most 0.5% of a frame's pixels may differ by more than 8/255 in some channel, room

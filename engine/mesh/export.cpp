@@ -1,6 +1,8 @@
 #include "engine/mesh/export.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -20,7 +22,7 @@ struct File {
 void write_meshes(const std::string& path, const std::vector<ExportMesh>& meshes, MeshFormat format) {
   const std::string part = path + ".part";
   File out{std::fopen(part.c_str(), "w")};
-  if (!out.f) throw std::runtime_error(path + ": cannot write mesh file");
+  if (!out.f) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
   long nv = 0, nf = 0;
   for (const auto& m : meshes) nv += long(m.x.rows()), nf += long(m.f.rows());
   // %.9g: positions round-trip through float (assimp) and stay short
@@ -55,14 +57,15 @@ void write_meshes(const std::string& path, const std::vector<ExportMesh>& meshes
       base += long(m.x.rows());
     }
   }
-  const bool ok = std::ferror(out.f) == 0;
-  const bool closed = std::fclose(out.f) == 0;
+  // PATH.part renamed into place: a mesh file is whole or absent
+  int err = 0;
+  if (std::fflush(out.f) != 0 || std::ferror(out.f)) err = errno ? errno : EIO;
+  if (std::fclose(out.f) != 0 && !err) err = errno;
   out.f = nullptr;
-  std::error_code ec;
-  if (ok && closed) std::filesystem::rename(part, path, ec);
-  if (!ok || !closed || ec) {
-    std::filesystem::remove(part, ec);
-    throw std::runtime_error(path + ": cannot write mesh file");
+  if (!err && std::rename(part.c_str(), path.c_str()) != 0) err = errno;
+  if (err) {
+    std::remove(part.c_str());
+    throw std::runtime_error(path + ": cannot write: " + std::strerror(err));
   }
 }
 

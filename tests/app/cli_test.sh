@@ -82,7 +82,8 @@ check "... naming scene line, key and mesh file" contains "$tmp/err" "quad.lua:2
 printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  on_step = function(t, step) while true do end end }\n' >"$tmp/loop.lua"
 start=$(date +%s)
 "$taut" run "$tmp/loop.lua" --out "$tmp/loop" --steps 2 --no-frames >"$tmp/err" 2>&1; rc=$?
-check "a runaway on_step exits 2" status_is $rc 2
+check "a runaway on_step fails the run, exit 1" status_is $rc 1
+check "... naming the step and stage" contains "$tmp/err" "step 0, stage on_step: "
 check "... within seconds" test $(( $(date +%s) - start )) -lt 20
 check "... saying why" contains "$tmp/err" "instruction limit exceeded"
 
@@ -194,8 +195,11 @@ check "... with a failed report" contains "$tmp/loose2/report.json" '"status": "
 "$taut" run "$src/assets/scenes/stability/twist_half_turn.lua" --out "$tmp/twist" --no-frames -q >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "a half turn of a sheet's edge stops cleanly, exit 1" status_is $rc 1
 check "... at step 7: the turned corners asked further apart than the limits allow" grep -q "step 7, stage strain: mesh 'sheet': ipm infeasible: pin 'held' (vertex 210) and pin 'turned' (vertex 230) are asked to be 1.107 m apart; the strain limits allow at most 1.1 m" "$tmp/err"
-/usr/bin/python3 -c 'import json, sys; j = json.load(open(sys.argv[1])); s = j["steps"]; assert len(s) == 7 and all(x["verdict"]["held"] for x in s), [(x["step"], x["substeps"], x["verdict"]["held"]) for x in s]' "$tmp/twist/report.json"; r=$?
+/usr/bin/python3 -c 'import json, sys; j = json.load(open(sys.argv[1])); s = j["steps"]; assert len(s) == 8 and all(x["verdict"]["held"] for x in s[:7]), [(x["step"], x.get("substeps"), x["verdict"]["held"]) for x in s]' "$tmp/twist/report.json"; r=$?
 check "... after 7 steps that each held every guarantee" status_is $r 0
+/usr/bin/python3 -c 'import json, sys; j = json.load(open(sys.argv[1])); f = j["steps"][-1]; s = j["summary"]; assert f["step"] == 7 and f["failed"] and f["stage"] == "strain" and "infeasible" in f["error"] and not f["verdict"]["held"], f; assert s["status"] == "failed" and s["steps"] == 7 and s["strain_limiting"]["steps_not_optimal"] == 1, s' "$tmp/twist/report.json"; r=$?
+check "... the report holds the failing step (stage, error, verdict) and counts it not optimal" status_is $r 0
+check "... and says on stderr where the report is" contains "$tmp/err" "report (status failed): $tmp/twist/report.json"
 
 sed 's/    every = 4,/    every = 4, solver_plot = true,/' "$src/assets/scenes/hanging_cloth.lua" >"$tmp/hc_plot.lua"
 "$taut" run "$tmp/hc_plot.lua" --out "$tmp/hcp" --steps 16 --every 16 -q >/dev/null 2>&1; rc=$?

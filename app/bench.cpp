@@ -273,7 +273,7 @@ int bench_strain(const BenchOptions& opt) {
     for (const auto& d : done) {
       const std::string csv = "traces/" + c.name + "_" + d.run.label + ".csv";
       {
-        std::ofstream f(fs::path(opt.out) / csv);
+        std::ostringstream f;
         f << "wall_s,max_violation,flipped,objective,rel_gap,primal_residual,dual_residual,gap,round\n";
         char buf[256];
         for (const auto& t : d.rep.trace) {
@@ -282,8 +282,10 @@ int bench_strain(const BenchOptions& opt) {
                         t.flipped, t.objective, rg, t.primal_residual, t.dual_residual, t.gap, t.round);
           f << buf;
         }
-        if (!f) {
-          std::fprintf(stderr, "taut bench strain: cannot write %s\n", csv.c_str());
+        try {
+          write_file_atomically((fs::path(opt.out) / csv).string(), f.str());
+        } catch (const std::runtime_error& e) {
+          std::fprintf(stderr, "taut bench strain: %s\n", e.what());
           return 1;
         }
       }

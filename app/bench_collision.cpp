@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 
 #include "app/bench.hpp"
@@ -170,7 +171,7 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
 }
 
 bool write_trace(const fs::path& path, const RunResult& r) {
-  std::ofstream f(path);
+  std::ostringstream f;
   f << "step,detected,iterations,remaining,zones,failsafe,solver_iterations,ccd_s,response_s,flipped\n";
   char buf[256];
   for (const Row& s : r.rows) {
@@ -178,7 +179,13 @@ bool write_trace(const fs::path& path, const RunResult& r) {
                   s.zones, int(s.failsafe), s.solver_iterations, s.ccd_s, s.response_s, s.flipped);
     f << buf;
   }
-  return bool(f);
+  try {
+    write_file_atomically(path.string(), f.str());
+    return true;
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "taut bench collision: %s\n", e.what());
+    return false;
+  }
 }
 
 // a / b where both are numbers and b is not 0

@@ -128,7 +128,7 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
   std::map<std::string, double> medians;
   for (const std::string mode : {"local", "global", "auto"}) {
     const fs::path scene = out / "scenes" / (c.name + "_" + mode + ".lua");
-    std::ofstream(scene) << hanging_scene(c, mode);
+    write_file_atomically(scene.string(), hanging_scene(c, mode));
     std::vector<double> run_medians;
     RunResult last;
     for (int k = 0; k < std::max(1, repeats); ++k) {
@@ -142,7 +142,7 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
     }
     const std::string csv = "traces/" + c.name + "_" + mode + ".csv";
     {
-      std::ofstream f(out / csv);
+      std::ostringstream f;
       f << "step,strain_s,iterations,rounds,zones,at_limit,mode_used,max_violation,flipped\n";
       char buf[256];
       for (size_t i = 0; i < last.steps.size(); ++i) {
@@ -151,7 +151,7 @@ nlohmann::json run_dynamic_case(const DynamicCase& c, const std::filesystem::pat
                       s.zones, s.at_limit, s.mode_used.c_str(), s.max_violation, s.flipped);
         f << buf;
       }
-      if (!f) throw std::runtime_error("cannot write " + (out / csv).string());
+      write_file_atomically((out / csv).string(), f.str());
     }
     std::vector<double> its, rounds;
     double viol = 0;

@@ -117,7 +117,7 @@ std::string solid_scene(double young, int steps) {
 void write_grid_obj(const fs::path& path, int nx, int ny, double w, double h, double crumple) {
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::ofstream f(path);
+  std::ostringstream f;
   char buf[128];
   for (int j = 0; j <= ny; ++j)
     for (int i = 0; i <= nx; ++i) {
@@ -131,7 +131,7 @@ void write_grid_obj(const fs::path& path, int nx, int ny, double w, double h, do
       f << "f " << id(i, j) << ' ' << id(i + 1, j) << ' ' << id(i + 1, j + 1) << '\n';
       f << "f " << id(i, j) << ' ' << id(i + 1, j + 1) << ' ' << id(i, j + 1) << '\n';
     }
-  if (!f) throw std::runtime_error("cannot write " + path.string());
+  write_file_atomically(path.string(), f.str());
 }
 
 std::vector<Cell> cells(bool quick) {
@@ -413,7 +413,7 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
       cell.steps = c.steps;
       cell.budget_s = 600;
       const fs::path file = dir / ("converge_" + std::to_string(n) + "_" + std::to_string(rate) + ".lua");
-      std::ofstream(file) << cell.lua;
+      write_file_atomically(file.string(), cell.lua);
       const CellResult r = run_cell(cell, file);
       // the shape counts wherever the run finished with finite positions (its own checks are its row's)
       if (r.steps == cell.steps && !r.nonfinite && r.final_x.rows() > 0) shape[{n, rate}] = r.final_x;
@@ -509,7 +509,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
       std::string stem = c.name;  // "dt_1/4" names no folder
       std::replace(stem.begin(), stem.end(), '/', '_');
       file = out / "scenes" / (stem + ".lua");
-      std::ofstream(file) << c.lua;
+      write_file_atomically(file.string(), c.lua);
       if (c.inputs) c.inputs(out / "scenes");
     }
     std::printf("%-24s %s\n", c.name.c_str(), c.about.c_str());
@@ -545,7 +545,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
     return 1;
   }
   // the table
-  std::ofstream md(out / "stability.md");
+  std::ostringstream md;
   md << "| case | steps | pass | max violation | flipped | remaining | energy growth | substeps max | degraded | wall "
         "s "
         "| max step s | message |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -573,8 +573,10 @@ int bench_stability(const BenchStabilityOptions& opt) {
     md << (j["convergence"]["closer"].get<bool>() ? "closer with each refinement" : "NOT closer with each refinement")
        << "\n";
   }
-  if (!md) {
-    std::fprintf(stderr, "%s: cannot write %s\n", me, (out / "stability.md").string().c_str());
+  try {
+    write_file_atomically((out / "stability.md").string(), md.str());
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "%s: %s\n", me, e.what());
     return 1;
   }
   if (opt.plots && run_plot_script(me, opt.out, "plot_stability.py", kPlotStabilityScript) != 0) return 1;

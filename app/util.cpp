@@ -105,7 +105,12 @@ std::string shell_quote(const std::string& a) {
 
 int run_plot_script(const std::string& who, const std::string& dir, const std::string& name, const char* script) {
   const fs::path path = fs::path(dir) / name;
-  std::ofstream(path) << script;
+  try {
+    write_file_atomically(path.string(), script);
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "%s: %s\n", who.c_str(), e.what());
+    return 1;
+  }
   // Debian's interpreter, which sees python3-matplotlib, before whatever python3 the PATH finds
   // first (a pyenv shim, say)
   const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";

@@ -13,6 +13,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+
+def save(fig, path):
+    """Written under a temporary name and renamed: a plot is whole or absent."""
+    tmp = path + ".part.png"
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
 FLOOR = 1e-16  # log axes: zeros are drawn here
 
 
@@ -55,7 +63,7 @@ def main(d):
         a1.legend(fontsize=7)
         fig.suptitle("%s: %d elements, limits [%g, %g]" % (case["case"], case["elements"], lo, hi), fontsize=10)
         fig.tight_layout()
-        fig.savefig(os.path.join(d, "plots", case["case"] + ".png"), dpi=110)
+        save(fig, os.path.join(d, "plots", case["case"] + ".png"))
         plt.close(fig)
     sc = bench.get("scaling")
     if sc:
@@ -73,7 +81,7 @@ def main(d):
         a.grid(True, which="both", alpha=0.3)
         a.legend()
         fig.tight_layout()
-        fig.savefig(os.path.join(d, "plots", "scaling.png"), dpi=110)
+        save(fig, os.path.join(d, "plots", "scaling.png"))
         plt.close(fig)
     for case in bench.get("dynamic", []):
         # the strain stage's time and ipm's iterations per step, one line per mode
@@ -105,7 +113,7 @@ def main(d):
         fig.suptitle("%s: %d triangles, limits [%g, %g], %g kg/m^2 (auto / better of the others: %.2f)" %
                      (case["case"], case["triangles"], lo, hi, case["density"], case["auto_over_best"]), fontsize=10)
         fig.tight_layout()
-        fig.savefig(os.path.join(d, "plots", case["case"] + ".png"), dpi=110)
+        save(fig, os.path.join(d, "plots", case["case"] + ".png"))
         plt.close(fig)
 
 

@@ -13,6 +13,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
+
+def save(fig, path):
+    """Written under a temporary name and renamed: a plot is whole or absent."""
+    tmp = path + ".part.png"
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
 FLOOR = 1e-6  # s: log axis; a step without collision time is drawn here
 
 
@@ -60,7 +68,7 @@ def main(d):
                 "-" if c["iterations_ratio"] is None else "%.2fx" % c["iterations_ratio"], c["speedup"])
         fig.suptitle(title, fontsize=10)
         fig.tight_layout()
-        fig.savefig(os.path.join(d, "plots", scene + ".png"), dpi=110)
+        save(fig, os.path.join(d, "plots", scene + ".png"))
         plt.close(fig)
 
 

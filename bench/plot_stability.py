@@ -13,6 +13,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def save(fig, path):
+    """Written under a temporary name and renamed: a plot is whole or absent."""
+    tmp = path + ".part.png"
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
 def figure_text(c):
     lines = [c["case"]]
     lines.append("%d/%d steps, %.1f s" % (c.get("steps_run", c["steps"]), c["steps"], c["wall_s"]))
@@ -47,7 +54,7 @@ def main(d):
         title += "; convergence: " + ("closer with each refinement" if bench["convergence"]["closer"] else "NOT closer")
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(os.path.join(d, "stability.png"), dpi=110)
+    save(fig, os.path.join(d, "stability.png"))
 
 
 if __name__ == "__main__":

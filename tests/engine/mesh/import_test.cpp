@@ -192,7 +192,7 @@ TEST_CASE("export: OBJ and PLY round-trip through the importer", "[import]") {
   CHECK(text.find("o sheet\n") != std::string::npos);
   CHECK(text.find("o moved\n") != std::string::npos);
   CHECK_THROWS_WITH(write_meshes((tmp.dir / "no" / "dir.obj").string(), {a}, MeshFormat::Obj),
-                    Catch::Contains("cannot write mesh file"));
+                    Catch::Contains("dir.obj: cannot write: No such file or directory"));
 }
 
 TEST_CASE("build_model: a file mesh is cloth, scaled and translated", "[import]") {

@@ -16,6 +16,14 @@ option(TAUT_BUILD_RENDER "Build the EGL/OpenGL renderer" ON)
 
 add_compile_options(-Wall -Wextra)
 
+# scripts/sanitize: "address,undefined" (GCC or clang) or "thread" (clang with libomp, whose
+# runtime ThreadSanitizer understands); empty for the ordinary build.
+set(TAUT_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.g. address,undefined or thread")
+if(TAUT_SANITIZE)
+  add_compile_options(-fsanitize=${TAUT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${TAUT_SANITIZE})
+endif()
+
 # engine dependencies: no GL, no Lua
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)

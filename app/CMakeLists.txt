@@ -16,8 +16,13 @@ taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_bench.py kPlotScript plot_scr
 taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_collision.py kPlotCollisionScript plot_collision_script.hpp)
 taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_stability.py kPlotStabilityScript plot_stability_script.hpp)
 
-add_executable(taut main.cpp cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
-target_include_directories(taut PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(taut PRIVATE taut_engine taut_fixtures taut_scripting taut_render CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+# Everything but main(): the taut command's code as a library, so that tests and fuzz targets
+# call into it (tests/fuzz/).
+add_library(taut_app STATIC cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
+target_include_directories(taut_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(taut_app PUBLIC taut_engine taut_fixtures taut_scripting taut_render CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 # the default scene folder when not run from the repository root
 set_source_files_properties(bench_collision.cpp bench_stability.cpp PROPERTIES COMPILE_DEFINITIONS TAUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(taut main.cpp)
+target_link_libraries(taut PRIVATE taut_app)

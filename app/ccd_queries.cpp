@@ -125,6 +125,14 @@ struct Tally {
 
 }  // namespace
 
+int check_query_file(const std::string& path, bool edge_edge) {
+  std::vector<Query> queries;
+  read_file(path, queries);
+  int hits = 0;
+  for (const Query& q : queries) hits += (edge_edge ? edge_edge_ccd : vertex_face_ccd)(q.x0, q.x1, CcdOptions{}).hit;
+  return hits;
+}
+
 int ccd_queries_command(const CcdQueriesOptions& opt) {
   namespace fs = std::filesystem;
   const char* kinds[2] = {"vertex-face", "edge-edge"};

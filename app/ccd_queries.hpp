@@ -15,6 +15,10 @@ struct CcdQueriesOptions {
   bool verbose = false;  // name every false positive on stderr too
 };
 
+// Reads one query file and runs the CCD on each of its queries: how many hit (the fuzz target's
+// entry). Throws std::runtime_error "FILE:LINE: why" for a malformed file.
+int check_query_file(const std::string& path, bool edge_edge);
+
 // 0 no false negative, 1 some, 2 bad input (a malformed file, named with its line)
 int ccd_queries_command(const CcdQueriesOptions& opt);
 

@@ -23,9 +23,8 @@ namespace fs = std::filesystem;
 
 namespace taut {
 
-namespace {
-
-struct Session {
+// What a repl session holds between its commands.
+struct ReplSessionState {
   ReplOptions opt;
   std::unique_ptr<Simulation> sim;
   OverlayStats ov;
@@ -38,6 +37,10 @@ struct Session {
   bool quit = false;
   Scene& scene() { return sim->scene(); }
 };
+
+namespace {
+
+using Session = ReplSessionState;
 
 // The solver of the first strain-limited material (every material gets the same one from set()).
 std::string current_solver(const Scene& sc) {
@@ -308,39 +311,48 @@ std::string error_line(std::string e, int line) {
 
 }  // namespace
 
-int repl_command(const ReplOptions& opt) {
-  Session s;
+ReplSession::ReplSession(const ReplOptions& opt) : s_(std::make_unique<ReplSessionState>()) {
+  Session& s = *s_;
   s.opt = opt;
+  s.sim = std::make_unique<Simulation>(load_scene(opt.scene, opt.limits));
+  std::error_code ec;
+  fs::create_directories(opt.out, ec);
+  if (ec || !fs::is_directory(opt.out))
+    throw std::runtime_error("--out " + opt.out + ": cannot create directory: " + ec.message());
+  measure_state(s.sim->model(), s.sim->state(), s.ov.strain);
+  s.panel.solvers = solver_names();
+}
+
+ReplSession::~ReplSession() = default;
+
+bool ReplSession::command(std::string line, int n) {
+  Session& s = *s_;
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  s.printed = false;
+  std::string error;
+  // a fresh state per command: nothing a command defines outlives it
+  LuaSandbox lua(s.opt.limits);
+  open_commands(lua.L(), s);
+  if (lua.load(line, "stdin", error) && lua.call(0, 0, error)) {
+    if (!s.printed) std::printf("ok\n");
+  } else {
+    std::printf("error: %s\n", error_line(error, n).c_str());
+  }
+  std::fflush(stdout);
+  return !s.quit;
+}
+
+int repl_command(const ReplOptions& opt) {
+  std::unique_ptr<ReplSession> session;
   try {
-    s.sim = std::make_unique<Simulation>(load_scene(opt.scene, opt.limits));
+    session = std::make_unique<ReplSession>(opt);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taut: %s\n", e.what());
     return 2;
   }
-  std::error_code ec;
-  fs::create_directories(opt.out, ec);
-  if (ec || !fs::is_directory(opt.out)) {
-    std::fprintf(stderr, "taut: --out %s: cannot create directory: %s\n", opt.out.c_str(), ec.message().c_str());
-    return 2;
-  }
-  measure_state(s.sim->model(), s.sim->state(), s.ov.strain);
-  s.panel.solvers = solver_names();
-
   std::string line;
-  for (int n = 1; !s.quit && std::getline(std::cin, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    s.printed = false;
-    std::string error;
-    // a fresh state per command: nothing a command defines outlives it
-    LuaSandbox lua(opt.limits);
-    open_commands(lua.L(), s);
-    if (lua.load(line, "stdin", error) && lua.call(0, 0, error)) {
-      if (!s.printed) std::printf("ok\n");
-    } else {
-      std::printf("error: %s\n", error_line(error, n).c_str());
-    }
-    std::fflush(stdout);
-  }
+  for (int n = 1; std::getline(std::cin, line); ++n)
+    if (!session->command(line, n)) break;
   return 0;
 }
 

@@ -497,6 +497,7 @@ int run_command(const RunOptions& opt) {
       try {
         r = sim->advance();
       } catch (const SceneError& e) {
+        if (stop_requested()) break;  // the script gave way to the signal
         return fail(failed_step, "on_step", e.what(), Failed::OnStep);
       } catch (const StepError& e) {
         return fail(e.step, e.stage, e.detail, Failed::Stage);

@@ -1,5 +1,7 @@
 #include "scripting/sandbox.hpp"
 
+#include "engine/stop.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <lua.hpp>
@@ -134,6 +136,8 @@ void LuaSandbox::hook(lua_State* L, lua_Debug*) {
                   s->limits_.instructions);
     raise_here(L, msg);
   }
+  // SIGINT or SIGTERM in `taut run` (engine/stop.hpp): a long on_step gives way too
+  if (stop_requested()) raise_here(L, "stopped by a signal");
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - s->started_).count();
   if (elapsed > s->limits_.seconds) {
     std::snprintf(msg, sizeof msg, "time limit exceeded (%.1f s per call into the script)", s->limits_.seconds);
@@ -142,7 +146,7 @@ void LuaSandbox::hook(lua_State* L, lua_Debug*) {
 }
 
 bool LuaSandbox::budget_exhausted() const {
-  return executed_ > limits_.instructions ||
+  return executed_ > limits_.instructions || stop_requested() ||
          std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count() > limits_.seconds;
 }
 

@@ -41,6 +41,8 @@ endif()
 # the taut command end to end: exit codes, messages, what a run leaves
 add_test(NAME "taut cli" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/cli_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)
+# fuzz targets and their regression inputs (tests/fuzz/, scripts/fuzz)
+add_subdirectory(fuzz)
 # faults and bad input: flag errors, failures during a run, checkpoints, signals and resume (issue 21)
 add_test(NAME "taut faults" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/faults_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT 600)

@@ -192,6 +192,19 @@ head -c 100 "$newest" >"$newest.cut" && mv "$newest.cut" "$newest"
 check "--resume from a truncated checkpoint exits 2" status_is $rc 2
 check "... naming the file" contains "$tmp/err" "taut: --resume: $newest: not a taut checkpoint"
 
+# SIGINT during a long on_step: the script gives way too
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth" } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {2, 2} } } },\n  render = false,\n  on_step = function(t, step) if step == 2 then local x = 0; while true do x = x + 1 end end end }\n' >"$tmp/spin.lua"
+"$taut" run "$tmp/spin.lua" --out "$tmp/spin" --steps 5 --lua-seconds 60 --lua-instructions 100000000000 -q >"$tmp/out" 2>"$tmp/err" &
+pid=$!
+sleep 1.5  # steps 0 and 1 take milliseconds; then on_step spins
+kill -INT $pid
+start=$(date +%s.%N)
+wait $pid; rc=$?
+took=$(echo "$(date +%s.%N) - $start" | bc)
+check "SIGINT during a runaway on_step exits 130" status_is $rc 130
+check "... within 2 s (took $took s)" test "$(echo "$took < 2" | bc)" -eq 1
+check "... keeping the 2 completed steps" contains "$tmp/spin/report.json" '"status": "interrupted"'
+
 # a vanished output folder: one line, exit 1
 "$taut" run "$tmp/slow.lua" --out "$tmp/gone" -q >"$tmp/out" 2>"$tmp/err" &
 pid=$!

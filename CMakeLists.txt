@@ -22,6 +22,15 @@ set(TAUT_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.
 if(TAUT_SANITIZE)
   add_compile_options(-fsanitize=${TAUT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TAUT_SANITIZE})
+  # every executable: Mesa's driver stays loaded, so that its leaks keep their names (the file says why)
+  add_library(taut_keep_modules OBJECT ${PROJECT_SOURCE_DIR}/tests/sanitize/keep_modules.cpp)
+  link_libraries(taut_keep_modules)
+endif()
+# sanitizers run the tests several times slower
+if(TAUT_SANITIZE)
+  set(TAUT_TIMEOUT_SCALE 4)
+else()
+  set(TAUT_TIMEOUT_SCALE 1)
 endif()
 
 # engine dependencies: no GL, no Lua

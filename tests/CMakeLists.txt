@@ -38,14 +38,17 @@ if(TAUT_BUILD_RENDER)
   taut_test(test_app app/frame_test.cpp ${PROJECT_SOURCE_DIR}/app/frame.cpp)
 endif()
 
+# the command-line tests' limits, longer under sanitizers
+math(EXPR TAUT_CLI_TIMEOUT "600 * ${TAUT_TIMEOUT_SCALE}")
+math(EXPR TAUT_SNAPSHOT_TIMEOUT "120 * ${TAUT_TIMEOUT_SCALE}")
 # the taut command end to end: exit codes, messages, what a run leaves
 add_test(NAME "taut cli" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/cli_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
-set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT 600)
+set_tests_properties("taut cli" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
 # fuzz targets and their regression inputs (tests/fuzz/, scripts/fuzz)
 add_subdirectory(fuzz)
 # faults and bad input: flag errors, failures during a run, checkpoints, signals and resume (issue 21)
 add_test(NAME "taut faults" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/faults_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
-set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT 600)
+set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
 
 # snapshot tests: fixed small scenes rendered by `taut snapshot` against stored reference frames.
 # Tolerance: at most 0.5% of a frame's pixels may differ by more than 8/255 in some channel, room
@@ -59,7 +62,7 @@ if(TAUT_BUILD_RENDER)
     add_test(NAME "snapshot ${scene}"
              COMMAND taut snapshot ${snapshot_dir}/${scene}.lua --ref ${snapshot_dir}/ref/${scene}
                      --out ${CMAKE_CURRENT_BINARY_DIR}/snapshots/${scene} --tolerance 0.005 --threshold 8)
-    set_tests_properties("snapshot ${scene}" PROPERTIES LABELS snapshot TIMEOUT 120)
+    set_tests_properties("snapshot ${scene}" PROPERTIES LABELS snapshot TIMEOUT ${TAUT_SNAPSHOT_TIMEOUT})
     list(APPEND update_commands COMMAND taut snapshot ${snapshot_dir}/${scene}.lua --ref ${snapshot_dir}/ref/${scene} --update)
   endforeach()
   add_custom_target(update_snapshots ${update_commands} DEPENDS taut

@@ -133,7 +133,7 @@ check "the uninterrupted run" status_is $rc 0
 # stopped by SIGTERM once a checkpoint is written
 "$taut" run "$tmp/slow.lua" --out "$tmp/cut" --export ply --checkpoint-every 4 >"$tmp/out" 2>"$tmp/err" &
 pid=$!
-for _ in $(seq 600); do [ -e "$tmp/cut/checkpoints/step_00000008.ckpt" ] && break; sleep 0.05; done
+for _ in $(seq 6000); do [ -e "$tmp/cut/checkpoints/step_00000008.ckpt" ] && break; sleep 0.05; done  # up to 300 s (sanitizer builds)
 sleep 0.3
 start=$(date +%s.%N)
 kill -TERM $pid
@@ -208,7 +208,7 @@ check "... keeping the 2 completed steps" contains "$tmp/spin/report.json" '"sta
 # a vanished output folder: one line, exit 1
 "$taut" run "$tmp/slow.lua" --out "$tmp/gone" -q >"$tmp/out" 2>"$tmp/err" &
 pid=$!
-for _ in $(seq 600); do [ -e "$tmp/gone/frames/0001.png" ] && break; sleep 0.05; done
+for _ in $(seq 6000); do [ -e "$tmp/gone/frames/0001.png" ] && break; sleep 0.05; done
 rm -rf "$tmp/gone"
 wait $pid; rc=$?
 check "an output folder removed during the run exits 1" status_is $rc 1

@@ -29,4 +29,4 @@ add_test(NAME "fuzz regressions: mesh" COMMAND fuzz_replay_mesh ${regressions}/m
 add_test(NAME "fuzz regressions: ccd" COMMAND fuzz_replay_ccd ${regressions}/ccd)
 add_test(NAME "fuzz regressions: repl" COMMAND fuzz_replay_repl ${regressions}/repl)
 set_tests_properties("fuzz regressions: scene" "fuzz regressions: mesh" "fuzz regressions: ccd"
-                     "fuzz regressions: repl" PROPERTIES LABELS fuzz TIMEOUT 300)
+                     "fuzz regressions: repl" PROPERTIES LABELS fuzz TIMEOUT 600)

@@ -26,6 +26,12 @@ if(TAUT_SANITIZE)
   add_library(taut_keep_modules OBJECT ${PROJECT_SOURCE_DIR}/tests/sanitize/keep_modules.cpp)
   link_libraries(taut_keep_modules)
 endif()
+# scripts/fuzz (clang): libFuzzer targets in tests/fuzz/; all code is built with libFuzzer's
+# coverage instrumentation so that the fuzzer sees inside the libraries, not just its targets
+option(TAUT_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(TAUT_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 # sanitizers run the tests several times slower
 if(TAUT_SANITIZE)
   set(TAUT_TIMEOUT_SCALE 4)

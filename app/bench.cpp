@@ -18,9 +18,9 @@
 #include "app/util.hpp"
 #include "bench/fixtures.hpp"
 #include "engine/projection/strain_problem.hpp"
-#include "engine/step/model.hpp"
 #include "engine/registry.hpp"
 #include "engine/solvers/solver.hpp"
+#include "engine/step/model.hpp"
 
 namespace fs = std::filesystem;
 
@@ -117,7 +117,9 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     c.description = "Fig. 4: a unit sheet of " + std::to_string(2 * fx * fy) +
                     " triangles stretched to twice its length and compressed to half its height";
     c.limits = {lo, hi};
-    c.build = [=] { return sheet_problem(fx, fy, 1.0, 1.0, 2.0, 0.5, lo, hi); };
+    c.build = [=, lo = lo, hi = hi] {
+      return sheet_problem(fx, fy, 1.0, 1.0, 2.0, 0.5, lo, hi);
+    };  // clang 14: no bindings in [=]
     c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
     if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
     add(c);
@@ -327,7 +329,8 @@ int bench_strain(const BenchOptions& opt) {
       return 1;
     }
     const auto& jc = out["dynamic"].back();
-    std::fprintf(stderr, "  auto's median over the better of local and global: %.2f\n", jc["auto_over_best"].get<double>());
+    std::fprintf(stderr, "  auto's median over the better of local and global: %.2f\n",
+                 jc["auto_over_best"].get<double>());
     // what has been measured so far is kept, whatever comes next
     try {
       write_json((fs::path(opt.out) / "bench.json").string(), out);

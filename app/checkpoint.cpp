@@ -55,14 +55,15 @@ fs::path write_checkpoint(const fs::path& dir, const RunCheckpoint& c) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error(dir.string() + ": cannot create the checkpoint folder: " + ec.message());
-  const nlohmann::json j = {{"format", kFormat},
-                            {"version", kVersion},
-                            {"step", c.step},
-                            {"scene_hash", c.scene_hash},
-                            {"model_hash", c.model_hash},
-                            {"options", c.options},
-                            {"state", nlohmann::json::binary(std::vector<std::uint8_t>(c.state.begin(), c.state.end()))},
-                            {"run", c.run}};
+  const nlohmann::json j = {
+      {"format", kFormat},
+      {"version", kVersion},
+      {"step", c.step},
+      {"scene_hash", c.scene_hash},
+      {"model_hash", c.model_hash},
+      {"options", c.options},
+      {"state", nlohmann::json::binary(std::vector<std::uint8_t>(c.state.begin(), c.state.end()))},
+      {"run", c.run}};
   const std::vector<std::uint8_t> bytes = nlohmann::json::to_cbor(j);
   char name[32];
   std::snprintf(name, sizeof name, "step_%08d.ckpt", c.step);

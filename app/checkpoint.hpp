@@ -12,12 +12,12 @@
 namespace taut {
 
 struct RunCheckpoint {
-  int step = 0;             // steps completed
-  std::string scene_hash;   // of the scene file's bytes
-  std::string model_hash;   // of the model's rest positions, dt and element counts
-  nlohmann::json options;   // what fixes the outputs' schedule (every, frames, export, ...)
-  std::string state;        // save_state's bytes
-  nlohmann::json run;       // report steps, summary figures, frame and export counts, resumes
+  int step = 0;            // steps completed
+  std::string scene_hash;  // of the scene file's bytes
+  std::string model_hash;  // of the model's rest positions, dt and element counts
+  nlohmann::json options;  // what fixes the outputs' schedule (every, frames, export, ...)
+  std::string state;       // save_state's bytes
+  nlohmann::json run;      // report steps, summary figures, frame and export counts, resumes
 };
 
 // Keeps this many of the newest checkpoints; older ones are removed.

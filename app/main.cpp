@@ -6,8 +6,8 @@
 #include <string>
 
 #include "app/bench.hpp"
-#include "app/cli.hpp"
 #include "app/ccd_queries.hpp"
+#include "app/cli.hpp"
 #include "app/repl.hpp"
 #include "app/run.hpp"
 #include "app/snapshot.hpp"
@@ -96,7 +96,9 @@ int main(int argc, char** argv) {
       ->check(cli::integer_in(0, 255))
       ->capture_default_str();
   snap_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
-  snap_cmd->add_option("--lua-instructions", snap.run.limits.instructions, "Instruction budget per call into the scene script")
+  snap_cmd
+      ->add_option("--lua-instructions", snap.run.limits.instructions,
+                   "Instruction budget per call into the scene script")
       ->check(cli::integer_at_least(1))
       ->capture_default_str();
   snap_cmd->add_option("--lua-memory-mb", snap_memory_mb, "Memory limit of the scene script, MiB")
@@ -135,7 +137,8 @@ int main(int argc, char** argv) {
       "ground, overlay, paused (booleans). click labels: Pause, Step, Wireframe, Ground, ipm, sdpa,\n"
       "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
-  CLI::App* bench_cmd = app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, stability, rendering");
+  CLI::App* bench_cmd =
+      app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, stability, rendering");
   bench_cmd->require_subcommand(1);
   CLI::App* bstrain = bench_cmd->add_subcommand(
       "strain",
@@ -145,8 +148,9 @@ int main(int argc, char** argv) {
   bstrain->add_option("--case", bench.cases,
                       "Run only these cases (fig4_099, fig4_090, fig2, fig6, three_solvers, scale_N, and the\n"
                       "dynamic ones: dynamic_tight, dynamic_large, dynamic_heavy, dynamic_hanging_cloth)");
-  bstrain->add_option("--repeat", bench.repeats,
-                      "Dynamic cases: runs per mode, one after the other; medians over the runs (default 1)")
+  bstrain
+      ->add_option("--repeat", bench.repeats,
+                   "Dynamic cases: runs per mode, one after the other; medians over the runs (default 1)")
       ->check(cli::integer_in(1, 100));
   bstrain->add_flag("--quick", bench.quick, "Small meshes only: checks the pipeline in seconds, not the figures");
   bstrain->add_flag("!--no-plots", bench.plots, "Write no plots (no python3 needed)");
@@ -210,7 +214,9 @@ int main(int argc, char** argv) {
   brender_cmd->add_option("--triangles", brender.triangles, "Triangles of the sheet (about)")
       ->check(cli::integer_in(2, 2000000))
       ->capture_default_str();
-  brender_cmd->add_option("--width", brender.width, "Frame width")->check(cli::integer_in(16, 8192))->capture_default_str();
+  brender_cmd->add_option("--width", brender.width, "Frame width")
+      ->check(cli::integer_in(16, 8192))
+      ->capture_default_str();
   brender_cmd->add_option("--height", brender.height, "Frame height")
       ->check(cli::integer_in(16, 8192))
       ->capture_default_str();

@@ -87,11 +87,9 @@ nlohmann::json step_json(const StepReport& r) {
                             {"message", r.limiting.message}};
   if (r.limiting.active && r.limiting.phases.total > 0) {
     const SolvePhases& ph = r.limiting.phases;
-    j["strain_limiting"]["phases_s"] = {{"setup", ph.setup},       {"residuals", ph.residuals},
-                                        {"check", ph.check},       {"scale", ph.scale},
-                                        {"assemble", ph.assemble}, {"factor", ph.factor},
-                                        {"solves", ph.solves},     {"directions", ph.directions},
-                                        {"total", ph.total}};
+    j["strain_limiting"]["phases_s"] = {{"setup", ph.setup},   {"residuals", ph.residuals},   {"check", ph.check},
+                                        {"scale", ph.scale},   {"assemble", ph.assemble},     {"factor", ph.factor},
+                                        {"solves", ph.solves}, {"directions", ph.directions}, {"total", ph.total}};
   }
   if (r.collisions.active)
     j["collisions"] = {{"solver", r.collisions.solver},
@@ -233,17 +231,16 @@ void RunSummary::write(nlohmann::json& summary) const {
                        {"min_sigma", min_sigma_},
                        {"max_flipped", max_flipped_},
                        {"max_violation", violation_ ? nlohmann::json(*violation_) : nlohmann::json(nullptr)}};
-  summary["verdicts"] = {{"held", steps() - degraded_},
-                         {"degraded", degraded_},
-                         {"contacts_broken", contacts_broken_},
-                         {"inversion_broken", inversion_broken_},
-                         {"strain_broken", strain_broken_},
-                         {"max_violation", number_or_null(worst_violation_)}};
+  summary["verdicts"] = {{"held", steps() - degraded_},         {"degraded", degraded_},
+                         {"contacts_broken", contacts_broken_}, {"inversion_broken", inversion_broken_},
+                         {"strain_broken", strain_broken_},     {"max_violation", number_or_null(worst_violation_)}};
   summary["rescued"] = {{"strain", rescued_strain_}, {"collisions", rescued_collisions_}};
   summary["numerics"] = {
-      {"strain", {{"shifted_factorisations", numerics_strain_.shifted}, {"shortened_steps", numerics_strain_.shortened}}},
+      {"strain",
+       {{"shifted_factorisations", numerics_strain_.shifted}, {"shortened_steps", numerics_strain_.shortened}}},
       {"collisions",
-       {{"shifted_factorisations", numerics_collisions_.shifted}, {"shortened_steps", numerics_collisions_.shortened}}}};
+       {{"shifted_factorisations", numerics_collisions_.shifted},
+        {"shortened_steps", numerics_collisions_.shortened}}}};
   summary["newton_iterations_mean"] = double(newton_total_) / n;
   summary["newton_capped_steps"] = capped_;
   if (limiting_)
@@ -254,9 +251,9 @@ void RunSummary::write(nlohmann::json& summary) const {
                                   {"global_steps", global_steps_}};
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) { 
+void write_json(const std::string& path, const nlohmann::json& j) {
   // replace: a file name or message that is not UTF-8 must not cost the report
   write_file_atomically(path, j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
- }
+}
 
 }  // namespace taut

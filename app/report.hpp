@@ -46,7 +46,7 @@ class RunSummary {
   int global_steps_ = 0;  // steps whose strain projection was global (mode_used), auto mode's choice included
   int degraded_ = 0, contacts_broken_ = 0, inversion_broken_ = 0, strain_broken_ = 0;
   double worst_violation_ = 0;
-  long rescued_strain_ = 0, rescued_collisions_ = 0;  // solves SDPA answered for ipm
+  long rescued_strain_ = 0, rescued_collisions_ = 0;     // solves SDPA answered for ipm
   SolveNumerics numerics_strain_, numerics_collisions_;  // trouble the solves got past
 };
 

@@ -271,7 +271,8 @@ class StopSignals {
   static const char* name(int sig) { return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal"; }
 
  private:
-  struct sigaction old_int_ {}, old_term_ {}, old_xfsz_ {};
+  struct sigaction old_int_ {
+  }, old_term_{}, old_xfsz_{};
 };
 
 // Rest positions, dt and element counts: a checkpoint of another model is refused even when the
@@ -322,10 +323,14 @@ int run_command(const RunOptions& opt) {
   FrameWriter images(opt, out / "frames");
   MeshExporter meshes(ext, out / "meshes");
   // what fixes the outputs' schedule: a resumed run must keep it
-  const nlohmann::json schedule = {{"every", scene.render.every},      {"frames", frames},
-                                   {"export", ext},                    {"contact_sheet", opt.contact_sheet},
-                                   {"strict", model.strict},           {"overlay", scene.render.overlay},
-                                   {"width", scene.render.width},      {"height", scene.render.height}};
+  const nlohmann::json schedule = {{"every", scene.render.every},
+                                   {"frames", frames},
+                                   {"export", ext},
+                                   {"contact_sheet", opt.contact_sheet},
+                                   {"strict", model.strict},
+                                   {"overlay", scene.render.overlay},
+                                   {"width", scene.render.width},
+                                   {"height", scene.render.height}};
   nlohmann::json steps = nlohmann::json::array(), resumes = nlohmann::json::array();
   RunSummary totals;
   bool warned_cap = false;
@@ -351,8 +356,9 @@ int run_command(const RunOptions& opt) {
                       " (a mesh file it reads changed?); run it afresh without --resume");
       for (const auto& [key, value] : schedule.items())
         if (c.options.value(key, nlohmann::json()) != value)
-          return refuse(file->string() + " was written with " + key + " = " + c.options.value(key, nlohmann::json()).dump() +
-                        ", this run has " + value.dump() + " (frames and exports would not line up)");
+          return refuse(file->string() + " was written with " + key + " = " +
+                        c.options.value(key, nlohmann::json()).dump() + ", this run has " + value.dump() +
+                        " (frames and exports would not line up)");
       state = load_state(c.state, model);
       steps = c.run.at("steps");
       totals = RunSummary::restore(c.run.at("totals"));
@@ -393,10 +399,8 @@ int run_command(const RunOptions& opt) {
   const int completed_at_start = state.step;
   // report.json as the run stands; throws std::runtime_error when it cannot be written
   auto write_report = [&](const std::string& status, const std::string& error) {
-    nlohmann::json summary = {{"status", status},
-                              {"steps", totals.steps()},
-                              {"simulated_s", state.t},
-                              {"frames", images.count()}};
+    nlohmann::json summary = {
+        {"status", status}, {"steps", totals.steps()}, {"simulated_s", state.t}, {"frames", images.count()}};
     if (meshes.enabled()) summary["meshes_exported"] = meshes.count();
     if (!contact.is_null()) summary["contact_sheet"] = contact;
     if (!checkpoint_file.empty()) summary["checkpoint"] = checkpoint_file;
@@ -414,12 +418,8 @@ int run_command(const RunOptions& opt) {
     c.model_hash = model_hash(model);
     c.options = schedule;
     c.state = save_state(s);
-    c.run = {{"steps", steps},
-             {"totals", totals.save()},
-             {"warned_cap", warned_cap},
-             {"frames", images.save()},
-             {"meshes", meshes.save()},
-             {"resumes", resumes}};
+    c.run = {{"steps", steps},          {"totals", totals.save()}, {"warned_cap", warned_cap},
+             {"frames", images.save()}, {"meshes", meshes.save()}, {"resumes", resumes}};
     checkpoint_file = fs::relative(write_checkpoint(checkpoint_dir, c), out).string();
   };
   // The last state rendered and exported, when the frame schedule left it out (a run of 10
@@ -440,12 +440,9 @@ int run_command(const RunOptions& opt) {
     const std::string line = "step " + std::to_string(step) + ", stage " + stage + ": " + msg;
     std::fprintf(stderr, "taut: %s\n", line.c_str());
     const bool advanced = kind == Failed::Stage;
-    nlohmann::json entry = {{"step", step},
-                            {"t", step_time(model, step + 1)},
-                            {"failed", true},
-                            {"stage", stage},
-                            {"error", msg},
-                            {"verdict", {{"held", false}, {"failed", stage}}}};
+    nlohmann::json entry = {{"step", step},   {"t", step_time(model, step + 1)},
+                            {"failed", true}, {"stage", stage},
+                            {"error", msg},   {"verdict", {{"held", false}, {"failed", stage}}}};
     std::string shown;
     try {
       if (!advanced) {  // the last completed state, shown as the run's end

@@ -17,12 +17,12 @@ struct RunOptions {
   std::optional<int> every;  // overrides render.every
   bool frames = true;        // false: no images (and no GL context)
   bool quiet = false;
-  bool strict = false;  // a step that breaks a guarantee fails the run (exit 1) instead of degrading it
+  bool strict = false;             // a step that breaks a guarantee fails the run (exit 1) instead of degrading it
   std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
   bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
-  int checkpoint_every = 0;  // > 0: OUT/checkpoints/step_NNNNNNNN.ckpt after every this many steps
-  bool resume = false;       // continue from the newest checkpoint in OUT/checkpoints
+  int checkpoint_every = 0;        // > 0: OUT/checkpoints/step_NNNNNNNN.ckpt after every this many steps
+  bool resume = false;             // continue from the newest checkpoint in OUT/checkpoints
   SandboxLimits limits;
   // When set, each frame goes here (frame number, image) instead of OUT/frames/NNNN.png; `taut
   // snapshot` compares them. It may throw RenderError, which fails the run like a write error.

@@ -50,7 +50,8 @@ int guarded_rep(lua_State* L) {
     return 1;
   }
   const double total = double(len) * double(n) + double(sep) * double(n - 1);
-  if (total > double(self(L)->limits().memory_bytes)) return luaL_error(L, "string.rep: result larger than the memory limit");
+  if (total > double(self(L)->limits().memory_bytes))
+    return luaL_error(L, "string.rep: result larger than the memory limit");
   lua_pushvalue(L, lua_upvalueindex(1));
   lua_insert(L, 1);
   lua_call(L, lua_gettop(L) - 1, 1);
@@ -69,7 +70,8 @@ int guarded_move(lua_State* L) {
 // insert and remove shift up to #t elements; a __len metamethod could make #t anything
 int guarded_shift(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  if (luaL_getmetafield(L, 1, "__len") != LUA_TNIL) return luaL_error(L, "table.insert/remove: tables with __len are not allowed");
+  if (luaL_getmetafield(L, 1, "__len") != LUA_TNIL)
+    return luaL_error(L, "table.insert/remove: tables with __len are not allowed");
   lua_pushvalue(L, lua_upvalueindex(1));
   lua_insert(L, 1);
   lua_call(L, lua_gettop(L) - 1, LUA_MULTRET);
@@ -188,8 +190,10 @@ LuaSandbox::~LuaSandbox() {
 
 void LuaSandbox::open_libraries() {
   lua_State* L = L_;
-  static const luaL_Reg libs[] = {{LUA_GNAME, luaopen_base},        {LUA_TABLIBNAME, luaopen_table},
-                                  {LUA_STRLIBNAME, luaopen_string}, {LUA_MATHLIBNAME, luaopen_math},
+  static const luaL_Reg libs[] = {{LUA_GNAME, luaopen_base},
+                                  {LUA_TABLIBNAME, luaopen_table},
+                                  {LUA_STRLIBNAME, luaopen_string},
+                                  {LUA_MATHLIBNAME, luaopen_math},
                                   {LUA_UTF8LIBNAME, luaopen_utf8}};
   for (const auto& lib : libs) {
     luaL_requiref(L, lib.name, lib.func, 1);

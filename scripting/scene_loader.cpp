@@ -625,9 +625,9 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
           -1, "max", "substeps", sim.substeps.max, [](int v) { return v >= 1 && v <= 1024; },
           "an integer in 1..1024 (the most substeps a step may take)");
       r.number(
-          -1, "obstacle_travel", "substeps", sim.substeps.obstacle_travel,
-          [](double v) { return v >= 0 && v <= 1e3; },
-          "a number in [0, 1000] (per substep, the furthest an obstacle moves, in edges of the elements it may touch; 0: "
+          -1, "obstacle_travel", "substeps", sim.substeps.obstacle_travel, [](double v) { return v >= 0 && v <= 1e3; },
+          "a number in [0, 1000] (per substep, the furthest an obstacle moves, in edges of the elements it may touch; "
+          "0: "
           "no planned substeps)");
       r.number(
           -1, "budget_s", "substeps", sim.substeps.budget_s, [](double v) { return v >= 0; },
@@ -816,9 +816,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   } catch (const DefinitionError& e) {
     throw SceneError(path + ": " + e.what());
   }
-  out.script =
-      std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names), std::move(obstacle_names),
-                                    on_step_line);
+  out.script = std::make_unique<SceneScript>(std::move(lua), path, on_step, std::move(pin_names),
+                                             std::move(obstacle_names), on_step_line);
   return out;
 }
 
@@ -828,8 +827,7 @@ void ScriptMotion::apply(const Model& model, State& state) const {
 }
 
 SceneScript::SceneScript(std::unique_ptr<LuaSandbox> lua, std::string file, int on_step_ref,
-                         std::vector<std::string> pin_names, std::vector<std::string> obstacle_names,
-                         int on_step_line)
+                         std::vector<std::string> pin_names, std::vector<std::string> obstacle_names, int on_step_line)
     : lua_(std::move(lua)),
       file_(std::move(file)),
       on_step_ref_(on_step_ref),

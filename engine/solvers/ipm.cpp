@@ -9,8 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <new>
 
@@ -166,7 +166,6 @@ double ordered_sum(const V& v) {
   return t;
 }
 
-
 class IpmSolver final : public ProjectionSolver {
  public:
   explicit IpmSolver(const SolverSettings& s) : settings_(s) {
@@ -256,9 +255,9 @@ class IpmSolver final : public ProjectionSolver {
   std::vector<double> pending_;
   bool restore_pending_ = false;
   bool load_duals(const std::vector<double>& d);  // into up_, lo_, sides_; false when of another structure
-  double shift_ = 0;      // the diagonal shift of the current factorisation (absolute), 0 when none
-  bool refine_ = false;   // this iteration's directions are refined (solve_refined)
-  int shifts_ = 0;        // this solve's factorisations that needed a shift
+  double shift_ = 0;     // the diagonal shift of the current factorisation (absolute), 0 when none
+  bool refine_ = false;  // this iteration's directions are refined (solve_refined)
+  int shifts_ = 0;       // this solve's factorisations that needed a shift
   // iterate
   BigVector<Cone<6>> up_;
   BigVector<Cone<3>> lo_;
@@ -573,8 +572,7 @@ std::vector<double> IpmSolver::save_duals() const {
 }
 
 bool IpmSolver::load_duals(const std::vector<double>& d) {
-  if (d.size() != 2 + 45 * up_.size() || d[0] != fingerprint(signature_) || d[1] != double(up_.size()))
-    return false;
+  if (d.size() != 2 + 45 * up_.size() || d[0] != fingerprint(signature_) || d[1] != double(up_.size())) return false;
   size_t i = 2;
   for (size_t k = 0; k < up_.size(); ++k) {
     std::copy_n(d.begin() + long(i), 36, up_[k].z.data());
@@ -679,7 +677,7 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
   dx.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0) dx.segment<3>(3 * free_[i]) = ds.segment<3>(3 * shared_[i]);
-  // private points belong to one element each: back-substitution in parallel
+      // private points belong to one element each: back-substitution in parallel
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
     const ElemLocal& L = local_[k];
@@ -834,7 +832,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     // 1, which is many orders of magnitude off for light, fine meshes.
     const Vec3 sv = Eigen::JacobiSVD<Mat3>(F).singularValues();
     const double v = std::max({0.0, e.upper ? sv[0] - e.s_max : 0.0, e.lower ? e.s_min - sv[2] : 0.0});
-    const double zeta = std::max(kDualPerViolation * v, kDualFloor) * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
+    const double zeta =
+        std::max(kDualPerViolation * v, kDualFloor) * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
     const double zbase = kDualFloor * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
     if (e.upper) {
       Mat6 S = upper_map(F) + e.s_max * Mat6::Identity();
@@ -1159,8 +1158,9 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     last_alpha = alpha;
     stalls = alpha < kVanishedStep ? stalls + 1 : 0;
     if (stalls >= kVanishedSteps)
-      return finish(SolveStatus::NumericalFailure, "step length vanished at iteration " + std::to_string(it) +
-                                                       (best_pcert < kLooksInfeasible ? " (the problem looks infeasible)" : ""));
+      return finish(SolveStatus::NumericalFailure,
+                    "step length vanished at iteration " + std::to_string(it) +
+                        (best_pcert < kLooksInfeasible ? " (the problem looks infeasible)" : ""));
   }
 }
 

@@ -67,7 +67,7 @@ struct SolveReport {
   int rescued = 0;     // solves that a second solver answered after this one failed (RescuedSolver)
   SolveNumerics numerics;
   SolvePhases phases;
-  int rounds = 1;      // frame rounds
+  int rounds = 1;  // frame rounds
   double wall_s = 0;
   double objective = 0;
   double max_violation = 0;

@@ -157,10 +157,11 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     if (go_global) {
       if (def.mode == StrainMode::Auto) {
         oc.went_global = true;
-        oc.why_global = held_global ? "local zones outgrew a global projection's cost within the last " +
-                                          std::to_string(kGlobalHold + 1) + " steps"
-                                    : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
-                                          "% of the elements at a limit";
+        oc.why_global = held_global
+                            ? "local zones outgrew a global projection's cost within the last " +
+                                  std::to_string(kGlobalHold + 1) + " steps"
+                            : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
+                                  "% of the elements at a limit";
       }
       sr = project(p, *l.solver, l.settings, x);
     } else {

@@ -52,7 +52,8 @@ class Reader {
   }
   uint64_t count(uint64_t max_items, size_t item_bytes) {
     const uint64_t n = pod<uint64_t>();
-    if (n > max_items || n > (in_.size() - at_) / item_bytes) throw StateFormatError("a count is out of range (corrupt)");
+    if (n > max_items || n > (in_.size() - at_) / item_bytes)
+      throw StateFormatError("a count is out of range (corrupt)");
     return n;
   }
   template <class T>

@@ -150,7 +150,7 @@ const Model& Stepper::submodel(const Model& model, int n) {
 }
 
 StepReport Stepper::substepped(const Model& model, const State& start, int n, State& state, bool stop_on_break,
-                                bool& partial) {
+                               bool& partial) {
   partial = false;
   const Model& sub = submodel(model, n);
   state = start;
@@ -199,30 +199,34 @@ StepReport Stepper::step(const Model& model, State& state) {
   const int planned = std::min(plan.n, max);
   const std::string planned_note =
       plan.n > 1 ? std::to_string(planned) + " planned: " + plan.why +
-                       (plan.n > max ? "; " + std::to_string(plan.n) + " wanted, capped at substeps.max = " +
-                                           std::to_string(max)
-                                     : "")
+                       (plan.n > max
+                            ? "; " + std::to_string(plan.n) + " wanted, capped at substeps.max = " + std::to_string(max)
+                            : "")
                  : "";
   const std::string first_try = planned > 1 ? "the " + planned_note : "the full step";
   auto over_budget = [&] { return model.substeps.budget_s > 0 && clock.seconds() >= model.substeps.budget_s; };
   auto ladder = [&](int n, bool budget) {
-    return (n == planned ? std::string("no finer try") : std::to_string(2 * planned) + " to " + std::to_string(n) +
-                                                              " substeps failed too") +
+    return (n == planned ? std::string("no finer try")
+                         : std::to_string(2 * planned) + " to " + std::to_string(n) + " substeps failed too") +
            "; substeps.max = " + std::to_string(max) +
            (budget ? ", substeps.budget_s = " + fmt_seconds(model.substeps.budget_s) + " spent" : "");
   };
   const State start = state;
-  std::string why;                 // why the first try did not hold
-  std::optional<StepError> first;  // how it failed, if it did
+  std::string why;                                       // why the first try did not hold
+  std::optional<StepError> first;                        // how it failed, if it did
   std::optional<std::pair<StepReport, State>> degraded;  // or what it ended with, if it did not fail
   // The step as it stands: where the limits and the contacts were certified to admit nothing, even
   // in the finest substeps, it fails cleanly rather than going on outside the limits.
   auto settle = [&](StepReport r, int n, const std::string& note, int finest) {
     if (!r.verdict.held() && !r.collisions.infeasible.empty())
-      throw StepError(start.step, "collide",
-                      r.collisions.infeasible + " (tried: " + (planned > 1 ? std::to_string(planned) + " planned substeps" : "the full step") +
-                          (finest == planned ? "" : ", then " + std::to_string(2 * planned) + " to " + std::to_string(finest) + " substeps") +
-                          "; substeps.max = " + std::to_string(max) + ")");
+      throw StepError(
+          start.step, "collide",
+          r.collisions.infeasible +
+              " (tried: " + (planned > 1 ? std::to_string(planned) + " planned substeps" : "the full step") +
+              (finest == planned
+                   ? ""
+                   : ", then " + std::to_string(2 * planned) + " to " + std::to_string(finest) + " substeps") +
+              "; substeps.max = " + std::to_string(max) + ")");
     if (!note.empty()) r.verdict.used.push_back("substeps: " + note);
     r.substeps_planned = planned;
     r.substeps = n;
@@ -235,13 +239,12 @@ StepReport Stepper::step(const Model& model, State& state) {
     const bool last_by_count = 2 * n > max;
     try {
       bool partial = false;
-      StepReport r = n == 1 ? attempt(model, state)
-                            : substepped(model, start, n, state, !is_first && !last_by_count, partial);
+      StepReport r =
+          n == 1 ? attempt(model, state) : substepped(model, start, n, state, !is_first && !last_by_count, partial);
       const bool budget = !last_by_count && over_budget();
       if (r.verdict.held())
         return settle(std::move(r), n,
-                      is_first ? (n > 1 ? planned_note : "")
-                               : std::to_string(n) + " (" + first_try + ": " + why + ")",
+                      is_first ? (n > 1 ? planned_note : "") : std::to_string(n) + " (" + first_try + ": " + why + ")",
                       n);
       if (is_first) why = r.verdict.broken();
       if ((last_by_count || budget) && !partial)  // nothing finer to try: this try stands, degraded

@@ -2,7 +2,6 @@
 #   fuzz_replay_TARGET   (every build) runs it on files: the seed corpora and every input a fuzzer
 #                        found (tests/fuzz/regressions/TARGET/), as the ctest "fuzz regressions";
 #   fuzz_TARGET          (TAUT_FUZZ=ON, clang) the libFuzzer binary; scripts/fuzz builds and runs it.
-option(TAUT_FUZZ "Build the libFuzzer targets (clang)" OFF)
 set(fuzz_libs_scene taut_scripting)
 set(fuzz_libs_mesh taut_engine)
 set(fuzz_libs_ccd taut_app)

@@ -12,7 +12,8 @@ namespace taut::fuzz {
 // Writes bytes to TMPDIR/taut-fuzz-PID.EXT (rewritten for every input) and returns the path.
 inline std::string input_file(const uint8_t* data, size_t size, const std::string& ext) {
   const char* dir = std::getenv("TMPDIR");
-  const std::string path = std::string(dir && *dir ? dir : "/tmp") + "/taut-fuzz-" + std::to_string(getpid()) + "." + ext;
+  const std::string path =
+      std::string(dir && *dir ? dir : "/tmp") + "/taut-fuzz-" + std::to_string(getpid()) + "." + ext;
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) std::abort();  // the harness's own failure, not the code's under test
   if (size) std::fwrite(data, 1, size, f);

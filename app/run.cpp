@@ -478,8 +478,9 @@ int run_command(const RunOptions& opt) {
   std::string stage = "start";
   try {
     if (frames) images.open(scene, model);  // the only place a GL context is made
-    measure_state(model, state, ov.strain);
+    // a resumed state keeps the element strains its step measured (against that step's start normals)
     if (!opt.resume) {
+      measure_state(model, state, ov.strain);
       if (frames) images.write(scene, model, state, ov);
       meshes.write(model, state);
     }

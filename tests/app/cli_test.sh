@@ -6,15 +6,8 @@ taut=$1
 src=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-failures=0
-
-check() {  # check NAME CONDITION...
-  local name=$1
-  shift
-  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; failures=$((failures + 1)); fi
-}
-status_is() { [ "$1" -eq "$2" ]; }
-contains() { grep -q -- "$2" "$1"; }
+# shellcheck source=checks.sh
+. "$(dirname "$0")/checks.sh"
 not_same() { ! cmp -s "$1" "$2"; }
 
 "$taut" --help >"$tmp/help" 2>&1; rc=$?

@@ -7,16 +7,9 @@ taut=$1
 src=$2
 tmp=$(mktemp -d)
 trap '[ -n "${KEEP:-}" ] || rm -rf "$tmp"' EXIT
-failures=0
+# shellcheck source=checks.sh
+. "$(dirname "$0")/checks.sh"
 py=/usr/bin/python3
-
-check() {  # check NAME CONDITION...
-  local name=$1
-  shift
-  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; failures=$((failures + 1)); fi
-}
-status_is() { [ "$1" -eq "$2" ]; }
-contains() { grep -q -- "$2" "$1"; }
 one_line() { [ "$(wc -l <"$1")" -eq 1 ]; }
 scene="$src/assets/scenes/hanging_cloth.lua"
 

@@ -293,6 +293,7 @@ struct CellResult {
   double max_violation = 0;
   int flipped = 0, remaining = 0, substeps_max = 1, degraded_steps = 0, steps = 0;
   std::optional<double> energy_growth;
+  double projection_energy = 0;  // J: the strain projections' energy gains, summed over the steps
   double wall_s = 0, max_step_s = 0, max_substep_ratio = 0;
   std::string message;
   Points final_x;  // for the convergence study
@@ -312,6 +313,7 @@ nlohmann::json cell_json(const Cell& c, const fs::path& scene, const CellResult&
           {"flipped", r.flipped},
           {"remaining", r.remaining},
           {"energy_growth", r.energy_growth ? nlohmann::json(*r.energy_growth) : nullptr},
+          {"projection_energy_J", r.projection_energy},
           {"substeps_max", r.substeps_max},
           {"degraded_steps", r.degraded_steps},
           {"wall_s", r.wall_s},
@@ -345,6 +347,7 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
         ++res.degraded_steps;
         if (res.message.empty()) res.message = "step " + std::to_string(r.step) + ": " + r.verdict.broken();
       }
+      if (r.limiting.active) res.projection_energy += std::max(0.0, r.limiting.energy_change);
       const double e = r.energy;
       e_max = std::max(e_max, e);
       exchanged = std::max(exchanged, std::abs(e - e0));
@@ -380,7 +383,9 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
   if (res.nonfinite) why.push_back("non-finite values");
   if (res.degraded_steps > 0) why.push_back(std::to_string(res.degraded_steps) + " step(s) broke a guarantee");
   if (res.energy_growth && *res.energy_growth > kEnergyGrowth)
-    why.push_back("energy grew by " + bench_number(*res.energy_growth) + " of the energy exchanged");
+    why.push_back("energy grew by " + bench_number(*res.energy_growth) + " of the energy exchanged (" +
+                  bench_number(std::max(0.0, e_max - e0)) + " J; the strain projections added " +
+                  bench_number(res.projection_energy) + " J over the run)");
   if (res.max_substep_ratio > kSubstepSpread)
     why.push_back("a substep took " + bench_number(res.max_substep_ratio) + " times the median substep");
   res.pass = why.empty();

@@ -84,6 +84,7 @@ nlohmann::json step_json(const StepReport& r) {
                             {"max_violation", number_or_null(r.limiting.max_violation)},
                             {"flipped", r.limiting.flipped},
                             {"objective", number_or_null(r.limiting.objective)},
+                            {"energy_change_J", number_or_null(r.limiting.energy_change)},
                             {"message", r.limiting.message}};
   if (r.limiting.active && r.limiting.phases.total > 0) {
     const SolvePhases& ph = r.limiting.phases;

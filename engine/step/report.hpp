@@ -32,6 +32,10 @@ struct LimitReport {
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
   double objective = 0;  // sum m |x - x*|^2 moved by the projection
+  // J: mechanical energy after the projection minus before it, velocities (x - x0) / dt on both
+  // sides. Eq. 1's mass metric ignores the elastic energy, so where the limits push against stiff
+  // elastic forces a projection can add energy (docs/report.md).
+  double energy_change = 0;
   std::string message;
   std::vector<TracePoint> trace;  // the last mesh's solve (for the overlay's plot)
 };

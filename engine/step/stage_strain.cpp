@@ -6,6 +6,7 @@
 #include "engine/solvers/local.hpp"
 #include "engine/step/explain.hpp"
 #include "engine/step/stages.hpp"
+#include "engine/step/state.hpp"
 
 namespace taut {
 
@@ -129,6 +130,7 @@ StrainStage::StrainStage(const Model& model) {
 void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepReport& report) {
   LimitReport& r = report.limiting;
   r.active = true;
+  const double energy_before = mechanical_energy(model, ctx.candidate, (ctx.candidate - ctx.x0) / model.dt);
   for (auto& l : limiters_) {
     const MeshInfo& mi = model.meshes[l.mesh];
     const StrainLimitingDef& def = model.materials[mi.material].limiting;
@@ -190,6 +192,7 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     ctx.candidate.middleRows(mi.first_vertex, mi.num_vertices) = x.topRows(mi.num_vertices);
     add_to_report(r, sr, l.solver->name(), def.mode, oc);
   }
+  r.energy_change = mechanical_energy(model, ctx.candidate, (ctx.candidate - ctx.x0) / model.dt) - energy_before;
 }
 
 }  // namespace taut

@@ -44,22 +44,24 @@ void measure_state(const Model& model, State& state, StrainStats& stats) {
   measure_strain(model, state.x, triangle_normals(model, state.x), state.tri_strain, state.tet_strain, stats);
 }
 
-double mechanical_energy(const Model& model, const State& state) {
+double mechanical_energy(const Model& model, const State& state) { return mechanical_energy(model, state.x, state.v); }
+
+double mechanical_energy(const Model& model, const Points& x, const Points& vel) {
   double e = 0;
   for (int v = 0; v < model.num_vertices(); ++v) {
-    e += 0.5 * model.mass[v] * state.v.row(v).squaredNorm();
-    e -= model.mass[v] * model.gravity.dot((state.x.row(v) - model.X.row(v)).transpose());
+    e += 0.5 * model.mass[v] * vel.row(v).squaredNorm();
+    e -= model.mass[v] * model.gravity.dot((x.row(v) - model.X.row(v)).transpose());
   }
   for (const TriElement& el : model.tris) {
-    const Vec3 q[3] = {state.x.row(el.v[0]), state.x.row(el.v[1]), state.x.row(el.v[2])};
+    const Vec3 q[3] = {x.row(el.v[0]), x.row(el.v[1]), x.row(el.v[2])};
     e += membrane_energy(q, el.rest, model.membrane[el.material], nullptr, nullptr);
   }
   for (const TetElement& el : model.tets) {
-    const Vec3 q[4] = {state.x.row(el.v[0]), state.x.row(el.v[1]), state.x.row(el.v[2]), state.x.row(el.v[3])};
+    const Vec3 q[4] = {x.row(el.v[0]), x.row(el.v[1]), x.row(el.v[2]), x.row(el.v[3])};
     e += tet_energy(q, el.rest, model.elastic[el.material], nullptr, nullptr);
   }
   for (const Hinge& h : model.hinges) {
-    const Vec3 q[4] = {state.x.row(h.v[0]), state.x.row(h.v[1]), state.x.row(h.v[2]), state.x.row(h.v[3])};
+    const Vec3 q[4] = {x.row(h.v[0]), x.row(h.v[1]), x.row(h.v[2]), x.row(h.v[3])};
     e += hinge_energy(h, q, nullptr, nullptr);
   }
   return e;

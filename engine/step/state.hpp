@@ -66,6 +66,7 @@ void set_obstacle_transform(const Model& model, State& state, int obstacle, cons
 // Kinetic, gravitational (against the initial positions) and elastic energy (membrane, bending,
 // solids) of the state, J: what a run without driving input must not gain.
 double mechanical_energy(const Model& model, const State& state);
+double mechanical_energy(const Model& model, const Points& x, const Points& v);
 
 // Strain of the current state against its own normals (nothing counts as flipped), into
 // state.tri_strain / tet_strain and `stats`: the initial state, or a state whose model was rebuilt.

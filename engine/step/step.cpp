@@ -107,6 +107,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   l.max_violation = std::max(l.max_violation, r.limiting.max_violation);
   l.flipped = std::max(l.flipped, r.limiting.flipped);
   l.objective += r.limiting.objective;
+  l.energy_change += r.limiting.energy_change;
   if (!r.limiting.trace.empty()) l.trace = r.limiting.trace;
   CollisionReport& c = total.collisions;
   c.detected += r.collisions.detected;

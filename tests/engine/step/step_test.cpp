@@ -202,3 +202,51 @@ TEST_CASE("step: a State's bytes are refused when truncated, altered in length o
   other.cells = {4, 4};
   CHECK_THROWS_AS(load_state(bytes, sheet_model(other)), StateFormatError);
 }
+
+TEST_CASE("step: the strain stage reports the energy its projection adds; the integrator alone never adds any",
+          "[step][projection]") {
+  // A 12 x 12 sheet of 50 N/m hanging by two corners, released from rest with no damping: gravity
+  // stretches it past 5% within a few steps. Backward Euler on this convex-enough potential only
+  // loses energy, so with the limits out of reach the energy never rises above its start; with
+  // [0.95, 1.05] every joule it gains is one the projections reported (Eq. 1's mass metric ignores
+  // the elastic energy, docs/report.md). The 1e-9 J margin is Newton's tolerance on these steps.
+  auto run = [](double lo, double hi) {
+    SheetSpec spec;
+    spec.cells = {12, 12};
+    spec.limits = std::array<double, 2>{lo, hi};
+    SimDef d = sheet_def(spec);
+    d.materials[0].cloth.stretch = 50.0;
+    d.materials[0].cloth.shear = 5.0;
+    d.materials[0].limiting.mode = StrainMode::Global;
+    d.pins.push_back(far_corners_pin(spec));
+    d.dt = 0.01;
+    const Model model = build_model(d);
+    State st = initial_state(model);
+    Stepper stepper(model);
+    const double e0 = mechanical_energy(model, st);
+    struct Out {
+      double rise = 0, added = 0;
+      int projected = 0, idle_nonzero = 0;
+    } out;
+    for (int k = 0; k < 12; ++k) {
+      const StepReport r = stepper.step(model, st);
+      REQUIRE(r.limiting.active);
+      out.rise = std::max(out.rise, r.energy - e0);
+      out.added += std::max(0.0, r.limiting.energy_change);
+      if (r.limiting.iterations > 0)
+        ++out.projected;
+      else if (r.limiting.energy_change != 0.0)
+        ++out.idle_nonzero;  // a projection that moved nothing changes nothing
+    }
+    return out;
+  };
+  const auto wide = run(0.01, 100.0);
+  CHECK(wide.projected == 0);
+  CHECK(wide.idle_nonzero == 0);
+  CHECK(wide.rise <= 1e-9);
+  const auto tight = run(0.95, 1.05);
+  CHECK(tight.projected > 0);
+  CHECK(tight.idle_nonzero == 0);
+  CHECK(tight.rise > 0);  // this sheet gains energy (measured 6.3e-4 J) ...
+  CHECK(tight.rise <= tight.added + 1e-9);  // ... and no more than its projections added
+}

@@ -30,6 +30,7 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state) {
   }
   for (size_t i = 0; i < model.obstacles.size(); ++i) {
     const ObstacleInfo& o = model.obstacles[i];
+    if (o.shape.ground) continue;  // the renderer's ground, at its height (frame_spec)
     const Pose& pose = i < state.obstacles.size() ? state.obstacles[i] : o.pose0;
     DrawMesh d;
     d.obstacle = true;
@@ -70,6 +71,7 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   // the camera frames the obstacles at t = 0 too, and the ground stays below them
   Vec3 lo = cloth_lo, hi = cloth_hi;
   for (const ObstacleInfo& o : model.obstacles) {
+    if (o.shape.kind == ShapeKind::Plane) continue;  // its drawn square is only a backdrop
     Vec3 olo = Vec3::Constant(1e300), ohi = Vec3::Constant(-1e300);
     for (Eigen::Index v = 0; v < o.body.x.rows(); ++v) {
       const Vec3 p = o.pose0.apply(o.body.x.row(v).transpose());

@@ -440,9 +440,10 @@ void read_pin(Reader& r, LuaSandbox& lua, const std::string& path, const SimDef&
 void read_obstacle(const Reader& r, const std::string& path, const std::filesystem::path& dir, ObstacleDef& o) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "an obstacle table", -1);
-  static const char* const kShapes[] = {"sphere", "box", "capsule", "hull", "mesh"};
+  static const char* const kShapes[] = {"sphere", "box", "capsule", "hull", "mesh", "plane"};
   r.keys(-1, path,
-         {"name", "sphere", "box", "capsule", "hull", "mesh", "position", "rotation", "velocity", "angular_velocity"});
+         {"name", "sphere", "box", "capsule", "hull", "mesh", "plane", "position", "rotation", "velocity",
+          "angular_velocity"});
   if (!r.string(-1, "name", path, o.name)) r.fail(path, "missing key 'name'");
   if (o.name.empty()) {
     rawfield(L, -1, "name");
@@ -454,10 +455,10 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
     lua_pop(L, 1);
     if (shape)
       r.fail(Reader::join(path, k), std::string("a second shape (the obstacle already has '") + shape +
-                                        "'; expected exactly one of sphere, box, capsule, hull, mesh)");
+                                        "'; expected exactly one of sphere, box, capsule, hull, mesh, plane)");
     shape = k;
   }
-  if (!shape) r.fail(path, "missing its shape (expected exactly one of sphere, box, capsule, hull, mesh)");
+  if (!shape) r.fail(path, "missing its shape (expected exactly one of sphere, box, capsule, hull, mesh, plane)");
   const std::string p = Reader::join(path, shape);
   const std::string_view s(shape);
   ShapeDef& sh = o.shape;
@@ -484,6 +485,21 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
     r.number(-1, "radius", p, sh.radius, positive, "a number > 0 (m)");
     r.number(
         -1, "length", p, sh.length, [](double v) { return v >= 0; }, "a number >= 0 (m)");
+  } else if (s == "plane") {
+    sh.kind = ShapeKind::Plane;
+    r.keys(-1, p, {"normal", "offset"});
+    r.vec3(-1, "normal", p, sh.normal, "a non-zero vector {x, y, z} (the side it points to is free)");
+    if (!(sh.normal.norm() > 0)) {
+      rawfield(L, -1, "normal");
+      r.expected(Reader::join(p, "normal"), "a non-zero vector {x, y, z} (the side it points to is free)", -1);
+    }
+    r.number(
+        -1, "offset", p, sh.offset, [](double) { return true; }, "a number (m): the plane is normal . x = offset");
+    for (const char* k : {"position", "rotation"})
+      if (r.field(-2, k)) {
+        r.fail(Reader::join(path, k),
+               "a plane is placed by its normal and offset (plane.normal, plane.offset), not by " + std::string(k));
+      }
   } else {
     sh.kind = s == "hull" ? ShapeKind::Hull : ShapeKind::Mesh;
     r.keys(-1, p, {"file", "scale", "translate"});
@@ -599,8 +615,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   if (!lua_istable(L, -1)) r.expected("scene", "the script to return a scene table", -1);
   const int top = lua_gettop(L);
   r.keys(top, "",
-         {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "obstacles", "collisions",
-          "render", "on_step", "strict", "substeps"});
+         {"name", "dt", "steps", "gravity", "newton", "materials", "meshes", "pins", "glue", "obstacles", "ground",
+          "collisions", "render", "on_step", "strict", "substeps"});
 
   LoadedScene out;
   Scene& scene = out.scene;
@@ -785,6 +801,26 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
       sim.obstacles.push_back(std::move(o));
       lua_pop(L, 1);
     }
+    lua_pop(L, 1);
+  }
+
+  // a solid floor: a half-space obstacle named "ground", drawn as the ground at its height
+  if (r.field(top, "ground")) {
+    if (!lua_istable(L, -1)) r.expected("ground", "a table {height = h} (a solid floor at y = h)", -1);
+    if (r.field(-1, "friction")) r.fail("ground.friction", "friction is not implemented yet; remove the key");
+    r.keys(-1, "ground", {"height"});
+    ObstacleDef o;
+    o.name = "ground";
+    o.shape.kind = ShapeKind::Plane;
+    o.shape.ground = true;
+    r.number(
+        -1, "height", "ground", o.shape.offset, [](double) { return true; }, "a number (m)");
+    if (std::find(obstacle_names.begin(), obstacle_names.end(), o.name) != obstacle_names.end() ||
+        std::find(pin_names.begin(), pin_names.end(), o.name) != pin_names.end())
+      r.fail("ground", "the ground is an obstacle named 'ground', and that name is already taken");
+    obstacle_names.push_back(o.name);
+    if (!scene.render.ground_height) scene.render.ground_height = o.shape.offset;
+    sim.obstacles.push_back(std::move(o));
     lua_pop(L, 1);
   }
 

@@ -8,7 +8,9 @@ function(taut_test name)
   add_executable(${name} ${ARGN} $<TARGET_OBJECTS:taut_test_main>)
   target_link_libraries(${name} PRIVATE Catch2::Catch2 ${TAUT_TEST_LIBS})
   target_compile_definitions(${name} PRIVATE TAUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES LABELS "${TAUT_TEST_LABEL}")
+  # --warn NoTests: a test whose name ctest cannot pass back as a filter (a ";" splits it) fails
+  # instead of passing with no test run
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES LABELS "${TAUT_TEST_LABEL}")
 endfunction()
 
 # tests mirror the source: tests/engine/<folder>/, tests/scripting/, tests/render/, tests/app/
@@ -21,7 +23,8 @@ taut_test(test_engine
   engine/projection/problem_test.cpp
   engine/solvers/ipm_test.cpp engine/solvers/local_test.cpp engine/solvers/sdpa_test.cpp engine/solvers/narain_test.cpp
   engine/solvers/contract_test.cpp
-  engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/response_test.cpp
+  engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/halfspace_test.cpp
+  engine/collision/response_test.cpp
   engine/step/step_test.cpp engine/step/verdict_test.cpp
   engine/step/substeps_test.cpp)
 

@@ -64,10 +64,20 @@ CollisionGeometry collision_geometry(const Model& model) {
   }
   g.edges = unique_edges(g.tris);
   g.pinned = model.pinned;
+  {
+    std::vector<char> on(size_t(model.num_vertices()), 0);
+    for (Eigen::Index f = 0; f < g.tris.rows(); ++f)
+      for (int c = 0; c < 3; ++c) on[size_t(g.tris(f, c))] = 1;
+    for (int v = 0; v < model.num_vertices(); ++v)
+      if (on[size_t(v)]) g.surface_vertices.push_back(v);
+  }
   for (const auto& o : model.obstacles) {
     CollisionGeometry::Obstacle go;
     go.convex = o.convex;
-    if (o.convex) {
+    go.halfspace = o.shape.kind == ShapeKind::Plane;
+    if (go.halfspace) {
+      // nothing to prepare: the test is a signed distance
+    } else if (o.convex) {
       go.body = convex_body(o);
       // half the thickness, the detection threshold: the response's loop ends only when
       // detection finds no cloth that close, so a check mesh standing off the shape by less
@@ -109,6 +119,7 @@ class Detection {
   }
   void self_pairs();
   void convex_obstacle(int k);
+  void halfspace_obstacle(int k);
   void mesh_obstacle(int k, const Points& body, const Tris& tris, const Edges& edges);
   std::vector<Contact> take() { return std::move(out_); }
 
@@ -219,6 +230,38 @@ void Detection::convex_obstacle(int k) {
   }
 }
 
+// A half-space (body y <= 0): a cloth vertex is a contact when its height above the plane comes
+// below the threshold during the step. With the body translating, the height is linear along the
+// step, so its least value is at an end: the test is exact, and it is also the final check's ground
+// truth. A turning plane bends the vertex's path in the body frame by at most rotation_slack, which
+// the test subtracts (conservative). Any cloth triangle or edge that crosses the plane has a vertex
+// that does, so vertices are all a half-space needs; each gives one plane row.
+void Detection::halfspace_obstacle(int k) {
+  const Pose &q0 = p0_[k], &q1 = p1_[k];
+  const Vec3 n0 = q0.R.col(1), n1 = q1.R.col(1);
+  const bool turns = !q0.R.isApprox(q1.R, 0.0);
+  const std::vector<int>& verts = g_.surface_vertices;
+  const double threshold = opt_.threshold;
+  narrow(int(verts.size()), out_, [&](int i) -> std::optional<Contact> {
+    const int v = verts[size_t(i)];
+    if (g_.pinned[size_t(v)]) return std::nullopt;
+    const Vec3 a = x0_.row(v).transpose(), b = x1_.row(v).transpose();
+    const double h0 = n0.dot(a - q0.t), h1 = n1.dot(b - q1.t);
+    const double slack = turns ? rotation_slack(q0.R, q1.R, std::max((a - q0.t).norm(), (b - q1.t).norm())) : 0.0;
+    // as pair_ccd: a vertex that starts close counts if it comes within half its start height
+    const double thr = threshold > 0 && h0 > 0 && h0 < 2 * threshold ? h0 / 2 : threshold;
+    if (std::min(h0, h1) - slack >= thr) return std::nullopt;
+    Contact c;
+    c.kind = Contact::Kind::Plane;
+    c.p[0] = sim_point(v);
+    c.w = {1, 0, 0, 0};
+    c.normal = n1;
+    c.gap = n1.dot(q1.t) + opt_.gap;
+    c.obstacle = k;
+    return c;
+  });
+}
+
 // A triangle-mesh obstacle: its vertices against cloth faces, cloth vertices against its faces,
 // and edges against edges, through the same CCD as the cloth.
 void Detection::mesh_obstacle(int k, const Points& body, const Tris& otris, const Edges& oedges) {
@@ -268,7 +311,9 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
   if (opt.self) d.self_pairs();
   for (int k = 0; k < int(g.obstacles.size()); ++k) {
     const CollisionGeometry::Obstacle& go = g.obstacles[k];
-    if (go.convex && opt.ground_truth && go.has_check) {
+    if (go.halfspace) {
+      d.halfspace_obstacle(k);  // exact, so its own ground truth
+    } else if (go.convex && opt.ground_truth && go.has_check) {
       // Its vertices go straight from pose to pose, as a mesh obstacle's do; a body turning in the
       // step would cut inside its true path by up to the turn's sagitta at the bound radius
       // (rotation_slack), so the mesh grows by that much about the origin (every face's plane

@@ -25,10 +25,12 @@ struct CollisionGeometry {
   Tris tris;  // every mesh's surface, global vertex indices
   Edges edges;
   std::vector<char> pinned;
+  std::vector<int> surface_vertices;  // every vertex of `tris`, once (against half-spaces)
   struct Obstacle {
     bool convex = true;
-    ConvexBody body;  // convex
-    Tris tris;        // mesh: its triangles and edges
+    bool halfspace = false;  // a plane: body y <= 0 is solid, tested exactly (no libccd, no mesh)
+    ConvexBody body;         // convex
+    Tris tris;               // mesh: its triangles and edges
     Edges edges;
     // convex: a closed mesh containing the shape within `sagitta` (convex.hpp), for ground truth
     bool has_check = false;

@@ -83,6 +83,16 @@ TriMesh make_box_surface(const Vec3& size) {
   return m;
 }
 
+TriMesh make_plane_square(const Vec3& center, double half) {
+  TriMesh m;
+  m.x.resize(4, 3);
+  m.x << -half, 0, -half, half, 0, -half, half, 0, half, -half, 0, half;
+  m.x.rowwise() += Vec3(center.x(), 0, center.z()).transpose();
+  m.f.resize(2, 3);
+  m.f << 0, 2, 1, 0, 3, 2;  // counter-clockwise seen from +y
+  return m;
+}
+
 int grid_vertex_count(const GridDef& d) { return (d.resolution[0] + 1) * (d.resolution[1] + 1); }
 
 int box_vertex_count(const BoxDef& d) { return (d.resolution[0] + 1) * (d.resolution[1] + 1) * (d.resolution[2] + 1); }

@@ -43,6 +43,8 @@ TriMesh make_sphere(double radius, int slices = 32, int stacks = 16);
 // A capsule along y: two hemispheres of `radius` whose centres are `length` apart, and the cylinder between.
 TriMesh make_capsule(double radius, double length, int slices = 32, int stacks = 16);
 TriMesh make_box_surface(const Vec3& size);
+// A square in the y = 0 plane around `center`, of half side `half`, facing +y (a plane obstacle's drawing).
+TriMesh make_plane_square(const Vec3& center, double half);
 
 int grid_vertex_count(const GridDef& d);
 int box_vertex_count(const BoxDef& d);

@@ -144,6 +144,27 @@ void add_obstacles(Model& model, const SimDef& def) {
         o.convex = sh.kind == ShapeKind::Hull;
         o.bound_radius = o.body.x.rowwise().norm().maxCoeff();
         break;
+      case ShapeKind::Plane: {
+        check(sh.normal.allFinite() && sh.normal.norm() > 0, at + "normal must be a non-zero vector");
+        check(std::isfinite(sh.offset), at + "offset must be finite");
+        check(od.position.isZero() && od.angle == 0.0,
+              at + "a plane is placed by its normal and offset (position and rotation are not used)");
+        sh.normal.normalize();
+        o.convex = false;
+        o.pose0.R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitY(), sh.normal).toRotationMatrix();
+        o.pose0.t = sh.offset * sh.normal;
+        // the square drawn for it: centred under the cloth, 3 times the cloth's reach from there
+        Vec3 c = Vec3::Zero();
+        double reach = 1e-3;
+        if (model.X.rows() > 0) {
+          c = 0.5 * (model.X.colwise().minCoeff() + model.X.colwise().maxCoeff()).transpose();
+          reach = std::max(reach, (model.X.rowwise() - c.transpose()).rowwise().norm().maxCoeff());
+        }
+        const Vec3 foot = o.pose0.R.transpose() * (c - o.pose0.t);
+        o.body = make_plane_square(Vec3(foot.x(), 0, foot.z()), 3 * reach);
+        o.bound_radius = o.body.x.rowwise().norm().maxCoeff();
+        break;
+      }
     }
     model.obstacles.push_back(std::move(o));
   }

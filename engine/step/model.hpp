@@ -37,13 +37,13 @@ enum class StrainMode { Global, Local, Auto };
 
 // How a material's strain limits are enforced (DESIGN.md section 2, the paper's 4.1 and 5.1).
 struct StrainLimitingDef {
-  bool enabled = true;         // false: the limits are only measured
-  std::string solver = "ipm";  // ipm, sdpa or narain
+  bool enabled = true;                 // false: the limits are only measured
+  std::string solver = "ipm";          // ipm, sdpa or narain
   StrainMode mode = StrainMode::Auto;  // issue 18: was global
-  double aux_mass = 0.01;    // a triangle's auxiliary vertex: this fraction of its mass / 3
-  double tolerance = 1e-8;   // solver tolerance (ipm, sdpa: relative residuals and gap)
-  int max_iterations = 100;  // per solve (narain: CG iterations in all)
-  int max_rounds = 10;       // Kovalsky frame rounds
+  double aux_mass = 0.01;              // a triangle's auxiliary vertex: this fraction of its mass / 3
+  double tolerance = 1e-8;             // solver tolerance (ipm, sdpa: relative residuals and gap)
+  int max_iterations = 100;            // per solve (narain: CG iterations in all)
+  int max_rounds = 10;                 // Kovalsky frame rounds
 };
 
 struct MaterialDef {
@@ -95,8 +95,9 @@ struct GlueDef {
 };
 
 // Rigid obstacles (DESIGN.md section 3, the paper's 3.2): convex shapes tested with libccd, or
-// triangle meshes tested with the same CCD as the cloth. They have infinite mass and move on a path.
-enum class ShapeKind { Sphere, Box, Capsule, Hull, Mesh };
+// triangle meshes tested with the same CCD as the cloth, or half-spaces (a floor, a tilted plane)
+// tested exactly. They have infinite mass and move on a path.
+enum class ShapeKind { Sphere, Box, Capsule, Hull, Mesh, Plane };
 
 struct ShapeDef {
   ShapeKind kind = ShapeKind::Sphere;
@@ -104,6 +105,11 @@ struct ShapeDef {
   Vec3 size{0.2, 0.2, 0.2};  // m: box, full side lengths along the body axes
   double length = 0.5;       // m: capsule, distance between its two cap centres, along the body y axis
   FileMeshDef file;          // hull (the convex hull of the file's vertices) and mesh, in body coordinates
+  // plane: the half-space {x : normal . x <= offset} is solid (world, at t = 0); in body coordinates
+  // it is y <= 0, the body placed at offset * normal with its y axis along the normal
+  Vec3 normal = Vec3::UnitY();
+  double offset = 0;    // m
+  bool ground = false;  // made by the scene's `ground` key: drawn as the ground, not as a shape
 };
 
 // Where an obstacle's body frame is: world = R * body + t.
@@ -219,9 +225,11 @@ struct PinGroup {
 struct ObstacleInfo {
   std::string name;
   ShapeDef shape;           // shape.file.mesh holds the imported mesh (hull, mesh)
-  bool convex = true;       // sphere, box, capsule, hull: libccd; mesh: triangle CCD
+  bool convex = true;       // sphere, box, capsule, hull: libccd; mesh: triangle CCD; plane: neither
   TriMesh body;             // body coordinates: the mesh itself (mesh, hull) or a tessellation for drawing
-  double bound_radius = 0;  // m: every point of the shape is within this of the body origin
+                            // (plane: a square under the cloth)
+  double bound_radius = 0;  // m: every point of the shape is within this of the body origin (plane: of
+                            // the part the cloth can reach at t = 0, the drawn square)
   Pose pose0;               // at t = 0
   Vec3 velocity = Vec3::Zero(), angular_velocity = Vec3::Zero();
 };

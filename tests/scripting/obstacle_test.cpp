@@ -1,5 +1,6 @@
 // Obstacles and collision settings in scenes: every shape loads with its parameters, on_step moves
 // obstacles, and bad input names file:line and the key.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
@@ -155,7 +156,7 @@ TEST_CASE("collisions: an empty table, or obstacles alone, give the defaults", "
   CHECK_FALSE(build_model(plain.scene.sim).collisions);
 }
 
-TEST_CASE("on_step moves obstacles and pins; the transforms reach the state", "[scene][obstacles]") {
+TEST_CASE("on_step moves obstacles and pins: the transforms reach the state", "[scene][obstacles]") {
   ObstacleDir d;
   LoadedScene s = load_scene_source(edited("render = false,", R"(render = false,
   on_step = function(t, step)
@@ -182,16 +183,22 @@ TEST_CASE("on_step moves obstacles and pins; the transforms reach the state", "[
   const int pinned = model.pins[0].vertices[0];
   CHECK(state.target(pinned, 1) == Approx(model.X(pinned, 1) + 0.5));
 
-  LoadedScene bad = load_scene_source(
-      edited("render = false,", "render = false,\n  on_step = function(t, step) return { wall = {} } end,"), d.path());
-  CHECK_THROWS_WITH(bad.script->on_step(0.01, 0),
-                    StartsWith(d.path() + ": on_step at step 0: wall: not a pin or obstacle of this scene"));
+  // a bad result names the line where on_step is defined
+  const std::string bad_source =
+      edited("render = false,", "render = false,\n  on_step = function(t, step) return { wall = {} } end,");
+  const std::string line =
+      std::to_string(std::count(bad_source.begin(), bad_source.begin() + long(bad_source.find("on_step")), '\n') + 1);
+  LoadedScene bad = load_scene_source(bad_source, d.path());
+  CHECK_THROWS_WITH(
+      bad.script->on_step(0.01, 0),
+      StartsWith(d.path() + ":" + line + ": on_step at step 0: wall: not a pin or obstacle of this scene"));
   LoadedScene bad_tf = load_scene_source(
       edited("render = false,",
              "render = false,\n  on_step = function(t, step) return { ball = { translate = {1, 2} } } end,"),
       d.path());
-  CHECK_THROWS_WITH(bad_tf.script->on_step(0.01, 4),
-                    StartsWith(d.path() + ": on_step at step 4: ball.translate: expected a list of three numbers (m)"));
+  CHECK_THROWS_WITH(
+      bad_tf.script->on_step(0.01, 4),
+      StartsWith(d.path() + ":" + line + ": on_step at step 4: ball.translate: expected a list of three numbers (m)"));
 }
 
 TEST_CASE("obstacle and collision errors name file:line, the key and what was expected", "[scene][obstacles]") {
@@ -200,7 +207,7 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   // two shapes, no shape
   CHECK_THAT(error_in(d, edited("sphere = { radius = 0.25 },", "sphere = { radius = 0.25 },\n box = {},")),
              StartsWith(at + "9: obstacles[1].box: a second shape (the obstacle already has 'sphere'; expected "
-                             "exactly one of sphere, box, capsule, hull, mesh)"));
+                             "exactly one of sphere, box, capsule, hull, mesh, plane)"));
   CHECK_THAT(
       error_in(d, edited("{ name = \"rod\", capsule = { radius = 0.05, length = 0.8 } },", "{ name = \"rod\" },")),
       StartsWith(at + "12: obstacles[3]: missing its shape (expected exactly one of sphere, box, capsule"));
@@ -258,4 +265,53 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
              StartsWith(at + "17: collisions.allow_remaining: expected true or false, got 'yes'"));
   CHECK_THAT(error_in(d, edited(section("collisions =", "render ="), "collisions = true,\n  ")),
              StartsWith(at + "16: collisions: expected a table {response, thickness, self, ...}, got true"));
+}
+
+TEST_CASE("ground and plane: a floor and a tilted half-space as obstacles, with their errors", "[scene][obstacles]") {
+  ObstacleDir d;
+  const std::string at = d.path() + ":";
+  const std::string ground = edited("  collisions = {", "  ground = { height = -0.5 },\n  collisions = {");
+  const LoadedScene s = load_scene_source(ground, d.path());
+  const ObstacleDef& g = s.scene.sim.obstacles.back();
+  CHECK(g.name == "ground");
+  CHECK(g.shape.kind == ShapeKind::Plane);
+  CHECK(g.shape.ground);
+  CHECK(g.shape.offset == -0.5);
+  CHECK(g.shape.normal == Vec3::UnitY());
+  REQUIRE(s.scene.render.ground_height);
+  CHECK(*s.scene.render.ground_height == -0.5);  // drawn where it is
+  const Model m = build_model(s.scene.sim);
+  CHECK(!m.obstacles.back().convex);
+  CHECK(m.obstacles.back().pose0.t.isApprox(Vec3(0, -0.5, 0)));
+
+  const std::string ramp = edited("{ name = \"floor\", mesh = { file = \"meshes/tet.obj\" } },",
+                                  "{ name = \"ramp\", plane = { normal = {0, 2, 1}, offset = 0.3 } },");
+  const LoadedScene r = load_scene_source(ramp, d.path());
+  const Model rm = build_model(r.scene.sim);
+  const ObstacleInfo& o = rm.obstacles.back();
+  CHECK(o.shape.kind == ShapeKind::Plane);
+  CHECK(o.shape.normal.isApprox(Vec3(0, 2, 1).normalized()));
+  CHECK(o.pose0.R.col(1).isApprox(Vec3(0, 2, 1).normalized()));  // body y along the normal
+  CHECK(o.pose0.t.isApprox(0.3 * Vec3(0, 2, 1).normalized()));
+
+  // no ground key, no floor: the drawn ground stays a drawing
+  const LoadedScene plain = load_scene_source(kScene, d.path());
+  for (const ObstacleDef& od : plain.scene.sim.obstacles) CHECK(od.shape.kind != ShapeKind::Plane);
+
+  CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = { height = 0, friction = 0.5 },\n  collisions = {")),
+             StartsWith(at + "16: ground.friction: friction is not implemented yet"));
+  CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = { hieght = 0 },\n  collisions = {")),
+             StartsWith(at + "16: ground.hieght: unknown key (expected one of: height)"));
+  CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = 0,\n  collisions = {")),
+             StartsWith(at + "16: ground: expected a table {height = h} (a solid floor at y = h), got 0"));
+  std::string clash = edited("name = \"floor\"", "name = \"ground\"");
+  clash.replace(clash.find("  collisions = {"), 0, "  ground = {},\n");
+  CHECK_THAT(error_in(d, clash), StartsWith(at + "16: ground: the ground is an obstacle named 'ground', and that "
+                                                 "name is already taken"));
+  CHECK_THAT(error_in(d, edited("{ name = \"floor\", mesh = { file = \"meshes/tet.obj\" } },",
+                                "{ name = \"ramp\", plane = { normal = {0, 0, 0} } },")),
+             StartsWith(at + "14: obstacles[5].plane.normal: expected a non-zero vector {x, y, z}"));
+  CHECK_THAT(error_in(d, edited("{ name = \"floor\", mesh = { file = \"meshes/tet.obj\" } },",
+                                "{ name = \"ramp\", plane = { normal = {0, 1, 0} }, position = {0, 1, 0} },")),
+             StartsWith(at + "14: obstacles[5].position: a plane is placed by its normal and offset"));
 }

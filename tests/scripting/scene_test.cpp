@@ -1,4 +1,5 @@
 // Loading scenes: the shipped scenes load; bad ones fail with file:line, the key and what was expected.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
@@ -126,7 +127,7 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
   CHECK_THAT(error_of("error('boom')"), StartsWith("scene.lua:1: boom"));
 }
 
-TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
+TEST_CASE("on_step moves pins: its errors name the step", "[scene]") {
   const std::string moving = edit("render =", R"(on_step = function(t, step)
     return { a = { translate = {t, 0, 0} } }
   end,
@@ -139,10 +140,13 @@ TEST_CASE("on_step moves pins; its errors name the step", "[scene]") {
   CHECK(motion.pins[0].first == 0);
   CHECK(motion.pins[0].second.translate.x() == 0.5);
 
-  LoadedScene bad = load_scene_source(
-      edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render ="), "scene.lua");
-  CHECK_THROWS_WITH(bad.script->on_step(0.01, 0),
-                    StartsWith("scene.lua: on_step at step 0: c: not a pin or obstacle of this scene"));
+  const std::string bad_source = edit("render =", "on_step = function(t, step) return { c = {} } end,\n  render =");
+  LoadedScene bad = load_scene_source(bad_source, "scene.lua");
+  // a bad result names the line where on_step is defined
+  const auto line = std::count(bad_source.begin(), bad_source.begin() + long(bad_source.find("on_step")), '\n') + 1;
+  CHECK_THROWS_WITH(
+      bad.script->on_step(0.01, 0),
+      StartsWith("scene.lua:" + std::to_string(line) + ": on_step at step 0: c: not a pin or obstacle of this scene"));
   LoadedScene err = load_scene_source(
       edit("render =", "on_step = function(t, step) error('at ' .. step) end,\n  render ="), "scene.lua");
   CHECK_THROWS_WITH(err.script->on_step(0.01, 7), Contains("at 7") && Contains("on_step at step 7"));
@@ -201,7 +205,7 @@ std::string file_error(const SceneDir& d, const std::string& source) {
 
 }  // namespace
 
-TEST_CASE("a file mesh loads relative to the scene, scaled and translated; pins select on it", "[scene]") {
+TEST_CASE("a file mesh loads relative to the scene, scaled and translated: pins select on it", "[scene]") {
   SceneDir d;
   const LoadedScene s = load_scene_source(kFile, d.path());
   REQUIRE(s.scene.sim.meshes.size() == 1);

@@ -31,7 +31,6 @@ Pose lerp_pose(const Pose& a, const Pose& b, double s) {
 
 }  // namespace
 
-
 TEST_CASE("convex support functions of the shapes", "[collision]") {
   ConvexBody s;
   s.kind = ShapeKind::Sphere;
@@ -51,7 +50,7 @@ TEST_CASE("convex support functions of the shapes", "[collision]") {
   CHECK((convex_support(b, Vec3(-1, 1, -1)) - Vec3(-1, 2, -3)).norm() == 0);
 }
 
-TEST_CASE("convex swept test never misses a sampled contact (sphere, box, capsule; moving and turning)",
+TEST_CASE("convex swept test never misses a sampled contact (sphere, box, capsule: moving and turning)",
           "[collision]") {
   // Ground truth by dense sampling of the step: the triangle's corners move linearly, the body
   // along the slerp of its poses. The sphere's exact distance is known in closed form; for the

@@ -95,7 +95,7 @@ TEST_CASE("membrane projected tangent is positive semi-definite, and exact in te
     Mat2 S;
     S << p.stretch * E(0, 0), p.shear * E(0, 1), p.shear * E(1, 0), p.stretch * E(1, 1);
     if (Eigen::SelfAdjointEigenSolver<Mat2>(S).eigenvalues().minCoeff() >= 0)
-        CHECK((exact - projected).norm() <= 1e-12 * exact.norm());
+      CHECK((exact - projected).norm() <= 1e-12 * exact.norm());
   }
 }
 
@@ -117,7 +117,7 @@ TEST_CASE("neo-Hookean energy: gradient and Hessian match finite differences, in
   }
 }
 
-TEST_CASE("neo-Hookean energy: zero with zero stress at rest; matches linear elasticity", "[energy]") {
+TEST_CASE("neo-Hookean energy: zero with zero stress at rest: matches linear elasticity", "[energy]") {
   const double E = 1e5, nu = 0.3;
   const NeoHookeanParams p = neo_hookean_from_young(E, nu);
   Mat3 P;
@@ -131,7 +131,7 @@ TEST_CASE("neo-Hookean energy: zero with zero stress at rest; matches linear ela
   CHECK(neo_hookean_psi(F, p, nullptr, nullptr) == Approx((0.5 * lame + mu) * eps * eps).epsilon(1e-3));
 }
 
-TEST_CASE("bending: gradient and Hessian match finite differences; zero for rigid and in-plane motion", "[energy]") {
+TEST_CASE("bending: gradient and Hessian match finite differences: zero for rigid and in-plane motion", "[energy]") {
   const Vec3 X[4] = {{0, 0, 0}, {1, 0, 0}, {0.4, 0.8, 0}, {0.6, -0.7, 0}};
   Hinge h;
   REQUIRE(make_hinge(X[0], X[1], X[2], X[3], 1e-3, h));

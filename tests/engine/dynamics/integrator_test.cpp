@@ -3,8 +3,8 @@
 
 #include <omp.h>
 
-#include "engine/dynamics/backward_euler.hpp"
 #include "bench/fixtures.hpp"
+#include "engine/dynamics/backward_euler.hpp"
 #include "engine/step/step.hpp"
 
 using namespace taut;
@@ -47,7 +47,7 @@ double total_energy(const Model& m, const State& s) {
 
 }  // namespace
 
-TEST_CASE("a free vertex set falls as gravity says; pinned vertices stay put", "[step]") {
+TEST_CASE("a free vertex set falls as gravity says: pinned vertices stay put", "[step]") {
   SimDef def = pinned_sheet(4, 0.01, 0);
   const Model model = build_model(def);
   Stepper stepper(model);

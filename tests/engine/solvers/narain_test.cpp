@@ -12,8 +12,8 @@ using namespace taut;
 namespace {
 
 // Elements from rest positions, through the engine's own builders (engine/projection/strain_problem.hpp).
-ProjElement tri_from_rest(int i0, int i1, int i2, int aux, const Vec3& X0, const Vec3& X1, const Vec3& X2,
-                          double s_min, double s_max, const Vec3& normal0) {
+ProjElement tri_from_rest(int i0, int i1, int i2, int aux, const Vec3& X0, const Vec3& X1, const Vec3& X2, double s_min,
+                          double s_max, const Vec3& normal0) {
   return triangle_element(i0, i1, i2, aux, triangle_rest(X0, X1, X2).Dm_inv, normal0.normalized(), s_min, s_max);
 }
 
@@ -51,8 +51,8 @@ ProjectionProblem sheet(int n, double s_min, double s_max, Deform deform) {
       const int a = j * n + i, b = a + 1, c = a + n, d = a + n + 1;
       for (const std::array<int, 3>& t : {std::array<int, 3>{a, b, d}, std::array<int, 3>{a, d, c}}) {
         const int aux = add_aux(p, t, 1e-3 / np);
-        p.elements.push_back(tri_from_rest(t[0], t[1], t[2], aux, X.row(t[0]), X.row(t[1]), X.row(t[2]), s_min,
-                                              s_max, Vec3::UnitZ()));
+        p.elements.push_back(
+            tri_from_rest(t[0], t[1], t[2], aux, X.row(t[0]), X.row(t[1]), X.row(t[2]), s_min, s_max, Vec3::UnitZ()));
       }
     }
   return p;
@@ -207,7 +207,7 @@ TEST_CASE("narain: ARCSim's caps on an 8x8 sheet stretched 2x", "[narain]") {
   Points x;
   const SolveReport r = make_narain_solver(s)->solve(p, x, false);
   INFO(to_string(r.status) << ": " << r.message << "; " << r.iterations << " CG iterations, violation "
-                             << r.max_violation);
+                           << r.max_violation);
   CHECK(r.iterations > 0);
   CHECK(r.iterations <= 100);
   REQUIRE(x.rows() == p.num_points());
@@ -280,7 +280,7 @@ TEST_CASE("narain: a problem it cannot take gives the targets and NumericalFailu
   }
 }
 
-TEST_CASE("narain: a warm start begins from x; fixed points and auxiliary vertices from their targets", "[narain]") {
+TEST_CASE("narain: a warm start begins from x: fixed points and auxiliary vertices from their targets", "[narain]") {
   const ProjectionProblem p = sheet(4, 0.9, 1.1, [](const Vec3& X) { return Vec3(2.0 * X.x(), X.y(), 0); });
   Points x = p.target;
   for (int i = 0; i < 16; ++i) x(i, 0) *= 0.5;  // the rest shape: within the limits

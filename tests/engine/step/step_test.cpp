@@ -203,7 +203,7 @@ TEST_CASE("step: a State's bytes are refused when truncated, altered in length o
   CHECK_THROWS_AS(load_state(bytes, sheet_model(other)), StateFormatError);
 }
 
-TEST_CASE("step: the strain stage reports the energy its projection adds; the integrator alone never adds any",
+TEST_CASE("step: the strain stage reports the energy its projection adds: the integrator alone never adds any",
           "[step][projection]") {
   // A 12 x 12 sheet of 50 N/m hanging by two corners, released from rest with no damping: gravity
   // stretches it past 5% within a few steps. Backward Euler on this convex-enough potential only
@@ -247,6 +247,6 @@ TEST_CASE("step: the strain stage reports the energy its projection adds; the in
   const auto tight = run(0.95, 1.05);
   CHECK(tight.projected > 0);
   CHECK(tight.idle_nonzero == 0);
-  CHECK(tight.rise > 0);  // this sheet gains energy (measured 6.3e-4 J) ...
+  CHECK(tight.rise > 0);                    // this sheet gains energy (measured 6.3e-4 J) ...
   CHECK(tight.rise <= tight.added + 1e-9);  // ... and no more than its projections added
 }

@@ -85,7 +85,8 @@ TEST_CASE("verdict: narain misses tight limits, and the verdict says by how much
   CHECK(r.verdict.stage() == "strain");
 }
 
-TEST_CASE("verdict: a strict model fails the step that breaks a guarantee, naming stage and element", "[step][verdict]") {
+TEST_CASE("verdict: a strict model fails the step that breaks a guarantee, naming stage and element",
+          "[step][verdict]") {
   SimDef def = soft_hanging_sheet(0.99, 1.01, "narain");
   def.strict = true;
   const Model model = build_model(def);
@@ -101,7 +102,7 @@ TEST_CASE("verdict: a strict model fails the step that breaks a guarantee, namin
   }
 }
 
-TEST_CASE("verdict: an element turned over and contacts left are named; only enforced limits count",
+TEST_CASE("verdict: an element turned over and contacts left are named: only enforced limits count",
           "[step][verdict]") {
   const Model model = limited_sheet(4, 4, 0.95, 1.05);
   State s = initial_state(model);
@@ -141,7 +142,8 @@ TEST_CASE("rescue: a solve another solver answered is counted and named, never s
   const Model model = limited_sheet(3, 3, 0.95, 1.05);
   ProjectionProblem p = strain_problem(model, 0, model.X, scaled(model.X, 1.3, 1.0), 0.01);
   SolverSettings s;
-  RescuedSolver solver(std::make_unique<FailingSolver>(), [s] { return make_solver("sdpa", s); }, 400);
+  RescuedSolver solver(
+      std::make_unique<FailingSolver>(), [s] { return make_solver("sdpa", s); }, 400);
   Points x;
   const SolveReport r = project(p, solver, s, x);
   CHECK(r.status == SolveStatus::Optimal);
@@ -184,7 +186,6 @@ TEST_CASE("infeasible: pins pulled past the limits are named with the distance a
   set_pin_transform(model, ok, 1, PinTransform{Vec3(0.02, 0.02, 0)});
   CHECK(stepper.step(model, ok).verdict.held());
 }
-
 
 TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
   // The whole step's frames (from its start) admit no configuration; two substeps, the edge

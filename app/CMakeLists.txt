@@ -18,8 +18,16 @@ taut_embed_script(${PROJECT_SOURCE_DIR}/bench/plot_stability.py kPlotStabilitySc
 
 # Everything but main(): the taut command's code as a library, so that tests and fuzz targets
 # call into it (tests/fuzz/).
-add_library(taut_app STATIC cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
+# the tool's version (git describe) as a source file, rewritten by every build only when it changes
+set(TAUT_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/version.cpp)
+add_custom_target(taut_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${TAUT_VERSION_CPP}
+          -DPROJECT_VERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${TAUT_VERSION_CPP}
+  COMMENT "taut version (git describe)")
+add_library(taut_app STATIC ${TAUT_VERSION_CPP} provenance.cpp cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
 target_include_directories(taut_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_dependencies(taut_app taut_version)
 target_link_libraries(taut_app PUBLIC taut_engine taut_fixtures taut_scripting taut_render CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 # the default scene folder when not run from the repository root
 set_source_files_properties(bench_collision.cpp bench_stability.cpp PROPERTIES COMPILE_DEFINITIONS TAUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,4 +1,5 @@
 #include "app/bench.hpp"
+#include "app/provenance.hpp"
 
 #include <omp.h>
 
@@ -236,7 +237,7 @@ int bench_strain(const BenchOptions& opt) {
     std::fprintf(stderr, "taut bench strain: %s: %s\n", opt.out.c_str(), ec.message().c_str());
     return 2;
   }
-  nlohmann::json out = {{"bench", "strain"}, {"machine", machine_description()}, {"quick", opt.quick}};
+  nlohmann::json out = {{"bench", "strain"}, {"provenance", provenance()}, {"machine", machine_description()}, {"quick", opt.quick}};
   out["cases"] = nlohmann::json::array();
   bool failed = false;
   std::vector<std::pair<double, double>> scaling;  // (elements, wall_s)

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "app/bench.hpp"
+#include "app/provenance.hpp"
 #include "app/plot_collision_script.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
@@ -245,6 +246,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
   }
 
   nlohmann::json j = {{"bench", "collision"},
+                      {"provenance", provenance()},
                       {"machine", machine_description()},
                       {"command", opt.command},
                       {"quick", opt.quick},

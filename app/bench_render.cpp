@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/bench.hpp"
+#include "app/provenance.hpp"
 #include "app/report.hpp"
 #include "app/util.hpp"
 #include "render/renderer.hpp"
@@ -65,13 +66,14 @@ int bench_render(const BenchRenderOptions& opt) {
                         "strain solver", "integrate", "strain", "finish", "measure"})
     overlay.rows.emplace_back(k, "12.3456");
 
-  nlohmann::json out = {{"bench", "render"},    {"machine", machine_description()},       {"width", opt.width},
+  nlohmann::json out = {{"bench", "render"}, {"provenance", provenance()}, {"machine", machine_description()},       {"width", opt.width},
                         {"height", opt.height}, {"triangles", meshes[0].tris.size() / 3}, {"frames", opt.frames}};
   try {
     const Stopwatch t_ctx;
     auto gl = HeadlessContext::create();
     Renderer renderer;
     out["renderer"] = gl->description();
+    out["provenance"]["renderer"] = gl->description();
     out["context_s"] = t_ctx.seconds();
     // the first frame compiles shaders and fills caches; a run pays that once
     const Stopwatch t_first;

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "app/bench.hpp"
+#include "app/provenance.hpp"
 #include "app/plot_stability_script.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
@@ -498,6 +499,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
       opt.cases.empty() || std::find(opt.cases.begin(), opt.cases.end(), "convergence") != opt.cases.end();
   nlohmann::json j = {
       {"bench", "stability"},
+      {"provenance", provenance()},
       {"machine", machine_description()},
       {"command", opt.command},
       {"quick", opt.quick},

@@ -8,6 +8,7 @@
 #include "app/bench.hpp"
 #include "app/ccd_queries.hpp"
 #include "app/cli.hpp"
+#include "app/provenance.hpp"
 #include "app/repl.hpp"
 #include "app/run.hpp"
 #include "app/snapshot.hpp"
@@ -20,7 +21,8 @@ int main(int argc, char** argv) {
       "taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"
       "results are a JSON report and headless-rendered frames with strain heatmaps."};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "taut 0.1.0");
+  app.set_version_flag("--version", std::string("taut ") + taut::tool_version());
+  taut::set_command_line(argc, argv);
 
   taut::RunOptions run;
   int threads = 0;

@@ -1,5 +1,7 @@
 #include "app/report.hpp"
 
+#include "app/provenance.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -52,7 +54,7 @@ nlohmann::json step_json(const StepReport& r) {
   wall["discarded"] = r.discarded;
   wall["total"] = r.total;
   nlohmann::json j = {{"step", r.step},
-                      {"t", r.t},
+                      {"t", report_time(r.t)},
                       {"substeps", r.substeps},
                       {"substeps_planned", r.substeps_planned},
                       {"energy_J", number_or_null(r.energy)},

@@ -14,6 +14,7 @@
 
 #include "app/checkpoint.hpp"
 #include "app/frame.hpp"
+#include "app/provenance.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "app/util.hpp"
@@ -151,6 +152,7 @@ class FrameWriter {
     summary["frame_steps"] = steps_;
     if (gl_) summary["renderer"] = gl_->description();
   }
+  std::string renderer() const { return gl_ ? gl_->description() : std::string(); }
 
  private:
   const RunOptions& opt_;
@@ -288,7 +290,7 @@ std::string model_hash(const Model& m) {
 // the time: a run killed by anything it cannot catch keeps its figures up to a few seconds before.
 constexpr double kReportInterval = 5.0;
 // The end of step k (counted from 1) without the float noise of adding dt k times.
-double step_time(const Model& model, int k) { return k * model.dt; }
+double step_time(const Model& model, int k) { return report_time(k * model.dt); }
 constexpr double kReportShare = 20.0;
 
 }  // namespace
@@ -379,7 +381,8 @@ int run_command(const RunOptions& opt) {
     return 2;
   }
 
-  nlohmann::json report = {{"scene", scene.name},
+  nlohmann::json report = {{"provenance", provenance()},
+                           {"scene", scene.name},
                            {"scene_file", scene.path},
                            {"dt", model.dt},
                            {"vertices", model.num_vertices()},
@@ -400,13 +403,15 @@ int run_command(const RunOptions& opt) {
   // report.json as the run stands; throws std::runtime_error when it cannot be written
   auto write_report = [&](const std::string& status, const std::string& error) {
     nlohmann::json summary = {
-        {"status", status}, {"steps", totals.steps()}, {"simulated_s", state.t}, {"frames", images.count()}};
+        {"status", status}, {"steps", totals.steps()}, {"simulated_s", report_time(state.t)}, {"frames", images.count()}};
     if (meshes.enabled()) summary["meshes_exported"] = meshes.count();
     if (!contact.is_null()) summary["contact_sheet"] = contact;
     if (!checkpoint_file.empty()) summary["checkpoint"] = checkpoint_file;
     if (!error.empty()) summary["error"] = error;
     totals.write(summary);
     images.summarise(summary);
+    // the GL context is made at the first frame
+    if (const std::string gl = images.renderer(); !gl.empty()) report["provenance"]["renderer"] = gl;
     report["steps"] = steps;
     report["summary"] = summary;
     write_json(report_path.string(), report);

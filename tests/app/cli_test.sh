@@ -113,8 +113,25 @@ for k in ("max_sigma", "min_sigma", "max_violation", "flipped"):
 assert "render" not in r["steps"][2]["wall_s"]   # frames only every 4th step
 assert "collisions" not in s                     # the scene has none
 assert r["summary"]["status"] == "ok" and r["summary"]["frames"] == 3
+# times as the steps define them, without float noise (3 * 0.01 is 0.03, not 0.030000000000000002)
+assert [st["t"] for st in r["steps"]] == [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08], [st["t"] for st in r["steps"]]
+assert r["summary"]["simulated_s"] == 0.08
+assert "energy_change_J" in sl
 PY
 check "... and a report of the documented form" status_is $r 0
+version=$("$taut" --version | sed 's/^taut //')
+python3 - "$out/report.json" "$version" "$out" <<'PY' && r=0 || r=1
+import json, re, sys
+p = json.load(open(sys.argv[1]))["provenance"]
+assert p["tool"] == "taut" and p["version"] == sys.argv[2] and p["version"].startswith("0."), p
+assert p["command"].startswith("taut run ") and p["command"].endswith("--steps 8 --every 4"), p["command"]
+assert "--out " + sys.argv[3] in p["command"], p["command"]
+assert isinstance(p["threads"], int) and p["threads"] >= 1
+assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", p["date"]), p["date"]
+assert p["machine"]["host"] and p["machine"]["cpu"] and p["machine"]["hardware_threads"] >= 1, p["machine"]
+assert "llvmpipe" in p["renderer"] or "OpenGL" in p["renderer"], p["renderer"]   # frames were made
+PY
+check "... with its provenance: version (as --version says), command, threads, date, machine, renderer" status_is $r 0
 
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/sheet" --steps 8 --every 4 --contact-sheet -q >/dev/null 2>&1; rc=$?
 check "--contact-sheet runs" status_is $rc 0
@@ -131,6 +148,8 @@ check "... writes a 2x2 sheet of frames 0..2, listed in the report" status_is $r
 
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 2 --no-frames -q >/dev/null 2>&1
 check "a rerun without frames removes nothing it did not write" test -e "$out/frames/0000.png"
+python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["provenance"]["renderer"] is None' "$out/report.json"
+check "... and its provenance names no renderer (no GL context was made)" status_is $? 0
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 4 --every 4 -q >/dev/null 2>&1
 check "a rerun with frames clears stale frames" test -e "$out/frames/0001.png" -a ! -e "$out/frames/0002.png"
 
@@ -207,6 +226,7 @@ python3 - "$tmp/bench" <<'PY' && r=0 || r=1
 import json, os, sys
 d = sys.argv[1]
 b = json.load(open(os.path.join(d, "bench.json")))
+assert b["provenance"]["tool"] == "taut" and b["provenance"]["command"].startswith("taut bench "), b["provenance"]
 assert b["bench"] == "strain"
 names = [c["case"] for c in b["cases"]]
 for n in ("fig4_099", "fig4_090", "fig2", "fig6", "three_solvers"):
@@ -266,6 +286,7 @@ python3 - "$tmp/bs" <<'PY' && r=0 || r=1
 import json, os, sys
 d = sys.argv[1]
 b = json.load(open(os.path.join(d, "stability.json")))
+assert b["provenance"]["tool"] == "taut" and b["provenance"]["command"].startswith("taut bench "), b["provenance"]
 assert b["bench"] == "stability" and b["pass"] and "bench stability" in b["command"], b
 keys = ("case", "scene", "steps", "pass", "nonfinite", "max_violation", "flipped", "remaining", "energy_growth",
         "substeps_max", "degraded_steps", "wall_s", "max_step_s", "message")
@@ -298,6 +319,7 @@ python3 - "$tmp/bc" <<'PY' && r=0 || r=1
 import csv, json, os, sys
 d = sys.argv[1]
 b = json.load(open(os.path.join(d, "bench.json")))
+assert b["provenance"]["tool"] == "taut" and b["provenance"]["command"].startswith("taut bench "), b["provenance"]
 assert b["bench"] == "collision" and b["machine"] and "bench collision" in b["command"], b
 keys = ("scene", "response", "steps", "triangles", "completed", "error", "failed_step", "steps_with_contacts",
         "iterations_per_step", "time_per_iteration_s", "collision_s_per_step", "collision_s_per_step_median",
@@ -380,6 +402,7 @@ check "taut bench render exits 0" status_is $rc 0
 python3 - "$tmp/brender" <<'PY' && r=0 || r=1
 import json, os, sys
 b = json.load(open(os.path.join(sys.argv[1], "bench.json")))
+assert b["provenance"]["tool"] == "taut" and b["provenance"]["command"].startswith("taut bench "), b["provenance"]
 assert b["bench"] == "render" and b["width"] == 160 and b["frames"] == 2, b
 assert 150 <= b["triangles"] <= 250, b["triangles"]
 assert 0 < b["render_s"]["min"] <= b["render_s"]["median"] <= b["render_s"]["max"], b

@@ -1,0 +1,78 @@
+#include "app/provenance.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <thread>
+#include <vector>
+
+namespace taut {
+namespace {
+
+std::vector<std::string>& arguments() {
+  static std::vector<std::string> args;
+  return args;
+}
+
+// Quoted only where a shell would split or expand it.
+std::string shell_quoted(const std::string& a) {
+  if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%") ==
+                        std::string::npos)
+    return a;
+  std::string q = "'";
+  for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos)
+      return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+}  // namespace
+
+void set_command_line(int argc, char** argv) {
+  arguments().assign(argv, argv + argc);
+  if (!arguments().empty()) arguments()[0] = "taut";  // not the build's path
+}
+
+std::string command_line() {
+  std::string s;
+  for (const std::string& a : arguments()) s += (s.empty() ? "" : " ") + shell_quoted(a);
+  return s;
+}
+
+nlohmann::json provenance(const std::string& renderer) {
+  char date[32];
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  char host[256] = "unknown";
+  if (gethostname(host, sizeof host) != 0) std::snprintf(host, sizeof host, "unknown");
+  host[sizeof host - 1] = '\0';
+  return {{"tool", "taut"},
+          {"version", tool_version()},
+          {"command", command_line()},
+          {"threads", omp_get_max_threads()},
+          {"date", date},
+          {"machine",
+           {{"host", host}, {"cpu", cpu_model()}, {"hardware_threads", std::thread::hardware_concurrency()}}},
+          {"renderer", renderer.empty() ? nlohmann::json(nullptr) : nlohmann::json(renderer)}};
+}
+
+double report_time(double t) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.12g", t);
+  return std::strtod(buf, nullptr);
+}
+
+}  // namespace taut

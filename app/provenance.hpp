@@ -1,0 +1,27 @@
+#pragma once
+// Where a result came from, in every report.json and bench output (issues 19 and 22): the tool's
+// version, the command line, threads, date, machine and renderer, so that results from different
+// builds or machines are never compared as if they were one.
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace taut {
+
+// `git describe` of the build (cmake/version.cmake), e.g. "0.1.0-gf0f52c7-dirty".
+const char* tool_version();
+
+// main() records its arguments once, before anything runs.
+void set_command_line(int argc, char** argv);
+// The arguments as one shell-quoted line ("taut run 'my scene.lua' --out o").
+std::string command_line();
+
+// {"tool", "version", "command", "threads", "date" (UTC, ISO 8601), "machine": {"host", "cpu",
+// "hardware_threads"}, "renderer"}; `renderer` is the GL renderer's description, or null where no
+// GL context was made.
+nlohmann::json provenance(const std::string& renderer = "");
+
+// A simulated time (k steps of dt) rounded to 12 significant digits, so that 3 * 0.02 is written
+// 0.06, not 0.060000000000000005: the step defines the time, not the float product.
+double report_time(double t);
+
+}  // namespace taut

@@ -56,9 +56,11 @@ int main(int argc, char** argv) {
                 "evenly spaced; the report's summary.contact_sheet lists which)");
   cmd->add_option("--export", run.export_format,
                   "Also write the simulated meshes at every frame (frame 0 = initial state, then every render.every "
-                  "steps, with or without --no-frames) as OUT/meshes/NNNN.obj or .ply, one file per frame holding "
-                  "all meshes (solids: their boundary)")
-      ->check(cli::one_of({"obj", "ply"}));
+                  "steps, with or without --no-frames) in OUT/meshes/: obj or ply, NNNN.EXT holding every mesh's "
+                  "surface (solids: their boundary); vtk, a ParaView series (series.pvd, NNNN.vtu: triangles and "
+                  "tetrahedra with their strain, points with velocity); pc2, per mesh its rest surface NAME.obj and "
+                  "a Blender point cache NAME.pc2 (docs/scenes.md, \"Exporting meshes\")")
+      ->check(cli::one_of({"obj", "ply", "vtk", "pc2"}));
   cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   cmd->add_option("--lua-instructions", run.limits.instructions, "Instruction budget per call into the scene script")
       ->check(cli::integer_at_least(1))

@@ -166,18 +166,95 @@ class FrameWriter {
   std::vector<Image> thumbs_;
 };
 
-// --export: every simulated mesh at each frame, with or without images.
+// A mesh's name as a file name: letters, digits, '-', '_' and '.' kept, anything else '_'.
+std::string file_stem(const std::string& name) {
+  std::string s = name.empty() ? "mesh" : name;
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+  return s;
+}
+
+// Every simulated vertex and element as a VTK grid: triangles and tetrahedra with their strain
+// (the singular values the last step measured, the violation of their material's limits, flipped)
+// and mesh index; points with velocity, mesh index and pinned.
+VtuGrid vtu_grid(const Model& model, const State& state) {
+  VtuGrid g;
+  g.points = state.x;
+  std::vector<double> mesh_of(size_t(model.num_vertices()), 0), pinned(size_t(model.num_vertices()), 0);
+  for (size_t m = 0; m < model.meshes.size(); ++m)
+    for (int i = 0; i < model.meshes[m].num_vertices; ++i) mesh_of[size_t(model.meshes[m].first_vertex + i)] = double(m);
+  for (int v = 0; v < model.num_vertices(); ++v) pinned[size_t(v)] = model.pinned[size_t(v)] ? 1 : 0;
+  VtuGrid::Array vel{"velocity", 3, false, {}};
+  vel.value.assign(size_t(state.v.size()), 0.0);
+  for (int v = 0; v < model.num_vertices(); ++v)
+    for (int c = 0; c < 3; ++c) vel.value[size_t(3 * v + c)] = state.v(v, c);
+  g.point_data = {vel, {"mesh", 1, true, mesh_of}, {"pinned", 1, true, pinned}};
+  VtuGrid::Array smax{"sigma_max", 1, false, {}}, smin{"sigma_min", 1, false, {}}, viol{"violation", 1, false, {}},
+      flip{"flipped", 1, true, {}}, mesh{"mesh", 1, true, {}};
+  auto add = [&](const std::vector<int>& v, std::uint8_t type, const ElementStrain* e, int material) {
+    g.cells.push_back(v);
+    g.types.push_back(type);
+    const double hi = e ? e->sigma_max : 1.0, lo = e ? e->sigma_min : 1.0;
+    smax.value.push_back(hi);
+    smin.value.push_back(lo);
+    double violation = 0;
+    if (const auto& lim = model.materials[size_t(material)].strain_limits)
+      violation = std::max({0.0, hi - (*lim)[1], (*lim)[0] - lo});
+    viol.value.push_back(violation);
+    flip.value.push_back(e && e->flipped ? 1 : 0);
+    mesh.value.push_back(mesh_of[size_t(v[0])]);
+  };
+  for (size_t t = 0; t < model.tris.size(); ++t) {
+    const TriElement& el = model.tris[t];
+    add({el.v[0], el.v[1], el.v[2]}, kVtkTriangle, t < state.tri_strain.size() ? &state.tri_strain[t] : nullptr,
+        el.material);
+  }
+  for (size_t t = 0; t < model.tets.size(); ++t) {
+    const TetElement& el = model.tets[t];
+    add({el.v[0], el.v[1], el.v[2], el.v[3]}, kVtkTetra, t < state.tet_strain.size() ? &state.tet_strain[t] : nullptr,
+        el.material);
+  }
+  g.cell_data = {smax, smin, viol, flip, mesh};
+  return g;
+}
+
+// --export: the simulated meshes at each frame, with or without images: OBJ or PLY surfaces
+// (NNNN.EXT), a VTK series (NNNN.vtu and series.pvd) or, per mesh, its rest surface as NAME.obj and
+// a PC2 point cache NAME.pc2 of its surface vertices.
 class MeshExporter {
  public:
-  MeshExporter(std::string ext, const fs::path& dir) : ext_(std::move(ext)), dir_(dir) {}
-  bool enabled() const { return !ext_.empty(); }
+  MeshExporter(std::string format, const fs::path& dir) : format_(std::move(format)), dir_(dir) {}
+  bool enabled() const { return !format_.empty(); }
   void write(const Model& model, const State& state) {
     if (!enabled()) return;
     char name[32];
-    std::snprintf(name, sizeof name, "%04d.%s", count_, ext_.c_str());
+    std::snprintf(name, sizeof name, "%04d.%s", count_, format_ == "vtk" ? "vtu" : format_.c_str());
     try {
-      write_meshes((dir_ / name).string(), export_meshes(model, state),
-                   ext_ == "ply" ? MeshFormat::Ply : MeshFormat::Obj);
+      if (format_ == "vtk") {
+        write_vtu((dir_ / name).string(), vtu_grid(model, state));
+        times_.push_back(report_time(state.t));
+        std::vector<std::pair<double, std::string>> series;
+        for (int f = 0; f < int(times_.size()); ++f) {
+          std::snprintf(name, sizeof name, "%04d.vtu", f);
+          series.emplace_back(times_[size_t(f)], name);
+        }
+        write_pvd((dir_ / "series.pvd").string(), series);
+      } else if (format_ == "pc2") {
+        const std::vector<ExportMesh> now = export_meshes(model, state);
+        if (count_ == 0) {
+          State rest = state;
+          rest.x = model.X;
+          const std::vector<ExportMesh> at_rest = export_meshes(model, rest);
+          for (size_t m = 0; m < now.size(); ++m) {
+            write_meshes(cache_path(now, m, ".obj"), {at_rest[m]}, MeshFormat::Obj);
+            pc2_create(cache_path(now, m, ".pc2"), int(now[m].x.rows()));
+          }
+        }
+        for (size_t m = 0; m < now.size(); ++m) pc2_append(cache_path(now, m, ".pc2"), now[m].x);
+      } else {
+        write_meshes((dir_ / name).string(), export_meshes(model, state),
+                     format_ == "ply" ? MeshFormat::Ply : MeshFormat::Obj);
+      }
     } catch (const std::runtime_error& e) {
       throw OutputError("export", e.what());
     }
@@ -186,17 +263,34 @@ class MeshExporter {
   }
   int count() const { return count_; }
   int last_step() const { return last_step_; }
-  nlohmann::json save() const { return {{"count", count_}, {"last_step", last_step_}}; }
-  void restore(const nlohmann::json& j) {
+  nlohmann::json save() const { return {{"count", count_}, {"last_step", last_step_}, {"times", times_}}; }
+  // a resumed run: the series and caches as they were at the checkpoint
+  void restore(const nlohmann::json& j, const Model& model, const State& state) {
     count_ = j.at("count").get<int>();
     last_step_ = j.at("last_step").get<int>();
+    times_ = j.value("times", std::vector<double>{});
+    if (format_ == "pc2" && count_ > 0) {
+      const std::vector<ExportMesh> now = export_meshes(model, state);
+      for (size_t m = 0; m < now.size(); ++m) pc2_truncate(cache_path(now, m, ".pc2"), count_);
+    }
   }
 
  private:
-  std::string ext_;
+  std::string cache_path(const std::vector<ExportMesh>& meshes, size_t m, const char* ext) const {
+    std::string stem = file_stem(meshes[m].name);
+    for (size_t k = 0; k < m; ++k)  // two names that map to one stem get the mesh's index too
+      if (file_stem(meshes[k].name) == stem) {
+        stem += "_" + std::to_string(m);
+        break;
+      }
+    return (dir_ / (stem + ext)).string();
+  }
+
+  std::string format_;
   fs::path dir_;
   int count_ = 0;
   int last_step_ = -1;
+  std::vector<double> times_;  // vtk: each frame's t
 };
 
 // Creates OUT (and its frames/ and meshes/ as the run needs them) and clears what an earlier run
@@ -210,7 +304,7 @@ std::string prepare_output(const RunOptions& opt, bool frames_to_disk, int keep_
   if (::access(out.c_str(), W_OK) != 0) return "--out " + opt.out + ": cannot write there: " + std::strerror(errno);
   if (frames_to_disk) remove_stale_files(out / "frames", std::regex(R"((\d{4,})\.png(\.part)?)"), keep_frames);
   if (!opt.export_format.empty())
-    remove_stale_files(out / "meshes", std::regex(R"((\d{4,})\.(obj|ply)(\.part)?)"), keep_meshes);
+    remove_stale_files(out / "meshes", std::regex(R"((\d{4,})\.(obj|ply|vtu)(\.part)?)"), keep_meshes);
   return "";
 }
 
@@ -312,8 +406,8 @@ int run_command(const RunOptions& opt) {
     return 2;
   }
   const std::string& ext = opt.export_format;
-  if (!ext.empty() && ext != "obj" && ext != "ply") {
-    std::fprintf(stderr, "taut: --export: expected obj or ply, got '%s'\n", ext.c_str());
+  if (!ext.empty() && ext != "obj" && ext != "ply" && ext != "vtk" && ext != "pc2") {
+    std::fprintf(stderr, "taut: --export: expected obj, ply, vtk or pc2, got '%s'\n", ext.c_str());
     return 2;
   }
   const Scene& scene = sim->scene();
@@ -365,7 +459,7 @@ int run_command(const RunOptions& opt) {
       steps = c.run.at("steps");
       totals = RunSummary::restore(c.run.at("totals"));
       warned_cap = c.run.at("warned_cap").get<bool>();
-      meshes.restore(c.run.at("meshes"));
+      meshes.restore(c.run.at("meshes"), model, state);
       resumes = c.run.at("resumes");
       images.restore(c.run.at("frames"));
       frames_kept = images.count();

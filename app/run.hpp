@@ -18,7 +18,7 @@ struct RunOptions {
   bool frames = true;        // false: no images (and no GL context)
   bool quiet = false;
   bool strict = false;             // a step that breaks a guarantee fails the run (exit 1) instead of degrading it
-  std::string export_format;       // "obj" or "ply": OUT/meshes/NNNN.EXT at every frame; empty: none
+  std::string export_format;       // "obj", "ply", "vtk" or "pc2": OUT/meshes/ at every frame; empty: none
   bool contact_sheet = false;      // OUT/contact_sheet.png: the frames tiled (at most 64, evenly spaced)
   bool overlay_wall_times = true;  // false: the overlay leaves out the stage times (they vary run to run)
   int checkpoint_every = 0;        // > 0: OUT/checkpoints/step_NNNNNNNN.ckpt after every this many steps

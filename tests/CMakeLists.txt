@@ -52,6 +52,9 @@ add_subdirectory(fuzz)
 # faults and bad input: flag errors, failures during a run, checkpoints, signals and resume (issue 21)
 add_test(NAME "taut faults" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/faults_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
+# exports for ParaView and Blender, read back by independent readers (issue 22)
+add_test(NAME "taut export" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/export_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
+set_tests_properties("taut export" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
 
 # snapshot tests: fixed small scenes rendered by `taut snapshot` against stored reference frames.
 # Tolerance: at most 0.5% of a frame's pixels may differ by more than 8/255 in some channel, room

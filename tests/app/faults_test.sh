@@ -34,7 +34,7 @@ flag_case "taut run: --steps must be an integer >= 0, got '2.5'" run "$scene" --
 flag_case "taut run: --every must be an integer >= 1, got 0" run "$scene" --out "$tmp/x" --every 0
 flag_case "taut run: --threads must be an integer >= 1, got 0" run "$scene" --out "$tmp/x" --threads 0
 flag_case "taut run: --steps needs a value: INT >= 0" run "$scene" --out "$tmp/x" --steps
-flag_case "taut run: --export must be one of obj, ply, got 'obk'; did you mean obj?" run "$scene" --out "$tmp/x" --export obk
+flag_case "taut run: --export must be one of obj, ply, vtk, pc2, got 'obk'; did you mean obj?" run "$scene" --out "$tmp/x" --export obk
 flag_case "taut run: --out is required" run "$scene"
 flag_case "taut run: unexpected argument 'extra'" run "$scene" extra --out "$tmp/x"
 flag_case "taut snapshot: --tolerance must be a number >= 0 and <= 1, got 2" snapshot "$scene" --ref "$tmp/r" --tolerance 2

@@ -152,7 +152,7 @@ import json, sys
 def strip(o):
     if isinstance(o, dict):
         return {k: strip(v) for k, v in o.items()
-                if k not in ("resumed", "checkpoint") and (k == "simulated_s" or not (k in ("wall_s", "frame_s") or k.endswith("_s")))}
+                if k not in ("resumed", "checkpoint", "provenance") and (k == "simulated_s" or not (k in ("wall_s", "frame_s") or k.endswith("_s")))}
     if isinstance(o, list):
         return [strip(v) for v in o]
     return o

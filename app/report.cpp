@@ -106,6 +106,8 @@ nlohmann::json step_json(const StepReport& r) {
                        {"rescued", r.collisions.rescued},
                        {"shifted_factorisations", r.collisions.numerics.shifted},
                        {"shortened_steps", r.collisions.numerics.shortened},
+                       {"sticking", r.collisions.sticking},
+                       {"sliding", r.collisions.sliding},
                        {"message", r.collisions.message}};
   return j;
 }

@@ -443,7 +443,7 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
   static const char* const kShapes[] = {"sphere", "box", "capsule", "hull", "mesh", "plane"};
   r.keys(-1, path,
          {"name", "sphere", "box", "capsule", "hull", "mesh", "plane", "position", "rotation", "velocity",
-          "angular_velocity"});
+          "angular_velocity", "friction"});
   if (!r.string(-1, "name", path, o.name)) r.fail(path, "missing key 'name'");
   if (o.name.empty()) {
     rawfield(L, -1, "name");
@@ -523,12 +523,15 @@ void read_obstacle(const Reader& r, const std::string& path, const std::filesyst
   }
   r.vec3(-1, "velocity", path, o.velocity, "a list of three numbers {x, y, z} (m/s)");
   r.vec3(-1, "angular_velocity", path, o.angular_velocity, "a list of three numbers {x, y, z} (rad/s)");
+  r.number(
+      -1, "friction", path, o.friction, [](double v) { return v >= 0; }, "a number >= 0 (Coulomb coefficient)");
 }
 
 void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a table {response, thickness, self, ...}", -1);
-  r.keys(-1, path, {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining", "with_strain"});
+  r.keys(-1, path,
+         {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining", "with_strain", "friction"});
   if (r.string(-1, "response", path, c.response) && !find_response(c.response)) {
     rawfield(L, -1, "response");
     r.expected(Reader::join(path, "response"), quoted_names(response_names()), -1);
@@ -541,6 +544,8 @@ void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) 
   r.boolean(-1, "failsafe", path, c.failsafe);
   r.boolean(-1, "allow_remaining", path, c.allow_remaining);
   r.boolean(-1, "with_strain", path, c.with_strain);
+  r.number(
+      -1, "friction", path, c.friction, [](double v) { return v >= 0; }, "a number >= 0 (Coulomb coefficient)");
 }
 
 void read_render(const Reader& r, const std::string& path, RenderDef& d) {
@@ -807,14 +812,15 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   // a solid floor: a half-space obstacle named "ground", drawn as the ground at its height
   if (r.field(top, "ground")) {
     if (!lua_istable(L, -1)) r.expected("ground", "a table {height = h} (a solid floor at y = h)", -1);
-    if (r.field(-1, "friction")) r.fail("ground.friction", "friction is not implemented yet; remove the key");
-    r.keys(-1, "ground", {"height"});
+    r.keys(-1, "ground", {"height", "friction"});
     ObstacleDef o;
     o.name = "ground";
     o.shape.kind = ShapeKind::Plane;
     o.shape.ground = true;
     r.number(
         -1, "height", "ground", o.shape.offset, [](double) { return true; }, "a number (m)");
+    r.number(
+        -1, "friction", "ground", o.friction, [](double v) { return v >= 0; }, "a number >= 0 (Coulomb coefficient)");
     if (std::find(obstacle_names.begin(), obstacle_names.end(), o.name) != obstacle_names.end() ||
         std::find(pin_names.begin(), pin_names.end(), o.name) != pin_names.end())
       r.fail("ground", "the ground is an obstacle named 'ground', and that name is already taken");

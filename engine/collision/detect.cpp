@@ -181,6 +181,11 @@ void Detection::self_pairs() {
   });
 }
 
+// A triangle whose end position is within this share of the gap of a convex shape is a resting
+// contact. Well below 1, so that GJK separates a triangle the projection put at the gap (its rows
+// hold it there along their plane's normal, so at least the gap from the shape) with room to spare.
+constexpr double kRestingShare = 0.75;
+
 // A convex shape (libccd) against every cloth face near its swept bounding sphere: a face that
 // touches it gives its corners one plane row each.
 void Detection::convex_obstacle(int k) {
@@ -204,11 +209,16 @@ void Detection::convex_obstacle(int k) {
       a0[j] = x0_.row(tris(f, j)).transpose();
       a1[j] = x1_.row(tris(f, j)).transpose();
     }
-    if (!convex_swept_hit(go.body, p0_[k], p1_[k], a0, a1, opt_.threshold)) continue;
+    // a triangle that ends resting within kRestingShare of the gap is a contact too, so that one
+    // lying on the shape is pushed back to the gap before it sinks below the threshold (the final
+    // check's circumscribed mesh stands up to half the thickness off the shape)
+    const bool resting =
+        opt_.threshold > 0 && convex_swept_hit(go.body, p1_[k], p1_[k], a1, a1, kRestingShare * opt_.gap);
+    if (!resting && !convex_swept_hit(go.body, p0_[k], p1_[k], a0, a1, opt_.threshold)) continue;
     const ConvexPlane plane = convex_plane(go.body, p0_[k], p1_[k], a0, opt_.gap);
     // as pair_ccd: a triangle that starts close counts if it comes within half its start gap
     const double g0 = plane.start_gap;
-    if (opt_.threshold > 0 && g0 > 0 && g0 < 2 * opt_.threshold &&
+    if (!resting && opt_.threshold > 0 && g0 > 0 && g0 < 2 * opt_.threshold &&
         !convex_swept_hit(go.body, p0_[k], p1_[k], a0, a1, g0 / 2))
       continue;
     planes[i] = plane;
@@ -236,6 +246,10 @@ void Detection::convex_obstacle(int k) {
 // truth. A turning plane bends the vertex's path in the body frame by at most rotation_slack, which
 // the test subtracts (conservative). Any cloth triangle or edge that crosses the plane has a vertex
 // that does, so vertices are all a half-space needs; each gives one plane row.
+// A half-space contact's row holds a vertex at the gap to the projection's accuracy; a vertex this
+// share of the gap inside it counts again (1e-3 of a 2 mm gap: 2 micrometres).
+constexpr double kResting = 1e-3;
+
 void Detection::halfspace_obstacle(int k) {
   const Pose &q0 = p0_[k], &q1 = p1_[k];
   const Vec3 n0 = q0.R.col(1), n1 = q1.R.col(1);
@@ -248,9 +262,12 @@ void Detection::halfspace_obstacle(int k) {
     const Vec3 a = x0_.row(v).transpose(), b = x1_.row(v).transpose();
     const double h0 = n0.dot(a - q0.t), h1 = n1.dot(b - q1.t);
     const double slack = turns ? rotation_slack(q0.R, q1.R, std::max((a - q0.t).norm(), (b - q1.t).norm())) : 0.0;
-    // as pair_ccd: a vertex that starts close counts if it comes within half its start height
-    const double thr = threshold > 0 && h0 > 0 && h0 < 2 * threshold ? h0 / 2 : threshold;
-    if (std::min(h0, h1) - slack >= thr) return std::nullopt;
+    // The final check (zero threshold): any point of the path below the plane. The response: a
+    // vertex that ends within the gap, so that one resting on the plane is a contact at every
+    // step and its normal push (what friction acts on) is steady, not a burst every few steps.
+    // A vertex the projection put at the gap is not found again (kResting of the gap to spare).
+    const bool hit = threshold > 0 ? h1 - slack < opt_.gap * (1 - kResting) : std::min(h0, h1) - slack < 0;
+    if (!hit) return std::nullopt;
     Contact c;
     c.kind = Contact::Kind::Plane;
     c.p[0] = sim_point(v);

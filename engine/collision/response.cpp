@@ -37,7 +37,70 @@ void add_new(std::vector<Contact>& all, const std::vector<Contact>& found, Conta
 }  // namespace
 
 CollisionHandler::CollisionHandler(const Model& model)
-    : def_(*model.collisions), geom_(collision_geometry(model)), response_(make_response(def_)) {}
+    : def_(*model.collisions),
+      geom_(collision_geometry(model)),
+      response_(make_response(def_)),
+      friction_(has_friction(model)) {}
+
+namespace {
+
+double obstacle_friction(const Model& model, int k) {
+  const double own = model.obstacles[size_t(k)].friction;
+  return own >= 0 ? own : model.collisions ? model.collisions->friction : 0.0;
+}
+
+}  // namespace
+
+bool has_friction(const Model& model) {
+  for (int k = 0; k < int(model.obstacles.size()); ++k)
+    if (obstacle_friction(model, k) > 0) return true;
+  return false;
+}
+
+FrictionCounts apply_friction(const Model& model, const Points& x0, const Points& before,
+                              const std::vector<Contact>& contacts, const std::vector<Pose>& p0,
+                              const std::vector<Pose>& p1, Points& x) {
+  // per vertex, the obstacle contact that pushed it furthest: its normal, push and obstacle motion
+  struct Touch {
+    Vec3 normal = Vec3::Zero();
+    double push = 0, mu = 0;
+    Vec3 carried = Vec3::Zero();  // how far the obstacle moved the point the vertex touches
+  };
+  std::map<int, Touch> touch;
+  for (const Contact& c : contacts) {
+    const int v = c.p[0].vertex;
+    if (c.obstacle < 0 || v < 0 || model.pinned[size_t(v)]) continue;
+    Vec3 carried = Vec3::Zero();
+    if (c.kind == Contact::Kind::Plane) {
+      const Pose &a = p0[size_t(c.obstacle)], &b = p1[size_t(c.obstacle)];
+      const Vec3 s = x0.row(v).transpose();
+      carried = b.apply(a.R.transpose() * (s - a.t)) - s;
+    } else if (c.kind == Contact::Kind::VertexFace && c.p[1].vertex < 0 && c.p[2].vertex < 0 && c.p[3].vertex < 0) {
+      for (int k = 1; k < 4; ++k) carried -= c.w[size_t(k)] * (c.p[size_t(k)].end - c.p[size_t(k)].start);
+    } else {
+      continue;
+    }
+    const double push = c.normal.dot((x.row(v) - before.row(v)).transpose());
+    const double mu = obstacle_friction(model, c.obstacle);
+    if (!(push > 0) || !(mu > 0)) continue;
+    Touch& t = touch[v];
+    if (push > t.push) t = {c.normal, push, mu, carried};
+  }
+  FrictionCounts out;
+  for (const auto& [v, t] : touch) {
+    const Vec3 d = (x.row(v) - x0.row(v)).transpose() - t.carried;  // motion relative to the obstacle
+    const Vec3 tangential = d - t.normal.dot(d) * t.normal;
+    const double len = tangential.norm(), budget = t.mu * t.push;
+    if (len <= budget) {
+      x.row(v) -= tangential.transpose();
+      ++out.sticking;
+    } else {
+      x.row(v) -= (budget / len) * tangential.transpose();
+      ++out.sliding;
+    }
+  }
+  return out;
+}
 
 void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, const std::vector<Pose>& p0,
                               const std::vector<Pose>& p1, CollisionReport& r) {
@@ -46,42 +109,60 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   r.active = true;
   response_->start_step();
   r.solver = def_.response;
-  const Points target = x;
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};
-  std::vector<Contact> all, pending;
+  std::vector<Contact> all;
   ContactIndex seen;
-  std::string why;  // why the loop ended with contacts
-  for (int it = 0;; ++it) {
-    check_stop();
-    Stopwatch clock;
-    std::vector<Contact> found = detect_contacts(model, geom_, x0, x, p0, p1, det);
-    r.ccd_s += clock.seconds();
-    if (found.empty()) break;
-    if (it == def_.max_iterations) {
-      why =
-          std::to_string(found.size()) + " contacts left after " + std::to_string(def_.max_iterations) + " iterations";
-      pending = std::move(found);
-      break;
-    }
-    r.detected += int(found.size());
-    r.iterations += 1;
-    add_new(all, found, seen);
-    const bool ok = response_->project(model, x0, target, all, x, r);
-    if (!ok) {  // no projection meets every constraint: the fail-safe takes over from here
-      why = r.message + " in iteration " + std::to_string(r.iterations);
-      clock.restart();
-      pending = detect_contacts(model, geom_, x0, x, p0, p1, det);
+  // detect and project from `target` until detection finds nothing (or the fail-safe)
+  auto resolve = [&](const Points& target) {
+    std::vector<Contact> pending;
+    std::string why;  // why the loop ended with contacts
+    for (int it = 0;; ++it) {
+      check_stop();
+      Stopwatch clock;
+      std::vector<Contact> found = detect_contacts(model, geom_, x0, x, p0, p1, det);
       r.ccd_s += clock.seconds();
-      break;
+      if (found.empty()) break;
+      if (it == def_.max_iterations) {
+        why = std::to_string(found.size()) + " contacts left after " + std::to_string(def_.max_iterations) +
+              " iterations";
+        pending = std::move(found);
+        break;
+      }
+      r.detected += int(found.size());
+      r.iterations += 1;
+      add_new(all, found, seen);
+      const bool ok = response_->project(model, x0, target, all, x, r);
+      if (!ok) {  // no projection meets every constraint: the fail-safe takes over from here
+        why = r.message + " in iteration " + std::to_string(r.iterations);
+        clock.restart();
+        pending = detect_contacts(model, geom_, x0, x, p0, p1, det);
+        r.ccd_s += clock.seconds();
+        break;
+      }
     }
-  }
-  if (!pending.empty()) {
-    if (!def_.failsafe) {
-      r.error = why + " (collisions.failsafe is off)";
-    } else {
-      all.insert(all.end(), pending.begin(), pending.end());
-      const bool cleared = rigid_impact_zones(model, geom_, det, x0, x, p0, p1, all, r);
-      r.message = "rigid impact zones (" + why + ")" + (cleared ? "" : ": they did not clear every contact");
+    if (!pending.empty()) {
+      if (!def_.failsafe) {
+        if (r.error.empty()) r.error = why + " (collisions.failsafe is off)";
+      } else {
+        all.insert(all.end(), pending.begin(), pending.end());
+        const bool cleared = rigid_impact_zones(model, geom_, det, x0, x, p0, p1, all, r);
+        r.message = "rigid impact zones (" + why + ")" + (cleared ? "" : ": they did not clear every contact");
+      }
+    }
+  };
+  const Points target = x;
+  resolve(target);
+  // Friction moves vertices along their contacts after the projection that met every limit and
+  // row; a sticking vertex whose neighbours slide would strain them, so the frictional positions
+  // are projected again (from themselves, with every contact of the step) before the check.
+  if (friction_ && r.error.empty()) {
+    const FrictionCounts fc = apply_friction(model, x0, target, all, p0, p1, x);
+    r.sticking = fc.sticking;
+    r.sliding = fc.sliding;
+    if (fc.sticking + fc.sliding > 0) {
+      const Points frictional = x;
+      if (!all.empty() && !response_->project(model, x0, frictional, all, x, r)) x = frictional;
+      resolve(frictional);
     }
   }
   // the independent check: every pair over the whole step, from the start to the final positions

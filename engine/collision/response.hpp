@@ -19,20 +19,21 @@ namespace taut {
 // What the collision stage did in one step (report.json "collisions").
 struct CollisionReport {
   bool active = false;
-  std::string solver;         // the response: sdp or iiz
-  int detected = 0;           // contacts found, over all iterations
-  int iterations = 0;         // detect/project iterations that found contacts (0: nothing to do)
-  int remaining = 0;          // contacts an independent pass over the whole step finds afterwards
-  int zones = 0;              // impact zones projected, over all iterations
-  bool failsafe = false;      // rigid impact zones were used
-  int failsafe_zones = 0;     // rigid zones at the end of the fail-safe
-  int solver_iterations = 0;  // projection solver iterations, over all zones and iterations
-  int rescued = 0;            // zone solves SDPA answered after ipm failed numerically
-  SolveNumerics numerics;     // trouble the zone solves got past (solvers/solver.hpp)
-  double ccd_s = 0;           // s: detection (including the final pass)
-  double response_s = 0;      // s: projection and fail-safe
-  std::string error;          // set when the step cannot go on (the stepper raises it)
-  std::string message;        // detail (fail-safe, solver status)
+  std::string solver;             // the response: sdp or iiz
+  int detected = 0;               // contacts found, over all iterations
+  int iterations = 0;             // detect/project iterations that found contacts (0: nothing to do)
+  int remaining = 0;              // contacts an independent pass over the whole step finds afterwards
+  int zones = 0;                  // impact zones projected, over all iterations
+  bool failsafe = false;          // rigid impact zones were used
+  int failsafe_zones = 0;         // rigid zones at the end of the fail-safe
+  int solver_iterations = 0;      // projection solver iterations, over all zones and iterations
+  int rescued = 0;                // zone solves SDPA answered after ipm failed numerically
+  SolveNumerics numerics;         // trouble the zone solves got past (solvers/solver.hpp)
+  int sticking = 0, sliding = 0;  // friction: obstacle-contact vertices held in place, slowed
+  double ccd_s = 0;               // s: detection (including the final pass)
+  double response_s = 0;          // s: projection and fail-safe
+  std::string error;              // set when the step cannot go on (the stepper raises it)
+  std::string message;            // detail (fail-safe, solver status)
   // set when the strain limits and the contact rows were certified infeasible together (sdp with
   // strain constraints): what conflicts, in words; the step then fails where finer substeps cannot help
   std::string infeasible;
@@ -51,6 +52,22 @@ class ContactResponse {
                        Points& x, CollisionReport& r) = 0;
 };
 
+// Coulomb friction between cloth vertices and the obstacles they touch (Bridson et al. 2002's
+// rule, applied to positions): the response pushed vertex v out by dn along its contact normal;
+// its friction may take up to mu * dn off its tangential motion relative to the obstacle over the
+// step. Motion within that bound is removed (static friction: it sticks), longer motion is
+// shortened by it (kinetic friction). `before` are the positions before the response; x is
+// changed in place. Contacts: plane rows and vertices against obstacle faces; cloth-cloth pairs
+// and edges have none.
+struct FrictionCounts {
+  int sticking = 0, sliding = 0;
+};
+FrictionCounts apply_friction(const Model& model, const Points& x0, const Points& before,
+                              const std::vector<Contact>& contacts, const std::vector<Pose>& p0,
+                              const std::vector<Pose>& p1, Points& x);
+// Whether any obstacle of the model has friction (else the friction pass is left out).
+bool has_friction(const Model& model);
+
 class CollisionHandler {
  public:
   explicit CollisionHandler(const Model& model);
@@ -65,6 +82,7 @@ class CollisionHandler {
   CollisionDef def_;
   CollisionGeometry geom_;
   std::unique_ptr<ContactResponse> response_;
+  bool friction_ = false;
   std::vector<Contact> contacts_;
 };
 

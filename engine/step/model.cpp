@@ -94,6 +94,7 @@ void add_obstacles(Model& model, const SimDef& def) {
     check(find_response(c.response) != nullptr, "collisions: response must be " + quoted_names(response_names()));
     check(c.thickness > 0 && std::isfinite(c.thickness), "collisions: thickness must be > 0");
     check(c.max_iterations >= 1, "collisions: max_iterations must be >= 1");
+    check(c.friction >= 0 && std::isfinite(c.friction), "collisions: friction must be >= 0");
     model.collisions = c;
   } else if (!def.obstacles.empty()) {
     model.collisions = CollisionDef{};
@@ -110,6 +111,8 @@ void add_obstacles(Model& model, const SimDef& def) {
     o.shape = od.shape;
     o.velocity = od.velocity;
     o.angular_velocity = od.angular_velocity;
+    check(std::isfinite(od.friction), at + "friction must be finite");
+    o.friction = od.friction;
     o.pose0.R = Eigen::AngleAxisd(od.angle, od.axis.normalized()).toRotationMatrix();
     o.pose0.t = od.position;
     ShapeDef& sh = o.shape;

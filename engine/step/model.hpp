@@ -129,6 +129,8 @@ struct ObstacleDef {
   // body turns at `angular_velocity` (rad/s, a world axis through the origin).
   Vec3 velocity{0.0, 0.0, 0.0};          // m/s
   Vec3 angular_velocity{0.0, 0.0, 0.0};  // rad/s
+  // Coulomb friction coefficient of cloth against it; negative: the scene's collisions.friction
+  double friction = -1;
 };
 
 // Collision handling (DESIGN.md section 3, the paper's 4.2). Present when the scene has a
@@ -143,6 +145,9 @@ struct CollisionDef {
   // sdp: project with the strain constraints too (the paper's one projection); false leaves them
   // to the strain stage and projects contacts with their determinants only
   bool with_strain = true;
+  // Coulomb friction of cloth against obstacles that set none (0: frictionless, and no friction
+  // pass at all where no obstacle sets one either)
+  double friction = 0;
 };
 
 struct NewtonSettings {
@@ -232,6 +237,7 @@ struct ObstacleInfo {
                             // the part the cloth can reach at t = 0, the drawn square)
   Pose pose0;               // at t = 0
   Vec3 velocity = Vec3::Zero(), angular_velocity = Vec3::Zero();
+  double friction = -1;  // ObstacleDef::friction
 };
 
 // The obstacle's pose at time t by its own motion (velocity, angular velocity).

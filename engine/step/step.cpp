@@ -119,6 +119,8 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   c.solver_iterations += r.collisions.solver_iterations;
   c.rescued += r.collisions.rescued;
   c.numerics += r.collisions.numerics;
+  c.sticking += r.collisions.sticking;
+  c.sliding += r.collisions.sliding;
   c.ccd_s += r.collisions.ccd_s;
   c.response_s += r.collisions.response_s;
   if (!r.collisions.message.empty()) c.message = r.collisions.message;

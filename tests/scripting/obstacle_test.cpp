@@ -252,7 +252,7 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   // collisions
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
              StartsWith(at + "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
-                             "max_iterations, failsafe, allow_remaining, with_strain)"));
+                             "max_iterations, failsafe, allow_remaining, with_strain, friction)"));
   CHECK_THAT(error_in(d, edited("response = \"iiz\"", "response = \"lcp\"")),
              StartsWith(at + "16: collisions.response: expected \"sdp\" or \"iiz\", got 'lcp'"));
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thickness = 0")),
@@ -298,10 +298,19 @@ TEST_CASE("ground and plane: a floor and a tilted half-space as obstacles, with 
   const LoadedScene plain = load_scene_source(kScene, d.path());
   for (const ObstacleDef& od : plain.scene.sim.obstacles) CHECK(od.shape.kind != ShapeKind::Plane);
 
-  CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = { height = 0, friction = 0.5 },\n  collisions = {")),
-             StartsWith(at + "16: ground.friction: friction is not implemented yet"));
+  const LoadedScene f = load_scene_source(
+      edited("  collisions = {", "  ground = { height = 0, friction = 0.5 },\n  collisions = { friction = 0.3,"),
+      d.path());
+  CHECK(f.scene.sim.obstacles.back().friction == 0.5);
+  CHECK(f.scene.sim.obstacles.front().friction < 0);  // the ball: the scene's default
+  REQUIRE(f.scene.sim.collisions);
+  CHECK(f.scene.sim.collisions->friction == 0.3);
+  CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = { height = 0, friction = -0.5 },\n  collisions = {")),
+             StartsWith(at + "16: ground.friction: expected a number >= 0 (Coulomb coefficient), got -0.5"));
+  CHECK_THAT(error_in(d, edited("velocity = {0, 0.5, 0},", "velocity = {0, 0.5, 0}, friction = \"high\",")),
+             StartsWith(at + "9: obstacles[1].friction: expected a number >= 0 (Coulomb coefficient), got 'high'"));
   CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = { hieght = 0 },\n  collisions = {")),
-             StartsWith(at + "16: ground.hieght: unknown key (expected one of: height)"));
+             StartsWith(at + "16: ground.hieght: unknown key (expected one of: height, friction)"));
   CHECK_THAT(error_in(d, edited("  collisions = {", "  ground = 0,\n  collisions = {")),
              StartsWith(at + "16: ground: expected a table {height = h} (a solid floor at y = h), got 0"));
   std::string clash = edited("name = \"floor\"", "name = \"ground\"");

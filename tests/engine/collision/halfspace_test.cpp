@@ -48,15 +48,21 @@ std::vector<Contact> detect(const Model& model, const Points& x0, const Points& 
 
 }  // namespace
 
-TEST_CASE("half-space: a vertex is a contact exactly when its height comes below the threshold", "[collision]") {
+TEST_CASE("half-space: a vertex is a contact exactly when it ends within the gap, or crosses at zero threshold",
+          "[collision]") {
   const Model model = build_model(sheet_over_floor(0.01));
   REQUIRE(model.obstacles.size() == 1);
   const Pose p = model.obstacles[0].pose0;
   const Points x0 = model.X;
-  SECTION("a vertex that stays above the threshold is none; one that dips below it is one") {
+  SECTION("a vertex that ends beyond the gap, or at it, is none; one that ends within it is one") {
     Points x1 = x0;
-    x1(0, 1) = 0.0011;  // threshold 1 mm
+    x1(0, 1) = 0.0021;  // threshold 1 mm, gap 2 mm
     CHECK(detect(model, x0, x1, p, p, 1e-3).empty());
+    x1(0, 1) = 0.002;  // where the row put it: not found again
+    CHECK(detect(model, x0, x1, p, p, 1e-3).empty());
+    x1(0, 1) = 0.0019;  // a resting vertex sinking: a contact at every step
+    CHECK(detect(model, x0, x1, p, p, 1e-3).size() == 1);
+    CHECK(detect(model, x0, x1, p, p, 0.0).empty());  // the final check: it did not cross
     x1(0, 1) = 0.0009;
     const auto c = detect(model, x0, x1, p, p, 1e-3);
     REQUIRE(c.size() == 1);
@@ -75,7 +81,7 @@ TEST_CASE("half-space: a vertex is a contact exactly when its height comes below
     Pose up = p;
     up.t.y() = 0.02;
     CHECK(int(detect(model, x0, x0, p, up, 1e-3).size()) == model.num_vertices());
-    up.t.y() = 0.0085;  // 1.5 mm below the cloth: outside the threshold
+    up.t.y() = 0.0075;  // 2.5 mm below the cloth: beyond the gap
     CHECK(detect(model, x0, x0, p, up, 1e-3).empty());
   }
   SECTION("a plane turning under the cloth counts its turn (conservative)") {
@@ -104,16 +110,23 @@ TEST_CASE("half-space: a sheet dropped on the floor never crosses it (sdp and ii
     }
     INFO(response);
     CHECK(with_contacts > 0);  // it landed (0.1 m takes about 0.14 s)
-    // every vertex ends each step at least the detection threshold (half the thickness) up
+    // every vertex ends each step at least the detection threshold (half the thickness) up; a
+    // resting one at the gap (2 mm) to 0.1%
     CHECK(lowest >= 1e-3 - 1e-12);
     CHECK(s.x.col(1).maxCoeff() < 0.01);  // and it rests there, no hop
   }
 }
 
-TEST_CASE("half-space: a sheet on a frictionless tilted plane slides down at g sin(theta)", "[collision]") {
-  // tan(theta) = 0.5; the sheet starts at rest on the plane at the gap (2 mm), with no damping.
-  // Backward Euler from rest travels g dt^2 n (n + 1) / 2 in n steps: 1% more than g t^2 / 2 at
-  // n = 100, so 2% is the analytic answer's tolerance at dt 1/200 s.
+namespace {
+
+// A 4 x 4-cell sheet of 0.2 m lying at rest on a plane tilted to tan(theta) = 0.5 (2 mm above it,
+// the gap), no damping, friction mu against it; returns how far its centre moved down the slope
+// and off the plane in `steps` steps of dt, and the lowest vertex height above the plane.
+struct Slide {
+  double down = 0, off = 0, lowest = 1;
+  int sticking = 0, sliding = 0;
+};
+Slide slide(double mu, double dt, int steps) {
   const double theta = std::atan(0.5);
   const Vec3 normal(-std::sin(theta), std::cos(theta), 0.0);
   const Vec3 down_slope(-std::cos(theta), -std::sin(theta), 0.0);
@@ -122,28 +135,63 @@ TEST_CASE("half-space: a sheet on a frictionless tilted plane slides down at g s
   spec.size = {0.2, 0.2};
   spec.plane = Plane::XZ;
   SimDef def = sheet_def(spec);
-  const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitY(), normal).toRotationMatrix();
-  const double dt = 1.0 / 200;
   def.dt = dt;
   CollisionDef c;
   c.thickness = 2e-3;
   def.collisions = c;
   def.obstacles.push_back(plane_obstacle(normal, 0.0));
+  def.obstacles.back().friction = mu;
   Model model = build_model(def);
-  // the rest shape turned onto the plane, 2 mm above it
+  const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitY(), normal).toRotationMatrix();
   for (int v = 0; v < model.num_vertices(); ++v)
     model.X.row(v) = (R * model.X.row(v).transpose() + 2e-3 * normal).transpose();
   Stepper stepper(model);
   State s = initial_state(model);
   const Vec3 c0 = s.x.colwise().mean().transpose();
-  const int n = 100;
-  for (int i = 0; i < n; ++i) {
+  Slide out;
+  for (int i = 0; i < steps; ++i) {
     const StepReport r = stepper.step(model, s);
     REQUIRE(r.verdict.held());
+    out.sticking += r.collisions.sticking;
+    out.sliding += r.collisions.sliding;
+    for (int v = 0; v < model.num_vertices(); ++v)
+      out.lowest = std::min(out.lowest, normal.dot(s.x.row(v).transpose()));
   }
   const Vec3 moved = s.x.colwise().mean().transpose() - c0;
-  const double t = n * dt, expected = 0.5 * 9.81 * std::sin(theta) * t * t;
-  CHECK(moved.dot(down_slope) == Approx(expected).epsilon(0.02));
-  CHECK(std::abs(moved.dot(normal)) < 2e-3);  // it stays on the plane
-  for (int v = 0; v < model.num_vertices(); ++v) CHECK(normal.dot(s.x.row(v).transpose()) >= 1e-3 - 1e-12);
+  out.down = moved.dot(down_slope);
+  out.off = moved.dot(normal);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("half-space: a sheet on a frictionless tilted plane slides down at g sin(theta)", "[collision]") {
+  // Backward Euler from rest travels g dt^2 n (n + 1) / 2 in n steps: 1% more than g t^2 / 2 at
+  // n = 100, so 2% is the analytic answer's tolerance at dt 1/200 s.
+  const double theta = std::atan(0.5), t = 0.5;
+  const Slide s = slide(0.0, 1.0 / 200, 100);
+  CHECK(s.down == Approx(0.5 * 9.81 * std::sin(theta) * t * t).epsilon(0.02));
+  CHECK(std::abs(s.off) < 2e-3);       // it stays on the plane
+  CHECK(s.lowest >= 1e-3 - 1e-12);     // never closer than the detection threshold
+  CHECK(s.sticking + s.sliding == 0);  // no friction pass without friction
+}
+
+TEST_CASE("half-space: Coulomb friction holds a sheet on a slope with mu = 0.8 and lets it slide with mu = 0.2",
+          "[collision]") {
+  const double theta = std::atan(0.5), t = 0.5, g = 9.81;
+  SECTION("mu = 0.8 > tan(theta): it stays put") {
+    const Slide s = slide(0.8, 1.0 / 200, 200);  // 1 s
+    INFO("moved " << s.down << " m down the slope");
+    CHECK(std::abs(s.down) < 1e-4);  // 0.1 mm in 1 s, where frictionless it goes 1.1 m
+    CHECK(s.sticking > 0);
+    CHECK(s.lowest >= 1e-3 - 1e-12);
+  }
+  SECTION("mu = 0.2 < tan(theta): it slides at g (sin(theta) - mu cos(theta))") {
+    const double mu = 0.2;
+    const Slide s = slide(mu, 1.0 / 200, 100);  // 0.5 s of sliding
+    const double expected = 0.5 * g * (std::sin(theta) - mu * std::cos(theta)) * t * t;
+    INFO("moved " << s.down << " m, expected " << expected);
+    CHECK(s.down == Approx(expected).epsilon(0.02));
+    CHECK(s.sliding > 0);
+  }
 }

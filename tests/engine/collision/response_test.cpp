@@ -64,7 +64,6 @@ RunResult run(const SimDef& def, int steps) {
 
 }  // namespace
 
-
 TEST_CASE("cloth falling on a sphere stays outside it (sdp and iiz)", "[collision]") {
   for (const std::string& response : response_names()) {
     SimDef def = falling_cloth(16, 0.35);
@@ -129,8 +128,13 @@ TEST_CASE("a pair that starts within the threshold is a contact only if it comes
     const CollisionGeometry g = collision_geometry(model);
     const std::vector<Pose> poses{model.obstacles[0].pose0};
     const Points x0 = model.X;
-    // at rest 0.8 mm above the ball: inside the 1 mm threshold, but not approaching
-    CHECK(detect_contacts(model, g, x0, x0, poses, poses, opt).empty());
+    // at rest 0.8 mm above the ball: not approaching, but resting within 3/4 of the gap (1.5 mm),
+    // so a contact that the response pushes back to the gap ...
+    CHECK(!detect_contacts(model, g, x0, x0, poses, poses, opt).empty());
+    // ... and once there (2 mm up), it is not found again: the loop ends
+    Points up = x0;
+    up.col(1).array() += 0.6 * th;
+    CHECK(detect_contacts(model, g, x0, up, poses, poses, opt).empty());
     // moving down to 0.3 mm: within half the start distance (0.4 mm)
     Points x1 = x0;
     x1.col(1).array() -= 0.25 * th;
@@ -266,7 +270,50 @@ TEST_CASE("a sheet resting on a box at dt 1/2000 s stays on it: no hop, no tilte
     highest = std::max(highest, s.x.col(1).maxCoeff() - 0.1);
   }
   INFO("gap above the box after the first contact: " << lowest << " to " << highest << " m");
-  CHECK(contacts >= 2);               // it came back down and was pushed again: resting
-  CHECK(lowest > 0);                  // never through the top
-  CHECK(highest <= 2e-3 * 1.01);      // never above the thickness (rows are met within 1%)
+  CHECK(contacts >= 2);           // it came back down and was pushed again: resting
+  CHECK(lowest > 0);              // never through the top
+  CHECK(highest <= 2e-3 * 1.01);  // never above the thickness (rows are met within 1%)
+}
+
+TEST_CASE("friction: a sheet dropped off-centre on a ball stays draped with mu = 0.8 and slides off with mu = 0",
+          "[collision]") {
+  // a 0.6 m sheet centred 0.15 m off the top of a ball of radius 0.25 m, 2 cm above it
+  auto drop = [](double mu) {
+    SheetSpec spec;
+    spec.cells = {10, 10};
+    spec.size = {0.6, 0.6};
+    spec.plane = Plane::XZ;
+    spec.center = {0.15, 0.27, 0};
+    spec.limits = std::array<double, 2>{0.95, 1.05};
+    SimDef def = sheet_def(spec);
+    def.dt = 0.01;
+    def.materials[0].damping.mass = 0.1;
+    CollisionDef c;
+    c.thickness = 2e-3;
+    def.collisions = c;
+    ObstacleDef ball = ball_obstacle(0.25);
+    ball.friction = mu;
+    def.obstacles.push_back(ball);
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    int held = 0, sticking = 0;
+    for (int i = 0; i < 60; ++i) {
+      const StepReport r = stepper.step(model, s);
+      held += r.verdict.held();
+      sticking += r.collisions.sticking;
+    }
+    struct {
+      double y;
+      int held, sticking;
+    } out{s.x.col(1).mean(), held, sticking};
+    return out;
+  };
+  const auto rough = drop(0.8), smooth = drop(0.0);
+  CHECK(rough.held == 60);  // friction keeps every guarantee
+  CHECK(smooth.held == 60);
+  CHECK(rough.sticking > 0);
+  CHECK(smooth.sticking == 0);
+  CHECK(rough.y > 0.05);   // still on top of the ball (its centre is at 0, its top at 0.25 m)
+  CHECK(smooth.y < -0.2);  // slid off and fell past the ball's middle
 }

@@ -109,6 +109,12 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   return spec;
 }
 
+// Below this many rows the overlay is compact: the figures a reader needs to trust the frame
+// (step and time, the strain range, violation and flipped count, the solver's answer, contacts),
+// not the per-stage timings, so that it covers at most about 15% of a 480 x 360 frame with the
+// colour bar (tests/app/frame_test.cpp measures it).
+constexpr int kCompactHeight = 600;
+
 Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   Overlay o;
   o.title = scene.name;
@@ -117,6 +123,25 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
     std::snprintf(buf, sizeof buf, fmt, v...);
     o.rows.emplace_back(k, buf);
   };
+  const bool compact = scene.render.height < kCompactHeight;
+  // auto names what it chose this step: "auto (global)"
+  const std::string mode = s.limiting.mode == "auto" && !s.limiting.mode_used.empty()
+                               ? "auto (" + s.limiting.mode_used + ")"
+                               : s.limiting.mode;
+  const char* status = s.limiting_status.empty() ? to_string(s.limiting.status) : s.limiting_status.c_str();
+  if (compact) {
+    row("step", "%d / %d, %.3f s", s.step, scene.sim.steps, s.t);
+    row("strain", "%.4f .. %.4f", s.strain.min_sigma, s.strain.max_sigma);
+    if (s.strain.max_violation)
+      row("violation", "%.1e, %d flipped", *s.strain.max_violation, s.strain.flipped);
+    else
+      row("flipped", "%d", s.strain.flipped);
+    if (s.step > 0 && s.limiting.active) row("solver", "%s %s", s.limiting.solver.c_str(), status);
+    if (s.step > 0 && s.collisions.active)
+      row("contacts", "%d, %d left%s", s.collisions.detected, s.collisions.remaining,
+          s.collisions.failsafe ? ", fail-safe" : "");
+    return o;
+  }
   row("frame", "%d", s.frame);
   row("step", "%d / %d", s.step, scene.sim.steps);
   row("time", "%.3f s", s.t);
@@ -125,14 +150,8 @@ Overlay make_overlay(const Scene& scene, const OverlayStats& s) {
   if (s.strain.max_violation) row("violation", "%.2e", *s.strain.max_violation);
   row("flipped", "%d", s.strain.flipped);
   if (s.step > 0) row("newton", "%d iterations", s.newton_iterations);
-  if (s.step > 0 && s.limiting.active) {
-    // auto names what it chose this step: "auto (global)"
-    const std::string mode = s.limiting.mode == "auto" && !s.limiting.mode_used.empty()
-                                 ? "auto (" + s.limiting.mode_used + ")"
-                                 : s.limiting.mode;
-    row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), mode.c_str(), s.limiting.iterations,
-        s.limiting_status.empty() ? to_string(s.limiting.status) : s.limiting_status.c_str());
-  }
+  if (s.step > 0 && s.limiting.active)
+    row("strain solver", "%s %s, %d it, %s", s.limiting.solver.c_str(), mode.c_str(), s.limiting.iterations, status);
   if (s.step > 0 && s.collisions.active)
     row("contacts", "%d found, %d left, %d it.%s", s.collisions.detected, s.collisions.remaining,
         s.collisions.iterations, s.collisions.failsafe ? ", fail-safe" : "");

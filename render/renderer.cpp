@@ -245,8 +245,7 @@ Renderer::Renderer() : impl_(std::make_unique<Impl>()) {
   } else {
     io.Fonts->AddFontDefault();
   }
-  ImGui::StyleColorsDark();
-  ImGui::GetStyle().WindowRounding = 4.0f;
+  ImGui::StyleColorsDark();  // render() sets the style for each frame's size
   if (!ImGui_ImplOpenGL3_Init("#version 330 core")) throw RenderError("ImGui OpenGL 3 backend failed to start");
 }
 
@@ -302,8 +301,22 @@ void draw_panel(OverlayPanel& p, const FrameSpec& spec, std::vector<ControlRect>
   ImGui::End();
 }
 
+// The overlay's size follows the frame's: 1 at 720 rows (the default 1280 x 720), never below
+// kMinUiScale (the font's smallest readable size, 15 px * 0.6 = 9 px) nor above kMaxUiScale.
+constexpr float kMinUiScale = 0.6f, kMaxUiScale = 2.0f;
+float ui_scale(const FrameSpec& spec) { return std::clamp(float(spec.height) / 720.0f, kMinUiScale, kMaxUiScale); }
+
+// A tick label that says the value exactly, to 6 digits: 1.025, not 1.02.
+std::string tick_label(float v) {
+  char label[32];
+  std::snprintf(label, sizeof label, "%.6g", double(v));
+  return label;
+}
+
 void draw_overlay(const Overlay& o, const FrameSpec& spec) {
-  ImGui::SetNextWindowPos(ImVec2(12, 12));
+  const float u = ui_scale(spec);  // render() set the font scale and style for it
+  const float margin = 12 * u;
+  ImGui::SetNextWindowPos(ImVec2(margin, margin));
   ImGui::SetNextWindowBgAlpha(0.72f);
   ImGui::Begin("##stats", nullptr,
                ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoInputs |
@@ -314,7 +327,7 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
   for (const auto& [k, v] : o.rows) label_w = std::max(label_w, ImGui::CalcTextSize(k.c_str()).x);
   for (const auto& [k, v] : o.rows) {
     ImGui::TextUnformatted(k.c_str());
-    ImGui::SameLine(label_w + 24);
+    ImGui::SameLine(label_w + 20 * u);
     ImGui::TextUnformatted(v.c_str());
   }
   if (!o.plot.empty()) {
@@ -322,20 +335,35 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
     ImGui::TextUnformatted(o.plot_label.c_str());
     float lo = o.plot[0], hi = o.plot[0];
     for (float v : o.plot) lo = std::min(lo, v), hi = std::max(hi, v);
-    ImGui::PlotLines("##solve", o.plot.data(), int(o.plot.size()), 0, nullptr, lo - 0.5f, hi + 0.5f, ImVec2(220, 56));
+    ImGui::PlotLines("##solve", o.plot.data(), int(o.plot.size()), 0, nullptr, lo - 0.5f, hi + 0.5f,
+                     ImVec2(220 * u, 56 * u));
   }
   ImGui::End();
 
   if (!o.colour_bar) return;
+  // The colour bar and its legend, in one panel at the right: the range with exact ticks, then a
+  // swatch per colour the range does not show (beyond hi and below lo, where the colours
+  // saturate, and flipped triangles).
   ImDrawList* dl = ImGui::GetForegroundDrawList();
-  const float x0 = float(spec.width) - 64, x1 = x0 + 18;
-  const float y0 = 48, y1 = float(spec.height) - 48;
+  const float line = ImGui::GetTextLineHeight(), bar_w = 14 * u, pad = 8 * u;
   const float lo = spec.strain_lo, hi = spec.strain_hi;
-  dl->AddRectFilled(ImVec2(x0 - 56, y0 - 34), ImVec2(x1 + 12, y1 + 16), IM_COL32(20, 22, 26, 170), 4.0f);
+  const float ticks[] = {hi, 0.5f * (hi + 1), 1.0f, 0.5f * (lo + 1), lo};
+  float tick_w = ImGui::CalcTextSize("flipped").x;
+  for (float t : ticks) tick_w = std::max(tick_w, ImGui::CalcTextSize(("> " + tick_label(t)).c_str()).x);
+  const float x1 = float(spec.width) - margin - pad, x0 = x1 - bar_w;
+  const float panel_x0 = x0 - pad - tick_w - 6 * u;
+  const float y0 = margin + pad + line * 1.4f;
+  // the bar takes half the frame's height at most, so that the legend below it stays in the frame
+  const float bar_h = std::max(4 * line, std::min(0.5f * float(spec.height), float(spec.height) - y0 - 5 * line));
+  const float y1 = y0 + bar_h;
+  const float legend_y = y1 + line * 0.6f;
+  const float panel_y1 = legend_y + 3 * line * 1.15f + pad * 0.5f;
+  dl->AddRectFilled(ImVec2(panel_x0, margin), ImVec2(x1 + pad, panel_y1), IM_COL32(20, 22, 26, 170), 4.0f * u);
   auto col = [&](float s) {
     const auto c = heatmap_colour(s, lo, hi);
     return IM_COL32(int(c[0] * 255), int(c[1] * 255), int(c[2] * 255), 255);
   };
+  const ImU32 text = IM_COL32(240, 240, 240, 255), edge = IM_COL32(230, 230, 230, 255);
   // top is hi, bottom is lo; 1.0 sits where the two halves meet
   const int segments = 32;
   for (int i = 0; i < segments; ++i) {
@@ -344,18 +372,27 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
     dl->AddRectFilledMultiColor(ImVec2(x0, y0 + (y1 - y0) * a), ImVec2(x1, y0 + (y1 - y0) * b), col(sa), col(sa),
                                 col(sb), col(sb));
   }
-  dl->AddRect(ImVec2(x0, y0), ImVec2(x1, y1), IM_COL32(230, 230, 230, 255));
-  dl->AddText(ImVec2(x0 - 46, y0 - 28), IM_COL32(240, 240, 240, 255), "strain");
-  const float ticks[] = {hi, 0.5f * (hi + 1), 1.0f, 0.5f * (lo + 1), lo};
-  for (float s : ticks) {
+  dl->AddRect(ImVec2(x0, y0), ImVec2(x1, y1), edge);
+  dl->AddText(ImVec2(panel_x0 + pad, margin + pad * 0.5f), text, "strain");
+  for (float t : ticks) {
     // position is linear in s over [lo, hi]
-    const float y = y0 + (y1 - y0) * (hi - s) / (hi - lo);
-    char label[32];
-    std::snprintf(label, sizeof label, "%.3g", s);
-    const ImVec2 size = ImGui::CalcTextSize(label);
-    dl->AddLine(ImVec2(x0 - 5, y), ImVec2(x0, y), IM_COL32(230, 230, 230, 255));
-    dl->AddText(ImVec2(x0 - 8 - size.x, y - size.y / 2), IM_COL32(240, 240, 240, 255), label);
+    const float y = y0 + (y1 - y0) * (hi - t) / (hi - lo);
+    const std::string label = tick_label(t);
+    const ImVec2 size = ImGui::CalcTextSize(label.c_str());
+    dl->AddLine(ImVec2(x0 - 4 * u, y), ImVec2(x0, y), edge);
+    dl->AddText(ImVec2(x0 - 6 * u - size.x, y - size.y / 2), text, label.c_str());
   }
+  auto swatch = [&](int k, ImU32 c, const std::string& label) {
+    const float y = legend_y + k * line * 1.15f;
+    dl->AddRectFilled(ImVec2(x0, y), ImVec2(x1, y + line), c);
+    dl->AddRect(ImVec2(x0, y), ImVec2(x1, y + line), edge);
+    const ImVec2 size = ImGui::CalcTextSize(label.c_str());
+    dl->AddText(ImVec2(x0 - 6 * u - size.x, y), text, label.c_str());
+  };
+  const auto& f = kFlippedColour;
+  swatch(0, col(hi), "> " + tick_label(hi));
+  swatch(1, col(lo), "< " + tick_label(lo));
+  swatch(2, IM_COL32(int(f[0] * 255), int(f[1] * 255), int(f[2] * 255), 255), "flipped");
 }
 
 }  // namespace
@@ -400,8 +437,9 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
   const Vec3f eye = to_vec(spec.camera.eye), target = to_vec(spec.camera.target);
   const float dist = (eye - target).norm();
   const Mat4f view = look_at(eye, target, to_vec(spec.camera.up));
-  const Mat4f proj = perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(kMinNear, dist * kNearShare),
-                                 dist * kFarFactor + spec.ground_extent * kFarGround);
+  const Mat4f proj =
+      perspective(spec.camera.fov, float(spec.width) / spec.height, std::max(kMinNear, dist * kNearShare),
+                  dist * kFarFactor + spec.ground_extent * kFarGround);
   const Mat4f vp = proj * view;
   // key light over the camera's right shoulder, so what the camera sees is lit
   const Vec3f fwd = (target - eye).normalized();
@@ -457,8 +495,8 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
           buf.insert(buf.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), col[0], col[1], col[2]});
           if (flipped) {
             const Vec3f q = P(m.tris[3 * t + (k + 1) % 3]);
-            flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge, q.x(),
-                                                       q.y(), q.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge});
+            flipped_lines.insert(flipped_lines.end(), {p.x(), p.y(), p.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge,
+                                                       q.x(), q.y(), q.z(), 0, 0, 0, kFlipEdge, kFlipEdge, kFlipEdge});
           }
         }
       }
@@ -515,6 +553,14 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
     ImGuiIO& io = ImGui::GetIO();
     io.DisplaySize = ImVec2(float(spec.width), float(spec.height));
     io.DeltaTime = 1.0f / 60.0f;
+    // text and spacing scale with the frame (ui_scale), set before the frame starts
+    const float u = ui_scale(spec);
+    io.FontGlobalScale = u;
+    ImGuiStyle style;
+    ImGui::StyleColorsDark(&style);
+    style.WindowRounding = 4.0f;
+    style.ScaleAllSizes(u);
+    ImGui::GetStyle() = style;
     ImGui_ImplOpenGL3_NewFrame();
     // auto-sized windows take their size from the previous frame: lay out once, then draw; a
     // queued click needs one frame per mouse state

@@ -79,8 +79,14 @@ TEST_CASE("the automatic camera frames obstacles and the ground stays below them
   CHECK(spec.camera.target[0] == Approx(0.5 * (-0.5 + 2.1)).epsilon(1e-4));
 }
 
+std::string at_size(int w, int h) {
+  std::string s = kScene;
+  const std::string from = "width = 160, height = 120";
+  return s.replace(s.find(from), from.size(), "width = " + std::to_string(w) + ", height = " + std::to_string(h));
+}
+
 TEST_CASE("the overlay shows contacts only while collisions are active", "[render][obstacles]") {
-  Loaded l(kScene);
+  Loaded l(at_size(1280, 720));
   OverlayStats s;
   s.step = 4;
   auto contacts = [&]() -> std::optional<std::string> {
@@ -129,4 +135,60 @@ TEST_CASE("an obstacle is drawn, shaded in the obstacle colour", "[render][obsta
   meshes[1].strain.assign(meshes[1].tris.size() / 3, 1.0f);
   const auto w = pixel(r.render(meshes, spec, nullptr), img.width / 2, img.height / 2);
   CHECK(std::abs(w[0] - w[2]) < 8);
+}
+
+TEST_CASE("the overlay and colour bar cover at most 15% of a 480 x 360 frame, and scale with it", "[render]") {
+  std::unique_ptr<HeadlessContext> ctx;
+  try {
+    ctx = HeadlessContext::create();
+  } catch (const RenderError& e) {
+    FAIL("no headless GL context: " << e.what());
+  }
+  Renderer r;
+  // the share of pixels the overlay changes: a frame with it against the same frame without
+  auto covered = [&](int w, int h) {
+    Loaded l(at_size(w, h));
+    OverlayStats s;
+    s.step = 40;
+    s.t = 0.4;
+    s.strain.max_sigma = 1.0499;
+    s.strain.min_sigma = 0.9512;
+    s.strain.max_violation = 0.0;
+    s.limiting.active = true;
+    s.limiting.solver = "ipm";
+    s.limiting.mode = "auto";
+    s.limiting.mode_used = "local";
+    s.limiting.iterations = 12;
+    s.collisions.active = true;
+    s.collisions.detected = 289;
+    s.wall = {{"integrate", 0.01}, {"strain", 0.002}, {"collide", 0.03}, {"finish", 0.0}, {"measure", 0.001}};
+    const Overlay o = make_overlay(l.scene.scene, s);
+    const FrameSpec spec = frame_spec(l.scene.scene, l.model);
+    const std::vector<DrawMesh> meshes = draw_meshes(l.model, l.state);
+    const Image with = r.render(meshes, spec, &o), without = r.render(meshes, spec, nullptr);
+    long changed = 0;
+    for (size_t i = 0; i < with.rgba.size(); i += 4)
+      changed += with.rgba[i] != without.rgba[i] || with.rgba[i + 1] != without.rgba[i + 1] ||
+                 with.rgba[i + 2] != without.rgba[i + 2];
+    return double(changed) / (double(w) * h);
+  };
+  const double small = covered(480, 360), large = covered(1280, 720);
+  INFO("covered: " << small << " at 480 x 360, " << large << " at 1280 x 720");
+  CHECK(small <= 0.15);
+  CHECK(small > 0.03);  // it is drawn (the stats and the bar with its legend)
+  CHECK(large <= 0.25);
+}
+
+TEST_CASE("the compact overlay of small frames keeps the figures that say whether a frame holds", "[render]") {
+  Loaded l(at_size(480, 360));
+  OverlayStats s;
+  s.step = 3;
+  s.t = 0.03;
+  s.strain.max_violation = 2e-3;
+  s.strain.flipped = 1;
+  const Overlay o = make_overlay(l.scene.scene, s);
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : o.rows) keys.push_back(k);
+  CHECK(keys == std::vector<std::string>{"step", "strain", "violation"});
+  CHECK(o.rows[2].second == "2.0e-03, 1 flipped");
 }

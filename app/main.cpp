@@ -52,8 +52,8 @@ int main(int argc, char** argv) {
                 "turned over, a strain limit missed by more than 1e-6) instead of finishing it degraded (exit 3); "
                 "the scene key strict = true does the same");
   cmd->add_flag("--contact-sheet", run.contact_sheet,
-                "Also write OUT/contact_sheet.png: the frames about 320 pixels wide, tiled row by row (at most 64, "
-                "evenly spaced; the report's summary.contact_sheet lists which)");
+                "Also write OUT/contact_sheet.png: the frames about 320 pixels wide, tiled row by row, each "
+                "labelled with its step (at most 64, evenly spaced; the report's summary.contact_sheet lists which)");
   cmd->add_option("--export", run.export_format,
                   "Also write the simulated meshes at every frame (frame 0 = initial state, then every render.every "
                   "steps, with or without --no-frames) in OUT/meshes/: obj or ply, NNNN.EXT holding every mesh's "

@@ -118,7 +118,9 @@ class FrameWriter {
     nlohmann::json which = nlohmann::json::array();
     for (int k = 0; k < shown; ++k) {
       const int f = shown == 1 ? 0 : int(std::lround(double(k) * (n - 1) / (shown - 1)));
-      tiles.push_back(std::move(thumbs_[f]));
+      Image tile = std::move(thumbs_[f]);
+      draw_label(tile, 4, 4, "step " + std::to_string(steps_[size_t(f)]));  // which moment each tile is
+      tiles.push_back(std::move(tile));
       which.push_back(f);
     }
     const int columns = int(std::ceil(std::sqrt(double(shown))));
@@ -182,7 +184,8 @@ VtuGrid vtu_grid(const Model& model, const State& state) {
   g.points = state.x;
   std::vector<double> mesh_of(size_t(model.num_vertices()), 0), pinned(size_t(model.num_vertices()), 0);
   for (size_t m = 0; m < model.meshes.size(); ++m)
-    for (int i = 0; i < model.meshes[m].num_vertices; ++i) mesh_of[size_t(model.meshes[m].first_vertex + i)] = double(m);
+    for (int i = 0; i < model.meshes[m].num_vertices; ++i)
+      mesh_of[size_t(model.meshes[m].first_vertex + i)] = double(m);
   for (int v = 0; v < model.num_vertices(); ++v) pinned[size_t(v)] = model.pinned[size_t(v)] ? 1 : 0;
   VtuGrid::Array vel{"velocity", 3, false, {}};
   vel.value.assign(size_t(state.v.size()), 0.0);
@@ -496,8 +499,10 @@ int run_command(const RunOptions& opt) {
   const int completed_at_start = state.step;
   // report.json as the run stands; throws std::runtime_error when it cannot be written
   auto write_report = [&](const std::string& status, const std::string& error) {
-    nlohmann::json summary = {
-        {"status", status}, {"steps", totals.steps()}, {"simulated_s", report_time(state.t)}, {"frames", images.count()}};
+    nlohmann::json summary = {{"status", status},
+                              {"steps", totals.steps()},
+                              {"simulated_s", report_time(state.t)},
+                              {"frames", images.count()}};
     if (meshes.enabled()) summary["meshes_exported"] = meshes.count();
     if (!contact.is_null()) summary["contact_sheet"] = contact;
     if (!checkpoint_file.empty()) summary["checkpoint"] = checkpoint_file;

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include <stb_easy_font.h>
 #include <stb_image.h>
 #include <stb_image_write.h>
 
@@ -13,6 +14,34 @@
 #include "render/headless.hpp"
 
 namespace taut {
+
+void draw_label(Image& img, int x, int y, const std::string& text, int scale) {
+  std::string t = text;  // stb_easy_font takes a mutable string
+  // quads of 4 vertices of 16 bytes (x, y, z, colour); 64 quads per character is ample
+  std::vector<char> buf(std::max<size_t>(1, t.size()) * 64 * 4 * 16);
+  unsigned char white[4] = {255, 255, 255, 255};
+  const int quads = stb_easy_font_print(0, 0, t.data(), white, buf.data(), int(buf.size()));
+  auto fill = [&](int x0, int y0, int x1, int y1, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+    x0 = std::max(x0, 0), y0 = std::max(y0, 0), x1 = std::min(x1, img.width), y1 = std::min(y1, img.height);
+    for (int py = y0; py < y1; ++py)
+      for (int px = x0; px < x1; ++px) {
+        std::uint8_t* p = &img.rgba[4 * (size_t(py) * size_t(img.width) + size_t(px))];
+        p[0] = r, p[1] = g, p[2] = b, p[3] = 255;
+      }
+  };
+  const int pad = scale * 2;
+  fill(x, y, x + scale * stb_easy_font_width(t.data()) + 2 * pad, y + scale * stb_easy_font_height(t.data()) + 2 * pad,
+       20, 22, 26);
+  for (int q = 0; q < quads; ++q) {
+    float v[4][4];
+    std::memcpy(v, buf.data() + size_t(q) * 64, sizeof v);
+    float lx = v[0][0], ly = v[0][1], hx = v[0][0], hy = v[0][1];
+    for (int k = 1; k < 4; ++k)
+      lx = std::min(lx, v[k][0]), ly = std::min(ly, v[k][1]), hx = std::max(hx, v[k][0]), hy = std::max(hy, v[k][1]);
+    fill(x + pad + int(lx * scale), y + pad + int(ly * scale), x + pad + int(hx * scale), y + pad + int(hy * scale),
+         240, 240, 240);
+  }
+}
 
 void write_png(const std::string& path, const Image& image) {
   std::vector<unsigned char> bytes;

@@ -117,3 +117,31 @@ TEST_CASE("image comparison: fraction of pixels beyond the threshold, diff image
   const Image c{5, 4, a.rgba};
   CHECK_THROWS_WITH(compare_images(a, c, 8), Catch::Matchers::Contains("4x5") && Catch::Matchers::Contains("5x4"));
 }
+
+TEST_CASE("a label is drawn white on a dark box at its place, and nothing else changes", "[render]") {
+  Image img;
+  img.width = 120;
+  img.height = 40;
+  img.rgba.assign(size_t(img.width * img.height * 4), 128);
+  draw_label(img, 10, 5, "step 40", 2);
+  int white = 0, dark = 0, grey_outside = 0, changed_outside = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const std::uint8_t* p = &img.rgba[4 * (size_t(y) * img.width + x)];
+      const bool inside = x >= 10 && y >= 5;  // the label grows right and down from (10, 5)
+      if (p[0] == 240) ++white;
+      if (p[0] == 20) ++dark;
+      if (!inside) (p[0] == 128 ? grey_outside : changed_outside)++;
+    }
+  CHECK(white > 40);    // the glyphs' segments, magnified
+  CHECK(dark > white);  // the box around them
+  CHECK(changed_outside == 0);
+  CHECK(grey_outside > 0);
+  // clipped at the image's edge, not written past it
+  Image tiny;
+  tiny.width = 8;
+  tiny.height = 8;
+  tiny.rgba.assign(8 * 8 * 4, 0);
+  draw_label(tiny, 4, 4, "step 123456", 3);
+  CHECK(tiny.rgba.size() == 8 * 8 * 4);
+}

@@ -46,7 +46,10 @@ void set_command_line(int argc, char** argv) {
 
 std::string command_line() {
   std::string s;
-  for (const std::string& a : arguments()) s += (s.empty() ? "" : " ") + shell_quoted(a);
+  for (const std::string& a : arguments()) {
+    if (!s.empty()) s += ' ';
+    s += shell_quoted(a);
+  }
   return s;
 }
 

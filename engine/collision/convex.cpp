@@ -30,6 +30,8 @@ ConvexBody convex_body(const ObstacleInfo& o) {
       break;
     case ShapeKind::Mesh:
       throw std::invalid_argument("obstacle '" + o.name + "' is a mesh, not a convex shape");
+    case ShapeKind::Plane:
+      throw std::invalid_argument("obstacle '" + o.name + "' is a half-space, tested exactly, not through libccd");
   }
   return b;
 }
@@ -45,6 +47,8 @@ Vec3 convex_support(const ConvexBody& b, const Vec3& d) {
     case ShapeKind::Box:
       return {u.x() >= 0 ? b.half.x() : -b.half.x(), u.y() >= 0 ? b.half.y() : -b.half.y(),
               u.z() >= 0 ? b.half.z() : -b.half.z()};
+    case ShapeKind::Plane:  // never a ConvexBody (convex_body refuses it)
+      return Vec3::Zero();
     case ShapeKind::Hull:
     case ShapeKind::Mesh: {
       Vec3 best = b.points.front();
@@ -112,6 +116,7 @@ CircumscribedMesh circumscribed_mesh(const ObstacleInfo& o, double max_sagitta) 
       }
     }
     case ShapeKind::Mesh:
+    case ShapeKind::Plane:
       break;
   }
   return out;

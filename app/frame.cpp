@@ -1,19 +1,47 @@
 #include "app/frame.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
 
 namespace taut {
 
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state) {
+namespace {
+
+// Stretch of a cloth triangle along the rest x axis (u) or the axis across it in the triangle's
+// rest plane (v): |F a| for the unit rest direction a. Where the rest x axis is nearly normal to
+// the triangle (a sheet in the YZ plane), u is the rest y axis instead.
+double triangle_stretch(const Model& model, const State& state, const TriElement& el, bool along_u) {
+  const Vec3 X0 = model.X.row(el.v[0]), X1 = model.X.row(el.v[1]), X2 = model.X.row(el.v[2]);
+  const Vec3 t = (X1 - X0).normalized(), n = (X1 - X0).cross(X2 - X0).normalized(), b = n.cross(t);
+  Vec3 d = Vec3::UnitX() - n.x() * n;
+  if (d.norm() < 0.1) d = Vec3::UnitY() - n.y() * n;
+  d.normalize();
+  if (!along_u) d = n.cross(d);
+  const Mat32 F = triangle_F(state.x.row(el.v[0]), state.x.row(el.v[1]), state.x.row(el.v[2]), el.rest.Dm_inv);
+  return (F * Vec2(d.dot(t), d.dot(b))).norm();
+}
+
+// The same for a tetrahedron: along the rest x (u) or y (v) axis.
+double tet_stretch(const State& state, const TetElement& el, bool along_u) {
+  const Mat3 F =
+      tet_F(state.x.row(el.v[0]), state.x.row(el.v[1]), state.x.row(el.v[2]), state.x.row(el.v[3]), el.rest.Dm_inv);
+  return (F * (along_u ? Vec3::UnitX() : Vec3::UnitY())).norm();
+}
+
+}  // namespace
+
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar) {
   std::vector<DrawMesh> out;
+  const bool stretch = scalar == "stretch_u" || scalar == "stretch_v", along_u = scalar == "stretch_u";
   for (const MeshInfo& mesh : model.meshes) {
     DrawMesh d;
     d.xyz.resize(3 * mesh.num_vertices);
     for (int i = 0; i < mesh.num_vertices; ++i)
       for (int c = 0; c < 3; ++c) d.xyz[3 * i + c] = float(state.x(mesh.first_vertex + i, c));
-    const auto& strain = mesh.kind == MaterialKind::Cloth ? state.tri_strain : state.tet_strain;
+    const bool cloth = mesh.kind == MaterialKind::Cloth;
+    const auto& strain = cloth ? state.tri_strain : state.tet_strain;
     const Eigen::Index nf = mesh.surface.rows();
     d.tris.resize(3 * nf);
     d.strain.resize(nf, 1.0f);
@@ -25,6 +53,13 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state) {
         d.strain[f] = float(dominant_strain(strain[e]));
         d.flipped[f] = strain[e].flipped;
       }
+      if (stretch)
+        d.strain[f] = float(cloth ? triangle_stretch(model, state, model.tris[size_t(e)], along_u)
+                                  : tet_stretch(state, model.tets[size_t(e)], along_u));
+      else if (scalar == "speed")
+        d.strain[f] = float((state.v.row(mesh.surface(f, 0)).norm() + state.v.row(mesh.surface(f, 1)).norm() +
+                             state.v.row(mesh.surface(f, 2)).norm()) /
+                            3.0);
     }
     out.push_back(std::move(d));
   }
@@ -47,6 +82,16 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state) {
   return out;
 }
 
+void fit_scalar_range(FrameSpec& spec, const RenderDef& r, const std::vector<DrawMesh>& meshes) {
+  if (r.scalar != "speed" || r.speed_range) return;
+  float fastest = 0;
+  for (const DrawMesh& m : meshes)
+    if (!m.obstacle)
+      for (float v : m.strain) fastest = std::max(fastest, v);
+  spec.strain_lo = 0;
+  spec.strain_hi = std::max(fastest, 1e-3f);  // at rest: a range the ticks can be drawn on
+}
+
 FrameSpec frame_spec(const Scene& scene, const Model& model) {
   const RenderDef& r = scene.render;
   FrameSpec spec;
@@ -54,6 +99,11 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   spec.height = r.height;
   spec.wireframe = r.wireframe;
   spec.ground = r.ground;
+  spec.scalar_label = r.scalar == "stretch_u"   ? "stretch u"
+                      : r.scalar == "stretch_v" ? "stretch v"
+                      : r.scalar == "speed"     ? "speed, m/s"
+                                                : "strain";
+  spec.sequential = r.scalar == "speed";
   if (r.strain_range) {
     spec.strain_lo = float((*r.strain_range)[0]);
     spec.strain_hi = float((*r.strain_range)[1]);
@@ -88,6 +138,10 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   const double extent = std::max((hi - lo).maxCoeff(), 1e-3);
   spec.ground_height = float(r.ground_height ? *r.ground_height : ground);
   spec.ground_extent = float(6 * extent);
+  if (r.scalar == "speed") {
+    spec.strain_lo = float(r.speed_range ? (*r.speed_range)[0] : 0.0);
+    spec.strain_hi = float(r.speed_range ? (*r.speed_range)[1] : 1.0);  // fit_scalar_range fits it per frame
+  }
   // a degenerate range would put the colour bar's ticks at NaN
   if (spec.strain_hi - spec.strain_lo < 1e-4f) {
     spec.strain_lo -= 0.01f;

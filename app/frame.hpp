@@ -9,8 +9,11 @@
 
 namespace taut {
 
-// The simulated meshes with their strain, then every obstacle's body at its pose in `state`.
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state);
+// The simulated meshes with the value the heatmap shows per face (render.scalar: strain by
+// default), then every obstacle's body at its pose in `state`.
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar = "strain");
+// A speed heatmap without render.speed_range spans 0 to the frame's fastest face.
+void fit_scalar_range(FrameSpec& spec, const RenderDef& r, const std::vector<DrawMesh>& meshes);
 // Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial
 // state, obstacles included).
 FrameSpec frame_spec(const Scene& scene, const Model& model);
@@ -24,7 +27,7 @@ struct OverlayStats {
   LimitReport limiting;
   std::string limiting_status;  // report.json's strain_limiting.status (never "optimal" on a broken step)
   bool held = true;             // the step's verdict
-  CollisionReport collisions;  // the "contacts" row, when active
+  CollisionReport collisions;   // the "contacts" row, when active
   std::vector<StageTime> wall;
 };
 Overlay make_overlay(const Scene& scene, const OverlayStats& s);

@@ -115,8 +115,10 @@ Image render(Session& s) {
   Overlay overlay = make_overlay(sc, s.ov);
   overlay.panel = &s.panel;
   // every frame: set() may have changed the wireframe, the ground or the heatmap's limits
-  const FrameSpec spec = frame_spec(sc, s.sim->model());
-  Image img = s.renderer->render(draw_meshes(s.sim->model(), state), spec, sc.render.overlay ? &overlay : nullptr);
+  FrameSpec spec = frame_spec(sc, s.sim->model());
+  const std::vector<DrawMesh> meshes = draw_meshes(s.sim->model(), state, sc.render.scalar);
+  fit_scalar_range(spec, sc.render, meshes);
+  Image img = s.renderer->render(meshes, spec, sc.render.overlay ? &overlay : nullptr);
   ++s.frames;
   apply_panel(s);
   return img;

@@ -94,7 +94,10 @@ class FrameWriter {
     ov.step = state.step;
     ov.t = state.t;
     const Overlay overlay = make_overlay(scene, ov);
-    const Image img = renderer_->render(draw_meshes(model, state), spec_, scene.render.overlay ? &overlay : nullptr);
+    const std::vector<DrawMesh> meshes = draw_meshes(model, state, scene.render.scalar);
+    FrameSpec spec = spec_;
+    fit_scalar_range(spec, scene.render, meshes);
+    const Image img = renderer_->render(meshes, spec, scene.render.overlay ? &overlay : nullptr);
     render_s_.push_back(clock.seconds());
     clock.restart();
     if (opt_.on_frame) {

@@ -144,6 +144,14 @@ Vec3f to_vec(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
 
 }  // namespace
 
+std::array<float, 3> scalar_colour(float s, const FrameSpec& spec) {
+  if (!spec.sequential) return heatmap_colour(s, spec.strain_lo, spec.strain_hi);
+  // white at lo to red at hi: the red half of the diverging map
+  const float span = spec.strain_hi - spec.strain_lo;
+  const float t = span > 0 ? (s - spec.strain_lo) / span : 0.0f;
+  return heatmap_colour(1.0f + std::clamp(t, 0.0f, 1.0f), 0.5f, 2.0f);
+}
+
 std::array<float, 3> heatmap_colour(float s, float lo, float hi) {
   // diverging: blue (compressed) - white (rest) - red (stretched), saturated at the range ends
   const std::array<float, 3> white{0.97f, 0.97f, 0.97f}, blue{0.13f, 0.32f, 0.85f}, red{0.86f, 0.12f, 0.10f};
@@ -347,7 +355,8 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
   ImDrawList* dl = ImGui::GetForegroundDrawList();
   const float line = ImGui::GetTextLineHeight(), bar_w = 14 * u, pad = 8 * u;
   const float lo = spec.strain_lo, hi = spec.strain_hi;
-  const float ticks[] = {hi, 0.5f * (hi + 1), 1.0f, 0.5f * (lo + 1), lo};
+  const float mid = spec.sequential ? 0.5f * (lo + hi) : 1.0f;
+  const float ticks[] = {hi, 0.5f * (hi + mid), mid, 0.5f * (lo + mid), lo};
   float tick_w = ImGui::CalcTextSize("flipped").x;
   for (float t : ticks) tick_w = std::max(tick_w, ImGui::CalcTextSize(("> " + tick_label(t)).c_str()).x);
   const float x1 = float(spec.width) - margin - pad, x0 = x1 - bar_w;
@@ -360,7 +369,7 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
   const float panel_y1 = legend_y + 3 * line * 1.15f + pad * 0.5f;
   dl->AddRectFilled(ImVec2(panel_x0, margin), ImVec2(x1 + pad, panel_y1), IM_COL32(20, 22, 26, 170), 4.0f * u);
   auto col = [&](float s) {
-    const auto c = heatmap_colour(s, lo, hi);
+    const auto c = scalar_colour(s, spec);
     return IM_COL32(int(c[0] * 255), int(c[1] * 255), int(c[2] * 255), 255);
   };
   const ImU32 text = IM_COL32(240, 240, 240, 255), edge = IM_COL32(230, 230, 230, 255);
@@ -373,7 +382,7 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
                                 col(sb), col(sb));
   }
   dl->AddRect(ImVec2(x0, y0), ImVec2(x1, y1), edge);
-  dl->AddText(ImVec2(panel_x0 + pad, margin + pad * 0.5f), text, "strain");
+  dl->AddText(ImVec2(panel_x0 + pad, margin + pad * 0.5f), text, spec.scalar_label.c_str());
   for (float t : ticks) {
     // position is linear in s over [lo, hi]
     const float y = y0 + (y1 - y0) * (hi - t) / (hi - lo);
@@ -390,9 +399,10 @@ void draw_overlay(const Overlay& o, const FrameSpec& spec) {
     dl->AddText(ImVec2(x0 - 6 * u - size.x, y), text, label.c_str());
   };
   const auto& f = kFlippedColour;
-  swatch(0, col(hi), "> " + tick_label(hi));
-  swatch(1, col(lo), "< " + tick_label(lo));
-  swatch(2, IM_COL32(int(f[0] * 255), int(f[1] * 255), int(f[2] * 255), 255), "flipped");
+  int k = 0;
+  swatch(k++, col(hi), "> " + tick_label(hi));
+  if (!spec.sequential || lo > 0) swatch(k++, col(lo), "< " + tick_label(lo));
+  swatch(k++, IM_COL32(int(f[0] * 255), int(f[1] * 255), int(f[2] * 255), 255), "flipped");
 }
 
 }  // namespace
@@ -483,10 +493,10 @@ Image Renderer::render(const std::vector<DrawMesh>& meshes, const FrameSpec& spe
       };
       for (size_t t = 0; t < nt; ++t) {
         const bool flipped = !m.obstacle && !m.flipped.empty() && m.flipped[t];
-        const auto col = m.obstacle ? kObstacleColour
-                         : flipped
-                             ? kFlippedColour
-                             : heatmap_colour(m.strain.empty() ? 1.0f : m.strain[t], spec.strain_lo, spec.strain_hi);
+        const auto col =
+            m.obstacle ? kObstacleColour
+            : flipped  ? kFlippedColour
+                      : scalar_colour(m.strain.empty() ? (spec.sequential ? spec.strain_lo : 1.0f) : m.strain[t], spec);
         for (int k = 0; k < 3; ++k) {
           const int v = m.tris[3 * t + k];
           const Vec3f p = P(v);

@@ -31,6 +31,10 @@ struct FrameSpec {
   int width = 1280, height = 720;
   Camera camera;
   float strain_lo = 0.9f, strain_hi = 1.1f;  // heatmap: lo blue, 1 white, hi red
+  // what the values are: the colour bar's title; a sequential scalar (speed) goes white at
+  // strain_lo to red at strain_hi instead of blue-white-red about 1
+  std::string scalar_label = "strain";
+  bool sequential = false;
   bool ground = true;
   float ground_height = 0.0f;   // m
   float ground_extent = 10.0f;  // m, half the side of the ground square
@@ -41,9 +45,9 @@ struct FrameSpec {
 // when a click lands on one; the caller applies the change.
 struct OverlayPanel {
   bool paused = false, wireframe = false, ground = true;
-  int solver = 0;                   // index into solvers (radio buttons)
+  int solver = 0;                    // index into solvers (radio buttons)
   std::vector<std::string> solvers;  // the caller fills it (taut repl: the engine's registry)
-  int step_presses = 0;  // "Step" presses the caller has not handled yet
+  int step_presses = 0;              // "Step" presses the caller has not handled yet
 };
 
 struct Overlay {
@@ -64,6 +68,9 @@ struct ControlRect {
 
 // The heatmap's colour for a strain value (sRGB, 0..1).
 std::array<float, 3> heatmap_colour(float strain, float lo, float hi);
+// The colour of a value as `spec` shows it: heatmap_colour, or white to red for a sequential scalar.
+struct FrameSpec;
+std::array<float, 3> scalar_colour(float value, const FrameSpec& spec);
 // Colour of flipped triangles.
 inline constexpr std::array<float, 3> kFlippedColour{0.1f, 0.9f, 0.25f};
 // Colour of obstacles: a warm grey, apart from the heatmap's blue-white-red and the background.

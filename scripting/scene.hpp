@@ -31,6 +31,10 @@ struct RenderDef {
   bool wireframe = false;
   bool solver_plot = false;  // overlay: the last strain solve's violation (log10) against its iterations
   std::optional<std::array<double, 2>> strain_range;  // heatmap range; default: the strain limits
+  // what the heatmap shows: "strain" (the dominant singular value), "stretch_u" / "stretch_v"
+  // (stretch along the rest x axis / the axis across it, in each triangle's plane) or "speed" (m/s)
+  std::string scalar = "strain";
+  std::optional<std::array<double, 2>> speed_range;  // m/s; default: 0 to the frame's fastest
   CameraDef camera;
 };
 

@@ -557,7 +557,7 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
   if (!lua_istable(L, -1)) r.expected(path, "a table, or false for no images", -1);
   r.keys(-1, path,
          {"enabled", "every", "width", "height", "overlay", "ground", "ground_height", "wireframe", "solver_plot",
-          "strain_range", "camera"});
+          "strain_range", "scalar", "speed_range", "camera"});
   r.boolean(-1, "enabled", path, d.enabled);
   r.integer(
       -1, "every", path, d.every, [](int v) { return v >= 1; }, "an integer >= 1 (steps per frame)");
@@ -582,6 +582,19 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     const auto a = r.numbers<2>(p, what);
     if (!(a[0] > 0 && a[0] < 1 && a[1] > 1)) r.expected(p, what, -1);
     d.strain_range = {a[0], a[1]};
+    lua_pop(L, 1);
+  }
+  if (r.string(-1, "scalar", path, d.scalar) && d.scalar != "strain" && d.scalar != "stretch_u" &&
+      d.scalar != "stretch_v" && d.scalar != "speed") {
+    rawfield(L, -1, "scalar");
+    r.expected(Reader::join(path, "scalar"), "\"strain\", \"stretch_u\", \"stretch_v\" or \"speed\"", -1);
+  }
+  if (r.field(-1, "speed_range")) {
+    const std::string p = Reader::join(path, "speed_range");
+    const std::string what = "{lo, hi} with 0 <= lo < hi (m/s)";
+    const auto a = r.numbers<2>(p, what);
+    if (!(a[0] >= 0 && a[0] < a[1])) r.expected(p, what, -1);
+    d.speed_range = {a[0], a[1]};
     lua_pop(L, 1);
   }
   if (r.field(-1, "camera")) {

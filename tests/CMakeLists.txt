@@ -61,7 +61,7 @@ set_tests_properties("taut export" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIME
 # for rasterisation differences along edges between Mesa versions and GPUs (docs/snapshots.md).
 # Regenerate the references: cmake --build build --target update_snapshots
 if(TAUT_BUILD_RENDER)
-  set(TAUT_SNAPSHOT_SCENES fold_flip overstrain obstacles floor_friction)
+  set(TAUT_SNAPSHOT_SCENES fold_flip overstrain obstacles floor_friction scalars)
   set(snapshot_dir ${CMAKE_CURRENT_SOURCE_DIR}/render/snapshots)
   set(update_commands)
   foreach(scene ${TAUT_SNAPSHOT_SCENES})

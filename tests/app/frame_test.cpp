@@ -192,3 +192,39 @@ TEST_CASE("the compact overlay of small frames keeps the figures that say whethe
   CHECK(keys == std::vector<std::string>{"step", "strain", "violation"});
   CHECK(o.rows[2].second == "2.0e-03, 1 flipped");
 }
+
+TEST_CASE("render.scalar: stretch along u and v and speed per face, with their legends", "[render]") {
+  // a 4 x 4 sheet in the XZ plane, stretched 10% along x, moving at (3, 4, 0) m/s
+  const std::string scene = R"(return {
+  materials = { cotton = { kind = "cloth" } },
+  meshes = { { name = "sheet", material = "cotton", grid = { size = {1, 1}, resolution = {4, 4}, plane = "xz" } } },
+  render = { width = 160, height = 120, scalar = "speed" },
+})";
+  Loaded l(scene);
+  l.state.x.col(0) *= 1.1;
+  l.state.v.rowwise() = Eigen::RowVector3d(3, 4, 0);
+  StrainStats stats;
+  measure_state(l.model, l.state, stats);  // "strain" shows what the last measure found
+  for (const char* which : {"stretch_u", "stretch_v", "speed", "strain"}) {
+    const std::vector<DrawMesh> m = draw_meshes(l.model, l.state, which);
+    REQUIRE(m.size() == 1);
+    const float want = std::string(which) == "stretch_u" ? 1.1f
+                       : std::string(which) == "speed"   ? 5.0f
+                       : std::string(which) == "strain"  ? 1.1f
+                                                         : 1.0f;
+    INFO(which);
+    for (float v : m[0].strain) CHECK(v == Approx(want).epsilon(1e-6));
+  }
+  // the speed legend: "speed, m/s", white to red from 0 to the frame's fastest face
+  FrameSpec spec = frame_spec(l.scene.scene, l.model);
+  CHECK(spec.scalar_label == "speed, m/s");
+  CHECK(spec.sequential);
+  fit_scalar_range(spec, l.scene.scene.render, draw_meshes(l.model, l.state, "speed"));
+  CHECK(spec.strain_lo == 0.0f);
+  CHECK(spec.strain_hi == Approx(5.0f));
+  const auto white = scalar_colour(0.0f, spec), red = scalar_colour(5.0f, spec);
+  CHECK(white[0] > 0.9f);
+  CHECK(white[2] > 0.9f);
+  CHECK(red[0] > 0.8f);
+  CHECK(red[2] < 0.2f);
+}

@@ -244,3 +244,24 @@ TEST_CASE("file mesh errors name the scene line, the key and the mesh file's pro
       file_error(d, file_scene("vertices = {2}", "vertices = {4}")),
       StartsWith(d.path() + ":11: pins[2].vertices[1]: expected a vertex index in [0, 3] of mesh 'sheet', got 4"));
 }
+
+TEST_CASE("render.scalar and render.speed_range: the choices, and errors naming the key", "[scene]") {
+  const LoadedScene s = load_scene_source(
+      edit("render = { every = 2,", "render = { scalar = \"stretch_v\", speed_range = {0, 2}, every = 2,"),
+      "scene.lua");
+  CHECK(s.scene.render.scalar == "stretch_v");
+  REQUIRE(s.scene.render.speed_range);
+  CHECK((*s.scene.render.speed_range)[1] == 2.0);
+  auto error_of = [](const std::string& src) {
+    try {
+      load_scene_source(src, "scene.lua");
+    } catch (const SceneError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  CHECK_THAT(error_of(edit("render = { every = 2,", "render = { scalar = \"heat\", every = 2,")),
+             Contains("render.scalar: expected \"strain\", \"stretch_u\", \"stretch_v\" or \"speed\", got 'heat'"));
+  CHECK_THAT(error_of(edit("render = { every = 2,", "render = { speed_range = {2, 1}, every = 2,")),
+             Contains("render.speed_range: expected {lo, hi} with 0 <= lo < hi (m/s)"));
+}

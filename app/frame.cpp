@@ -32,7 +32,9 @@ double tet_stretch(const State& state, const TetElement& el, bool along_u) {
 
 }  // namespace
 
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar) {
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar,
+                                  const std::vector<int>& contact_vertices) {
+  auto touching = [&](int v) { return std::binary_search(contact_vertices.begin(), contact_vertices.end(), v); };
   std::vector<DrawMesh> out;
   const bool stretch = scalar == "stretch_u" || scalar == "stretch_v", along_u = scalar == "stretch_u";
   for (const MeshInfo& mesh : model.meshes) {
@@ -56,6 +58,9 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const 
       if (stretch)
         d.strain[f] = float(cloth ? triangle_stretch(model, state, model.tris[size_t(e)], along_u)
                                   : tet_stretch(state, model.tets[size_t(e)], along_u));
+      else if (scalar == "contacts")
+        d.strain[f] =
+            touching(mesh.surface(f, 0)) || touching(mesh.surface(f, 1)) || touching(mesh.surface(f, 2)) ? 1.0f : 0.0f;
       else if (scalar == "speed")
         d.strain[f] = float((state.v.row(mesh.surface(f, 0)).norm() + state.v.row(mesh.surface(f, 1)).norm() +
                              state.v.row(mesh.surface(f, 2)).norm()) /
@@ -102,8 +107,9 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   spec.scalar_label = r.scalar == "stretch_u"   ? "stretch u"
                       : r.scalar == "stretch_v" ? "stretch v"
                       : r.scalar == "speed"     ? "speed, m/s"
+                      : r.scalar == "contacts"  ? "in contact"
                                                 : "strain";
-  spec.sequential = r.scalar == "speed";
+  spec.sequential = r.scalar == "speed" || r.scalar == "contacts";
   if (r.strain_range) {
     spec.strain_lo = float((*r.strain_range)[0]);
     spec.strain_hi = float((*r.strain_range)[1]);
@@ -138,6 +144,10 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   const double extent = std::max((hi - lo).maxCoeff(), 1e-3);
   spec.ground_height = float(r.ground_height ? *r.ground_height : ground);
   spec.ground_extent = float(6 * extent);
+  if (r.scalar == "contacts") {  // 0: free (white), 1: a vertex in a contact of the step (red)
+    spec.strain_lo = 0;
+    spec.strain_hi = 1;
+  }
   if (r.scalar == "speed") {
     spec.strain_lo = float(r.speed_range ? (*r.speed_range)[0] : 0.0);
     spec.strain_hi = float(r.speed_range ? (*r.speed_range)[1] : 1.0);  // fit_scalar_range fits it per frame

@@ -11,7 +11,9 @@ namespace taut {
 
 // The simulated meshes with the value the heatmap shows per face (render.scalar: strain by
 // default), then every obstacle's body at its pose in `state`.
-std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar = "strain");
+// "contacts" marks the faces with a vertex among `contact_vertices` (sorted).
+std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const std::string& scalar = "strain",
+                                  const std::vector<int>& contact_vertices = {});
 // A speed heatmap without render.speed_range spans 0 to the frame's fastest face.
 void fit_scalar_range(FrameSpec& spec, const RenderDef& r, const std::vector<DrawMesh>& meshes);
 // Camera, heatmap range and ground, fixed for a run (from the scene, or framed on the initial

@@ -116,7 +116,8 @@ Image render(Session& s) {
   overlay.panel = &s.panel;
   // every frame: set() may have changed the wireframe, the ground or the heatmap's limits
   FrameSpec spec = frame_spec(sc, s.sim->model());
-  const std::vector<DrawMesh> meshes = draw_meshes(s.sim->model(), state, sc.render.scalar);
+  const std::vector<DrawMesh> meshes =
+      draw_meshes(s.sim->model(), state, sc.render.scalar, s.ov.collisions.contact_vertices);
   fit_scalar_range(spec, sc.render, meshes);
   Image img = s.renderer->render(meshes, spec, sc.render.overlay ? &overlay : nullptr);
   ++s.frames;

@@ -94,7 +94,7 @@ class FrameWriter {
     ov.step = state.step;
     ov.t = state.t;
     const Overlay overlay = make_overlay(scene, ov);
-    const std::vector<DrawMesh> meshes = draw_meshes(model, state, scene.render.scalar);
+    const std::vector<DrawMesh> meshes = draw_meshes(model, state, scene.render.scalar, ov.collisions.contact_vertices);
     FrameSpec spec = spec_;
     fit_scalar_range(spec, scene.render, meshes);
     const Image img = renderer_->render(meshes, spec, scene.render.overlay ? &overlay : nullptr);

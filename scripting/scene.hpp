@@ -32,7 +32,8 @@ struct RenderDef {
   bool solver_plot = false;  // overlay: the last strain solve's violation (log10) against its iterations
   std::optional<std::array<double, 2>> strain_range;  // heatmap range; default: the strain limits
   // what the heatmap shows: "strain" (the dominant singular value), "stretch_u" / "stretch_v"
-  // (stretch along the rest x axis / the axis across it, in each triangle's plane) or "speed" (m/s)
+  // (stretch along the rest x axis / the axis across it, in each triangle's plane), "speed" (m/s) or
+  // "contacts" (faces with a vertex in a contact of the step)
   std::string scalar = "strain";
   std::optional<std::array<double, 2>> speed_range;  // m/s; default: 0 to the frame's fastest
   CameraDef camera;

@@ -585,9 +585,9 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     lua_pop(L, 1);
   }
   if (r.string(-1, "scalar", path, d.scalar) && d.scalar != "strain" && d.scalar != "stretch_u" &&
-      d.scalar != "stretch_v" && d.scalar != "speed") {
+      d.scalar != "stretch_v" && d.scalar != "speed" && d.scalar != "contacts") {
     rawfield(L, -1, "scalar");
-    r.expected(Reader::join(path, "scalar"), "\"strain\", \"stretch_u\", \"stretch_v\" or \"speed\"", -1);
+    r.expected(Reader::join(path, "scalar"), "\"strain\", \"stretch_u\", \"stretch_v\", \"speed\" or \"contacts\"", -1);
   }
   if (r.field(-1, "speed_range")) {
     const std::string p = Reader::join(path, "speed_range");

@@ -19,21 +19,22 @@ namespace taut {
 // What the collision stage did in one step (report.json "collisions").
 struct CollisionReport {
   bool active = false;
-  std::string solver;             // the response: sdp or iiz
-  int detected = 0;               // contacts found, over all iterations
-  int iterations = 0;             // detect/project iterations that found contacts (0: nothing to do)
-  int remaining = 0;              // contacts an independent pass over the whole step finds afterwards
-  int zones = 0;                  // impact zones projected, over all iterations
-  bool failsafe = false;          // rigid impact zones were used
-  int failsafe_zones = 0;         // rigid zones at the end of the fail-safe
-  int solver_iterations = 0;      // projection solver iterations, over all zones and iterations
-  int rescued = 0;                // zone solves SDPA answered after ipm failed numerically
-  SolveNumerics numerics;         // trouble the zone solves got past (solvers/solver.hpp)
-  int sticking = 0, sliding = 0;  // friction: obstacle-contact vertices held in place, slowed
-  double ccd_s = 0;               // s: detection (including the final pass)
-  double response_s = 0;          // s: projection and fail-safe
-  std::string error;              // set when the step cannot go on (the stepper raises it)
-  std::string message;            // detail (fail-safe, solver status)
+  std::string solver;                 // the response: sdp or iiz
+  int detected = 0;                   // contacts found, over all iterations
+  int iterations = 0;                 // detect/project iterations that found contacts (0: nothing to do)
+  int remaining = 0;                  // contacts an independent pass over the whole step finds afterwards
+  int zones = 0;                      // impact zones projected, over all iterations
+  bool failsafe = false;              // rigid impact zones were used
+  int failsafe_zones = 0;             // rigid zones at the end of the fail-safe
+  int solver_iterations = 0;          // projection solver iterations, over all zones and iterations
+  int rescued = 0;                    // zone solves SDPA answered after ipm failed numerically
+  SolveNumerics numerics;             // trouble the zone solves got past (solvers/solver.hpp)
+  int sticking = 0, sliding = 0;      // friction: obstacle-contact vertices held in place, slowed
+  std::vector<int> contact_vertices;  // the simulated vertices of the step's contacts (frames), sorted
+  double ccd_s = 0;                   // s: detection (including the final pass)
+  double response_s = 0;              // s: projection and fail-safe
+  std::string error;                  // set when the step cannot go on (the stepper raises it)
+  std::string message;                // detail (fail-safe, solver status)
   // set when the strain limits and the contact rows were certified infeasible together (sdp with
   // strain constraints): what conflicts, in words; the step then fails where finer substeps cannot help
   std::string infeasible;

@@ -1,3 +1,5 @@
+#include <algorithm>
+
 #include "engine/step/stages.hpp"
 
 namespace taut {
@@ -6,6 +8,12 @@ void CollideStage::run(const Model& model, State& state, StepContext& ctx, StepR
   before_ = ctx.candidate;
   handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, r.collisions);
   if (!r.collisions.error.empty()) throw StepError(state.step, "collide", r.collisions.error);
+  for (const Contact& c : handler_.contacts())
+    for (const ContactPoint& p : c.p)
+      if (p.vertex >= 0) r.collisions.contact_vertices.push_back(p.vertex);
+  std::vector<int>& cv = r.collisions.contact_vertices;
+  std::sort(cv.begin(), cv.end());
+  cv.erase(std::unique(cv.begin(), cv.end()), cv.end());
   // a cloth vertex against an obstacle: a plane row (convex shapes) or a vertex against an
   // obstacle face (meshes); cloth-cloth pairs and edges keep their velocities as they are
   const double dt = model.dt;

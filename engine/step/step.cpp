@@ -119,6 +119,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   c.solver_iterations += r.collisions.solver_iterations;
   c.rescued += r.collisions.rescued;
   c.numerics += r.collisions.numerics;
+  c.contact_vertices = r.collisions.contact_vertices;  // the end state's
   c.sticking += r.collisions.sticking;
   c.sliding += r.collisions.sliding;
   c.ccd_s += r.collisions.ccd_s;

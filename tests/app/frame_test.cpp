@@ -215,6 +215,16 @@ TEST_CASE("render.scalar: stretch along u and v and speed per face, with their l
     INFO(which);
     for (float v : m[0].strain) CHECK(v == Approx(want).epsilon(1e-6));
   }
+  // "contacts": the faces with a vertex in the step's contacts (vertex 0: the corner's two faces
+  // or one, depending on the grid's diagonal)
+  const std::vector<DrawMesh> c = draw_meshes(l.model, l.state, "contacts", {0});
+  int marked = 0;
+  for (size_t f = 0; f < c[0].strain.size(); ++f) {
+    const bool has0 = c[0].tris[3 * f] == 0 || c[0].tris[3 * f + 1] == 0 || c[0].tris[3 * f + 2] == 0;
+    CHECK(c[0].strain[f] == (has0 ? 1.0f : 0.0f));
+    marked += has0;
+  }
+  CHECK(marked >= 1);
   // the speed legend: "speed, m/s", white to red from 0 to the frame's fastest face
   FrameSpec spec = frame_spec(l.scene.scene, l.model);
   CHECK(spec.scalar_label == "speed, m/s");

@@ -260,8 +260,10 @@ TEST_CASE("render.scalar and render.speed_range: the choices, and errors naming 
     }
     return std::string("(no error)");
   };
-  CHECK_THAT(error_of(edit("render = { every = 2,", "render = { scalar = \"heat\", every = 2,")),
-             Contains("render.scalar: expected \"strain\", \"stretch_u\", \"stretch_v\" or \"speed\", got 'heat'"));
+  CHECK_THAT(
+      error_of(edit("render = { every = 2,", "render = { scalar = \"heat\", every = 2,")),
+      Contains(
+          "render.scalar: expected \"strain\", \"stretch_u\", \"stretch_v\", \"speed\" or \"contacts\", got 'heat'"));
   CHECK_THAT(error_of(edit("render = { every = 2,", "render = { speed_range = {2, 1}, every = 2,")),
              Contains("render.speed_range: expected {lo, hi} with 0 <= lo < hi (m/s)"));
 }

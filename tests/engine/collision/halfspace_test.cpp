@@ -182,7 +182,7 @@ TEST_CASE("half-space: Coulomb friction holds a sheet on a slope with mu = 0.8 a
   SECTION("mu = 0.8 > tan(theta): it stays put") {
     const Slide s = slide(0.8, 1.0 / 200, 200);  // 1 s
     INFO("moved " << s.down << " m down the slope");
-    CHECK(std::abs(s.down) < 1e-4);  // 0.1 mm in 1 s, where frictionless it goes 1.1 m
+    CHECK(std::abs(s.down) < 1e-4);  // 0.1 mm in 1 s, where frictionless it goes 2.2 m
     CHECK(s.sticking > 0);
     CHECK(s.lowest >= 1e-3 - 1e-12);
   }

@@ -240,14 +240,16 @@ void Detection::convex_obstacle(int k) {
   }
 }
 
-// A half-space (body y <= 0): a cloth vertex is a contact when its height above the plane comes
-// below the threshold during the step. With the body translating, the height is linear along the
-// step, so its least value is at an end: the test is exact, and it is also the final check's ground
-// truth. A turning plane bends the vertex's path in the body frame by at most rotation_slack, which
-// the test subtracts (conservative). Any cloth triangle or edge that crosses the plane has a vertex
-// that does, so vertices are all a half-space needs; each gives one plane row.
-// A half-space contact's row holds a vertex at the gap to the projection's accuracy; a vertex this
-// share of the gap inside it counts again (1e-3 of a 2 mm gap: 2 micrometres).
+// A half-space (body y <= 0): for the response, a cloth vertex is a contact when it ends the step
+// within the gap; for the final check (zero threshold), when its path goes below the plane. With
+// the body translating, the height is linear along the step, so its least value is at an end: the
+// test is exact, and it is also the final check's ground truth. A turning plane bends the vertex's
+// path in the body frame by at most rotation_slack, which the test subtracts (conservative). Any
+// cloth triangle or edge that crosses the plane has a vertex that does, so vertices are all a
+// half-space needs; each gives one plane row.
+//
+// The row holds a vertex at the gap to the projection's accuracy; a vertex this share of the gap
+// inside it counts again (1e-3 of a 2 mm gap: 2 micrometres).
 constexpr double kResting = 1e-3;
 
 void Detection::halfspace_obstacle(int k) {

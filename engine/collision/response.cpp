@@ -161,7 +161,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     r.sliding = fc.sliding;
     if (fc.sticking + fc.sliding > 0) {
       const Points frictional = x;
-      if (!all.empty() && !response_->project(model, x0, frictional, all, x, r)) x = frictional;
+      if (!response_->project(model, x0, frictional, all, x, r)) x = frictional;  // friction implies contacts
       resolve(frictional);
     }
   }

@@ -42,43 +42,40 @@ void write_number(std::FILE* f, double v) { std::fprintf(f, "%.17g", v); }
 
 void write_meshes(const std::string& path, const std::vector<ExportMesh>& meshes, MeshFormat format) {
   write_atomically(path, [&](std::FILE* f) {
-  struct {
-    std::FILE* f;
-  } out{f};
-  long nv = 0, nf = 0;
-  for (const auto& m : meshes) nv += long(m.x.rows()), nf += long(m.f.rows());
-  // %.17g: positions read back as the doubles they were
-  if (format == MeshFormat::Obj) {
-    std::fprintf(out.f, "# taut: %zu meshes, %ld vertices, %ld triangles\n", meshes.size(), nv, nf);
-    long base = 1;  // OBJ counts vertices from 1, across objects
-    for (const auto& m : meshes) {
-      std::fprintf(out.f, "o %s\n", m.name.c_str());
-      for (Eigen::Index i = 0; i < m.x.rows(); ++i)
-        std::fprintf(out.f, "v %.17g %.17g %.17g\n", m.x(i, 0), m.x(i, 1), m.x(i, 2));
-      for (Eigen::Index t = 0; t < m.f.rows(); ++t)
-        std::fprintf(out.f, "f %ld %ld %ld\n", base + m.f(t, 0), base + m.f(t, 1), base + m.f(t, 2));
-      base += long(m.x.rows());
+    long nv = 0, nf = 0;
+    for (const auto& m : meshes) nv += long(m.x.rows()), nf += long(m.f.rows());
+    // %.17g: positions read back as the doubles they were
+    if (format == MeshFormat::Obj) {
+      std::fprintf(f, "# taut: %zu meshes, %ld vertices, %ld triangles\n", meshes.size(), nv, nf);
+      long base = 1;  // OBJ counts vertices from 1, across objects
+      for (const auto& m : meshes) {
+        std::fprintf(f, "o %s\n", m.name.c_str());
+        for (Eigen::Index i = 0; i < m.x.rows(); ++i)
+          std::fprintf(f, "v %.17g %.17g %.17g\n", m.x(i, 0), m.x(i, 1), m.x(i, 2));
+        for (Eigen::Index t = 0; t < m.f.rows(); ++t)
+          std::fprintf(f, "f %ld %ld %ld\n", base + m.f(t, 0), base + m.f(t, 1), base + m.f(t, 2));
+        base += long(m.x.rows());
+      }
+    } else {
+      std::fprintf(f, "ply\nformat ascii 1.0\ncomment taut\n");
+      long v0 = 0, f0 = 0;
+      for (const auto& m : meshes) {
+        std::fprintf(f, "comment mesh %s vertices %ld %ld faces %ld %ld\n", m.name.c_str(), v0, long(m.x.rows()), f0,
+                     long(m.f.rows()));
+        v0 += long(m.x.rows()), f0 += long(m.f.rows());
+      }
+      std::fprintf(f, "element vertex %ld\nproperty double x\nproperty double y\nproperty double z\n", nv);
+      std::fprintf(f, "element face %ld\nproperty list uchar int vertex_indices\nend_header\n", nf);
+      for (const auto& m : meshes)
+        for (Eigen::Index i = 0; i < m.x.rows(); ++i)
+          std::fprintf(f, "%.17g %.17g %.17g\n", m.x(i, 0), m.x(i, 1), m.x(i, 2));
+      long base = 0;
+      for (const auto& m : meshes) {
+        for (Eigen::Index t = 0; t < m.f.rows(); ++t)
+          std::fprintf(f, "3 %ld %ld %ld\n", base + m.f(t, 0), base + m.f(t, 1), base + m.f(t, 2));
+        base += long(m.x.rows());
+      }
     }
-  } else {
-    std::fprintf(out.f, "ply\nformat ascii 1.0\ncomment taut\n");
-    long v0 = 0, f0 = 0;
-    for (const auto& m : meshes) {
-      std::fprintf(out.f, "comment mesh %s vertices %ld %ld faces %ld %ld\n", m.name.c_str(), v0, long(m.x.rows()), f0,
-                   long(m.f.rows()));
-      v0 += long(m.x.rows()), f0 += long(m.f.rows());
-    }
-    std::fprintf(out.f, "element vertex %ld\nproperty double x\nproperty double y\nproperty double z\n", nv);
-    std::fprintf(out.f, "element face %ld\nproperty list uchar int vertex_indices\nend_header\n", nf);
-    for (const auto& m : meshes)
-      for (Eigen::Index i = 0; i < m.x.rows(); ++i)
-        std::fprintf(out.f, "%.17g %.17g %.17g\n", m.x(i, 0), m.x(i, 1), m.x(i, 2));
-    long base = 0;
-    for (const auto& m : meshes) {
-      for (Eigen::Index t = 0; t < m.f.rows(); ++t)
-        std::fprintf(out.f, "3 %ld %ld %ld\n", base + m.f(t, 0), base + m.f(t, 1), base + m.f(t, 2));
-      base += long(m.x.rows());
-    }
-  }
   });
 }
 
@@ -112,7 +109,8 @@ void write_vtu(const std::string& path, const VtuGrid& g) {
         std::fputc(c < 2 ? ' ' : '\n', f);
       }
     }
-    std::fprintf(f, "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    std::fprintf(
+        f, "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
     for (const auto& c : g.cells) {
       for (size_t k = 0; k < c.size(); ++k) std::fprintf(f, k + 1 < c.size() ? "%d " : "%d\n", c[k]);
     }

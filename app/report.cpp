@@ -72,6 +72,7 @@ nlohmann::json step_json(const StepReport& r) {
     j["strain_limiting"] = {{"solver", r.limiting.solver},
                             {"mode", r.limiting.mode},
                             {"mode_used", r.limiting.mode_used},
+                            {"metric", r.limiting.metric},
                             {"why_global", r.limiting.why_global},
                             {"zone_elements", r.limiting.zone_elements},
                             {"at_limit", r.limiting.at_limit},

@@ -27,6 +27,7 @@ struct StrainSolverEntry {
   std::string_view name, description;
   std::unique_ptr<ProjectionSolver> (*make)(const SolverSettings&);
   SolverPromises promises;
+  bool takes_metric = false;  // solves in ProjectionProblem::metric (else in the masses alone)
 };
 std::span<const StrainSolverEntry> strain_solvers();
 const StrainSolverEntry* find_strain_solver(std::string_view name);  // null when unknown

@@ -245,7 +245,7 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
       m.limiting.enabled = lua_toboolean(L, -1);
     } else {
       if (!lua_istable(L, -1)) r.expected(p, what, -1);
-      r.keys(-1, p, {"solver", "mode", "aux_mass", "tolerance", "max_iterations", "max_rounds"});
+      r.keys(-1, p, {"solver", "mode", "metric", "aux_mass", "tolerance", "max_iterations", "max_rounds"});
       if (r.string(-1, "solver", p, m.limiting.solver) && !find_strain_solver(m.limiting.solver)) {
         rawfield(L, -1, "solver");
         r.expected(Reader::join(p, "solver"), quoted_names(solver_names()), -1);
@@ -257,6 +257,15 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
         } else {
           rawfield(L, -1, "mode");
           r.expected(Reader::join(p, "mode"), quoted_names(strain_mode_names()), -1);
+        }
+      }
+      std::string metric;
+      if (r.string(-1, "metric", p, metric)) {
+        if (metric == "incremental" || metric == "mass") {
+          m.limiting.incremental_metric = metric == "incremental";
+        } else {
+          rawfield(L, -1, "metric");
+          r.expected(Reader::join(p, "metric"), "\"incremental\" or \"mass\"", -1);
         }
       }
       r.number(-1, "aux_mass", p, m.limiting.aux_mass, positive, "a number > 0 (fraction of the triangle's mass / 3)");

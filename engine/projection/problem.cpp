@@ -35,7 +35,33 @@ ElementCheck check_element(const ProjElement& e, const Points& x) {
 }
 
 double projection_objective(const ProjectionProblem& p, const Points& x) {
-  return (p.mass.array() * (x - p.target).rowwise().squaredNorm().array()).sum();
+  double f = (p.mass.array() * (x - p.target).rowwise().squaredNorm().array()).sum();
+  for (const MetricBlock& b : p.metric) {
+    Eigen::Matrix<double, 12, 1> d = Eigen::Matrix<double, 12, 1>::Zero();
+    for (int a = 0; a < 4; ++a)
+      if (b.v[a] >= 0) d.segment<3>(3 * a) = (x.row(b.v[a]) - p.target.row(b.v[a])).transpose();
+    f += d.dot(b.K * d);
+  }
+  return f;
+}
+
+void add_metric_product(const ProjectionProblem& p, const Points& d, Points& g) {
+  for (const MetricBlock& b : p.metric) {
+    Eigen::Matrix<double, 12, 1> db = Eigen::Matrix<double, 12, 1>::Zero();
+    for (int a = 0; a < 4; ++a)
+      if (b.v[a] >= 0) db.segment<3>(3 * a) = d.row(b.v[a]).transpose();
+    const Eigen::Matrix<double, 12, 1> kd = b.K * db;
+    for (int a = 0; a < 4; ++a)
+      if (b.v[a] >= 0) g.row(b.v[a]) += kd.segment<3>(3 * a).transpose();
+  }
+}
+
+std::vector<char> metric_points(const ProjectionProblem& p) {
+  std::vector<char> in(size_t(p.num_points()), 0);
+  for (const MetricBlock& b : p.metric)
+    for (const int v : b.v)
+      if (v >= 0) in[size_t(v)] = 1;
+  return in;
 }
 
 double row_value(const LinearRow& r, const Points& x) {
@@ -82,6 +108,13 @@ void validate(const ProjectionProblem& p) {
     if (r.lo > r.hi) fail("row " + std::to_string(k) + ": lo > hi");
     for (const auto& t : r.terms)
       if (t.point < 0 || t.point >= n) fail("row " + std::to_string(k) + " names point " + std::to_string(t.point));
+  }
+  for (size_t k = 0; k < p.metric.size(); ++k) {
+    const MetricBlock& b = p.metric[k];
+    for (int a : b.v)
+      if (a < -1 || a >= n) fail("metric block " + std::to_string(k) + " names point " + std::to_string(a));
+    if (!b.K.allFinite() || (b.K - b.K.transpose()).cwiseAbs().maxCoeff() > 1e-12 * b.K.cwiseAbs().maxCoeff())
+      fail("metric block " + std::to_string(k) + " is not a finite symmetric matrix");
   }
 }
 

@@ -44,12 +44,25 @@ struct LinearRow {
   std::string label;  // what it came from, for reports ("glue 3")
 };
 
+// A stiffness term of the objective: d_b^T K d_b, with d_b the block's points' x - x* stacked.
+// A point index of -1 is not in this problem (a zone's metric keeps only its own points; a
+// principal submatrix of a PSD matrix is PSD, so what is left is still a metric).
+struct MetricBlock {
+  std::array<int, 4> v{-1, -1, -1, -1};
+  Eigen::Matrix<double, 12, 12> K = Eigen::Matrix<double, 12, 12>::Zero();  // symmetric PSD, kg
+};
+
 struct ProjectionProblem {
   Eigen::VectorXd mass;     // kg, per point
   Points target;            // x*, one row per point
   std::vector<char> fixed;  // per point: held at its target
   std::vector<ProjElement> elements;
   std::vector<LinearRow> rows;
+  // Optional: the objective becomes sum_i m_i |d_i|^2 + sum_b d_b^T K_b d_b (d = x - x*). The
+  // strain stage sets dt^2 times the elastic Hessian at x* here, the metric of the step's own
+  // incremental potential (DESIGN.md section 2; docs/solvers.md, "The projection's metric"): the
+  // mass metric alone moves vertices in directions that strain their stiff neighbours.
+  std::vector<MetricBlock> metric;
   // Optional, one row per point: a configuration that meets the limits (the start of the step).
   // Frames from the targets can make Kovalsky's convex subset empty (a crumpled target); frames
   // from a configuration that meets the limits never do, so project() falls back on them.
@@ -79,6 +92,10 @@ ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
 // sum_k coef_k . x_point_k, the value a row bounds
 double row_value(const LinearRow& r, const Points& x);
 double projection_objective(const ProjectionProblem& p, const Points& x);
+// g += (sum_b K_b) d per point (half the gradient of the objective's metric term); d one row per point.
+void add_metric_product(const ProjectionProblem& p, const Points& d, Points& g);
+// Whether a point is in some metric block (it is then coupled to the block's other points).
+std::vector<char> metric_points(const ProjectionProblem& p);
 
 // Throws std::invalid_argument naming the first inconsistency (sizes, indices, limits).
 void validate(const ProjectionProblem& p);

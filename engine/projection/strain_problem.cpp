@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "engine/dynamics/energies.hpp"
+
 namespace taut {
 
 ProjElement triangle_element(int i, int j, int k, int aux, const Mat2& Dm_inv, const Vec3& normal0, double s_min,
@@ -86,6 +88,36 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     p.rows.push_back(r);
   }
   return p;
+}
+
+std::vector<MetricBlock> elastic_metric(const Model& model, int mesh, const Points& x) {
+  const MeshInfo& mi = model.meshes.at(mesh);
+  const int first = mi.first_vertex;
+  const double h2 = model.dt * model.dt;
+  std::vector<MetricBlock> out;
+  for (const TriElement& te : model.tris) {
+    if (te.mesh != mesh) continue;
+    const Vec3 q[3] = {x.row(te.v[0]).transpose(), x.row(te.v[1]).transpose(), x.row(te.v[2]).transpose()};
+    Mat9 H;
+    membrane_energy(q, te.rest, model.membrane[te.material], nullptr, &H, true);
+    MetricBlock b;
+    b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, -1};
+    b.K.topLeftCorner<9, 9>() = h2 * 0.5 * (H + H.transpose());
+    out.push_back(b);
+  }
+  for (const TetElement& te : model.tets) {
+    if (te.mesh != mesh) continue;
+    Vec3 q[4];
+    for (int a = 0; a < 4; ++a) q[a] = x.row(te.v[a]).transpose();
+    Mat12 H;
+    tet_energy(q, te.rest, model.elastic[te.material], nullptr, &H);
+    project_psd(H);
+    MetricBlock b;
+    b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first};
+    b.K = h2 * 0.5 * (H + H.transpose());
+    out.push_back(b);
+  }
+  return out;
 }
 
 LinearRow glue_row(int i, int j, const Vec3& n, double d_min, double d_max) {

@@ -24,6 +24,13 @@ ProjElement tet_element(const std::array<int, 4>& v, const Mat3& Dm_inv, double 
 ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_start, const Points& candidate,
                                  double aux_mass);
 
+// The strain stage's metric blocks for a mesh's problem (points as strain_problem numbers them):
+// dt^2 times each element's elastic Hessian at x (membranes with their stress clamped to PSD,
+// tetrahedra projected to PSD; bending left out: its hinges reach beyond the elements' pattern and
+// are soft next to the membrane). With the masses this is the incremental potential's Hessian, so
+// the projection is one SQP step of the constrained backward Euler step.
+std::vector<MetricBlock> elastic_metric(const Model& model, int mesh, const Points& x);
+
 // Glue (the paper's Eq. 13): d_min <= n . (x_i - x_j) <= d_max.
 LinearRow glue_row(int i, int j, const Vec3& n, double d_min, double d_max);
 

@@ -224,6 +224,24 @@ class IpmSolver final : public ProjectionSolver {
     for (int a = 0; a < 4; ++a)
       if (free_[e.v[a]] >= 0) out.segment<3>(3 * free_[e.v[a]]) += scale * gF * e.G.row(a).transpose();
   }
+  // x - x* over the free unknowns
+  Eigen::VectorXd displacement(const Points& x) const {
+    Eigen::VectorXd d(3 * nfree_);
+    for (int i = 0; i < prob_->num_points(); ++i)
+      if (free_[i] >= 0) d.segment<3>(3 * free_[i]) = (x.row(i) - prob_->target.row(i)).transpose();
+    return d;
+  }
+  // out += (sum_b K_b) d over the free unknowns (fixed points do not move: their d is 0)
+  void add_metric(const Eigen::VectorXd& d, Eigen::VectorXd& out) const {
+    for (const MetricBlock& b : prob_->metric) {
+      Eigen::Matrix<double, 12, 1> db = Eigen::Matrix<double, 12, 1>::Zero();
+      for (int a = 0; a < 4; ++a)
+        if (b.v[a] >= 0 && free_[b.v[a]] >= 0) db.segment<3>(3 * a) = d.segment<3>(3 * free_[b.v[a]]);
+      const Eigen::Matrix<double, 12, 1> kd = b.K * db;
+      for (int a = 0; a < 4; ++a)
+        if (b.v[a] >= 0 && free_[b.v[a]] >= 0) out.segment<3>(3 * free_[b.v[a]]) += kd.segment<3>(3 * a);
+    }
+  }
   void residuals(const Points& x);
   void certificate_forces(std::vector<double>& out) const;
   bool assemble_and_factor();
@@ -245,8 +263,9 @@ class IpmSolver final : public ProjectionSolver {
     std::array<int, 48> slot{};  // per (i, j) of shared points, i, j < 4, column c: first value slot
   };
   std::vector<ElemLocal> local_;
-  std::vector<std::vector<int>> row_slot_;  // per row: 3 slots per (i, j) term pair
-  std::vector<int> diag_slot_;              // per shared unknown: its diagonal slot
+  std::vector<std::vector<int>> row_slot_;        // per row: 3 slots per (i, j) term pair
+  std::vector<std::array<int, 48>> metric_slot_;  // per metric block: as ElemLocal::slot, -1 where absent
+  std::vector<int> diag_slot_;                    // per shared unknown: its diagonal slot
   Eigen::SparseMatrix<double> N_;
   Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
@@ -299,6 +318,9 @@ std::vector<int> structure_of(const ProjectionProblem& p) {
     sig.push_back(int(r.terms.size()));
     for (const auto& t : r.terms) sig.push_back(t.point);
   }
+  sig.push_back(int(p.metric.size()));
+  for (const auto& b : p.metric)
+    for (int a = 0; a < 4; ++a) sig.push_back(b.v[a]);
   return sig;
 }
 
@@ -321,6 +343,9 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
     for (int a = 0; a < 4; ++a) uses[e.v[a]] += 1;
   for (const auto& r : p.rows)
     for (const auto& t : r.terms) uses[t.point] += 2;
+  for (const auto& b : p.metric)  // a metric block couples its points like a row does
+    for (const int v : b.v)
+      if (v >= 0) uses[v] += 2;
   nshared_ = 0;
   for (int i = 0; i < n; ++i)
     if (free_[i] >= 0 && uses[i] != 1) shared_[i] = nshared_++;
@@ -353,6 +378,10 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
     for (const auto& t : r.terms)
       for (const auto& u : r.terms)
         if (free_[t.point] >= 0 && free_[u.point] >= 0) block(shared_[t.point], shared_[u.point]);
+  for (const auto& b : p.metric)
+    for (const int i : b.v)
+      for (const int j : b.v)
+        if (i >= 0 && j >= 0 && free_[i] >= 0 && free_[j] >= 0) block(shared_[i], shared_[j]);
   N_.resize(3 * nshared_, 3 * nshared_);
   N_.setFromTriplets(trip.begin(), trip.end());
   N_.makeCompressed();
@@ -384,6 +413,17 @@ bool IpmSolver::setup(const ProjectionProblem& p) {
         const int I = shared_[r.terms[i].point], J = shared_[r.terms[j].point];
         if (free_[r.terms[i].point] >= 0 && free_[r.terms[j].point] >= 0 && I >= J)
           block_slots(I, J, &row_slot_[k][size_t(3 * (i * m + j))]);
+      }
+  }
+  metric_slot_.assign(p.metric.size(), {});
+  for (size_t k = 0; k < p.metric.size(); ++k) {
+    const auto& b = p.metric[k];
+    metric_slot_[k].fill(-1);
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        if (b.v[i] < 0 || b.v[j] < 0 || free_[b.v[i]] < 0 || free_[b.v[j]] < 0) continue;
+        const int I = shared_[b.v[i]], J = shared_[b.v[j]];
+        if (I >= J) block_slots(I, J, &metric_slot_[k][size_t((i * 4 + j) * 3)]);
       }
   }
   diag_slot_.resize(3 * nshared_);
@@ -422,6 +462,7 @@ void IpmSolver::residuals(const Points& x) {
   rx_.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (free_[i] >= 0) rx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
+  add_metric(displacement(x), rx_);
   const long ne = long(p.elements.size());
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
@@ -523,6 +564,17 @@ bool IpmSolver::assemble_and_factor() {
   for (int i = 0; i < p.num_points(); ++i)
     if (shared_[i] >= 0)
       for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
+  for (size_t k = 0; k < p.metric.size(); ++k) {
+    const auto& b = p.metric[k];
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        const int* s = &metric_slot_[k][size_t((i * 4 + j) * 3)];
+        if (s[0] < 0) continue;
+        const int I = shared_[b.v[i]], J = shared_[b.v[j]];
+        for (int c = 0; c < 3; ++c)
+          for (int rr = (I == J ? c : 0); rr < 3; ++rr) val[s[c] + rr - (I == J ? c : 0)] += b.K(3 * i + rr, 3 * j + c);
+      }
+  }
   if (nshared_ == 0) {  // every free point is private to its element
     analysed_ = true;
     return true;
@@ -591,6 +643,7 @@ void IpmSolver::apply_normal(const Eigen::VectorXd& dx, Eigen::VectorXd& out) {
   out.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (free_[i] >= 0) out.segment<3>(3 * free_[i]) = p.mass[i] * dx.segment<3>(3 * free_[i]);
+  add_metric(dx, out);
   const long ne = long(p.elements.size());
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
@@ -949,6 +1002,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     Eigen::VectorXd mdx(3 * nfree_);
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
+    add_metric(displacement(x), mdx);
     const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), kTiny});
     const double dres = rx_.norm() / dscale;
 

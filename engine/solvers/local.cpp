@@ -27,6 +27,11 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   std::vector<std::vector<int>> rows_of(n);  // point -> rows
   for (int r = 0; r < int(p.rows.size()); ++r)
     for (const auto& t : p.rows[r].terms) rows_of[t.point].push_back(r);
+  std::vector<std::vector<int>> metric_of(n);  // point -> metric blocks
+  for (int b = 0; b < int(p.metric.size()); ++b)
+    for (const int v : p.metric[b].v)
+      if (v >= 0) metric_of[v].push_back(b);
+  std::vector<char> block_taken(p.metric.size(), 0);
 
   SolveReport out;
   out.solver = solver.name();
@@ -185,6 +190,22 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         for (auto& t : row.terms) t.point = local.at(t.point);
         z.rows.push_back(row);
       }
+      // The metric restricted to the zone's own points: the points outside stay where they are,
+      // so their part of a block drops out (a principal submatrix: still a metric).
+      std::vector<int> taken;
+      for (int i = 0; i < nzone; ++i)
+        for (const int b : metric_of[global[i]]) {
+          if (block_taken[b]) continue;
+          block_taken[b] = 1;
+          taken.push_back(b);
+          MetricBlock mb = p.metric[b];
+          for (int& v : mb.v) {
+            const auto it = v >= 0 ? local.find(v) : local.end();
+            v = it != local.end() && it->second < nzone ? it->second : -1;
+          }
+          z.metric.push_back(mb);
+        }
+      for (const int b : taken) block_taken[b] = 0;
       Points xz;
       SolverSettings zs = s;
       zs.warm_first_round = false;  // a zone is a new problem: duals held from another would mislead

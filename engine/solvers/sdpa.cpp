@@ -40,8 +40,6 @@
 namespace taut {
 namespace {
 
-
-
 // One block of the F_k: entries F_k(i, j) (0-based, any triangle on input), k = 0 is F_0.
 struct Block {
   struct Entry {
@@ -265,10 +263,18 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   for (int k : rows)
     for (const auto& t : p.rows[k].terms)
       if (!p.fixed[t.point] && t.coef.squaredNorm() > 0.0) activate(t.point);
+  // A metric block couples its points: once one moves, the others move with it, so every free
+  // point of a metric block is a variable when any constraint is (no constraint: x* is optimal).
+  if (!active.empty())
+    for (const MetricBlock& b : p.metric)
+      for (const int v : b.v)
+        if (v >= 0 && !p.fixed[v]) activate(v);
   const int nA = int(active.size());
   if (nA == 0) return finish(SolveStatus::Optimal, "no constraint involves a free point");
   auto uvar = [&](int point, int c) { return 3 * var[point] + c + 1; };
   auto tvar = [&](int a) { return 3 * nA + a + 1; };
+  // metric block b's epigraph variable, t_b >= (w / mbar) |L_b^T u_b|^2 with K_b = L_b L_b^T
+  auto mvar = [&](int b) { return 4 * nA + b + 1; };
 
   // 3. Scales. mbar: the mean mass of the active points. ell (length): with elements, the
   //    geometric mean of 1 / |G|_F (about an element's size), so that the F coefficients ell G are
@@ -320,7 +326,40 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
 
   // 4. Blocks.
   std::vector<Block> blocks;
-  blocks.reserve(nA + 2 * elems.size() + 1);
+  blocks.reserve(nA + 2 * elems.size() + p.metric.size() + 1);
+  int nB = 0;  // metric blocks with a free point
+  for (const MetricBlock& mb : p.metric) {
+    // K restricted to the block's free points, factored as L L^T through its eigenvectors
+    std::vector<int> pts;
+    for (int a = 0; a < 4; ++a)
+      if (mb.v[a] >= 0 && !p.fixed[mb.v[a]]) pts.push_back(a);
+    if (pts.empty()) continue;
+    const int q = 3 * int(pts.size());
+    Eigen::MatrixXd Kf(q, q);
+    for (int i = 0; i < int(pts.size()); ++i)
+      for (int j = 0; j < int(pts.size()); ++j) Kf.block<3, 3>(3 * i, 3 * j) = mb.K.block<3, 3>(3 * pts[i], 3 * pts[j]);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Kf);
+    const double top = eig.eigenvalues().cwiseAbs().maxCoeff();
+    Block b;
+    b.size = 1;
+    b.coef(mvar(nB), 0, 0, 1.0);
+    for (int r = 0; r < q; ++r) {
+      const double lam = eig.eigenvalues()[r];
+      if (!(lam > 1e-13 * top)) continue;  // PSD by contract: what is below is rounding
+      const int row = b.size++;
+      const double sl = std::sqrt(kappa * lam / mbar);
+      b.constant(row, row, 1.0);
+      for (int i = 0; i < int(pts.size()); ++i)
+        for (int c = 0; c < 3; ++c) {
+          const double v = sl * eig.eigenvectors()(3 * i + c, r);
+          if (v != 0.0) b.coef(uvar(mb.v[pts[i]], c), 0, row, v);
+        }
+    }
+    if (b.size == 1) continue;  // a zero block
+    b.finish();
+    blocks.push_back(std::move(b));
+    ++nB;
+  }
   for (int a = 0; a < nA; ++a) {
     const int i = active[a];
     Block b;
@@ -418,7 +457,7 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   sdpa->setParameterUpperBound(1e12);
   sdpa->setParameterLowerBound(-1e5);
 
-  const int m = 4 * nA;
+  const int m = 4 * nA + nB;
   sdpa->inputConstraintNumber(m);
   sdpa->inputBlockNumber(int(blocks.size()));
   for (int l = 0; l < int(blocks.size()); ++l) {
@@ -427,6 +466,7 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   }
   sdpa->initializeUpperTriangleSpace();
   for (int a = 0; a < nA; ++a) sdpa->inputCVec(tvar(a), w / kappa);  // = sqrt(w)
+  for (int b = 0; b < nB; ++b) sdpa->inputCVec(mvar(b), w / kappa);
   for (int l = 0; l < int(blocks.size()); ++l)
     for (const auto& e : blocks[l].entries) sdpa->inputElement(e.k, l + 1, e.i + 1, e.j + 1, e.v);
   blocks.clear();

@@ -44,6 +44,10 @@ struct StrainLimitingDef {
   double tolerance = 1e-8;             // solver tolerance (ipm, sdpa: relative residuals and gap)
   int max_iterations = 100;            // per solve (narain: CG iterations in all)
   int max_rounds = 10;                 // Kovalsky frame rounds
+  // The projection's metric: "incremental" is M + dt^2 K (K the elastic Hessian at the step's
+  // prediction, PSD-projected), "mass" the paper's Eq. 1, M alone. Solvers that take no metric
+  // (narain) use M whatever this says, and the report says which applied.
+  bool incremental_metric = true;
 };
 
 struct MaterialDef {

@@ -20,6 +20,7 @@ struct StageTime {
 struct LimitReport {
   bool active = false;
   std::string solver, mode;
+  std::string metric;      // "incremental" (M + dt^2 K) or "mass" (Eq. 1), the last mesh's
   std::string mode_used;   // local or global (auto decides per step; local+global over meshes or substeps)
   std::string why_global;  // auto: the rule that chose global
   long zone_elements = 0;  // local: elements over every zone solved
@@ -56,7 +57,7 @@ struct StepVerdict {
   int flipped = 0;                                        // strain-limited elements turned over
   double max_violation = 0;                               // over every enforced limit
   std::vector<ElementBreach> worst;                       // the elements that broke strain or inversion
-  std::vector<std::string> used;  // what the step needed beyond its first try (fallback, rescue, fail-safe)
+  std::vector<std::string> used;      // what the step needed beyond its first try (fallback, rescue, fail-safe)
   bool collisions_fell_back = false;  // the collision stage reported a fallback level, the fail-safe or a solver status
   bool held() const { return contacts && inversion && strain; }
   // "strain limits: max violation 0.43 (mesh 'sheet' triangle 12, sigma 0.95..1.48); ..." (empty when held)

@@ -123,6 +123,7 @@ StrainStage::StrainStage(const Model& model) {
     l.settings.warm_first_round = true;
     l.solver = make_solver(mat.limiting.solver, l.settings);
     l.must_meet = find_strain_solver(mat.limiting.solver)->promises.meets_limits;
+    l.metric = mat.limiting.incremental_metric && find_strain_solver(mat.limiting.solver)->takes_metric;
     limiters_.push_back(std::move(l));
   }
 }
@@ -144,6 +145,8 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     const bool recent =
         valid.x.rows() == ctx.x0.rows() && state.step >= valid.step && state.step - valid.step <= kValidSteps;
     ProjectionProblem p = strain_problem(model, l.mesh, recent ? valid.x : ctx.x0, ctx.candidate, def.aux_mass);
+    if (l.metric) p.metric = elastic_metric(model, l.mesh, ctx.candidate);
+    r.metric = l.metric ? "incremental" : "mass";
     Points x;
     SolveReport sr;
     LocalOutcome oc;

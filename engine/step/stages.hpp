@@ -26,9 +26,9 @@ struct VelocityCap {
 
 // What one step's stages hand each other; nothing here outlives the step.
 struct StepContext {
-  Points x0;           // positions at the start of the step
-  Points candidate;    // the end-of-step positions so far, refined stage by stage
-  Points ref_normals;  // triangle normals at the start, against which "flipped" is measured
+  Points x0;                               // positions at the start of the step
+  Points candidate;                        // the end-of-step positions so far, refined stage by stage
+  Points ref_normals;                      // triangle normals at the start, against which "flipped" is measured
   std::vector<VelocityCap> velocity_caps;  // set by the collide stage, applied by finish
 };
 
@@ -56,6 +56,7 @@ class StrainStage {
     std::unique_ptr<ProjectionSolver> solver;
     SolverSettings settings;
     bool must_meet;  // the solver promises the limits (registry.hpp)
+    bool metric;     // projects in M + dt^2 K (the material asks and the solver takes a metric)
     // what the mesh carries from step to step (auto's counts, the duals) is in State::strain_memory
   };
   std::vector<Limiter> limiters_;

@@ -116,6 +116,15 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
   CHECK_THAT(error_of(edit("x < -0.49", "x < -5")), StartsWith("scene.lua:15: pins[2]: selects no vertex"));
   CHECK_THAT(error_of(edit("every = 2", "every = 0")),
              StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
+  CHECK_THAT(error_of(edit("stretch = 100", "stretch = 100, strain_limiting = { metric = \"energy\" }")),
+             StartsWith("scene.lua:6: materials.cotton.strain_limiting.metric: expected \"incremental\" or "
+                        "\"mass\", got 'energy'"));
+  {
+    const LoadedScene s =
+        load_scene_source(edit("stretch = 100", "stretch = 100, strain_limiting = { metric = \"mass\" }"), "scene.lua");
+    CHECK_FALSE(s.scene.sim.materials[0].limiting.incremental_metric);
+    CHECK(load_scene_source(kGood, "scene.lua").scene.sim.materials[0].limiting.incremental_metric);  // the default
+  }
   // a ["quoted"] key is mapped like a plain one
   {
     std::string quoted = edit("cotton = { kind", "[\"cotton\"] = { kind");

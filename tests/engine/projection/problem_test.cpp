@@ -48,3 +48,61 @@ TEST_CASE("projection: Kovalsky frames are rotations, with the reflection remove
     }
   }
 }
+
+TEST_CASE("projection: the metric's objective, product and checks", "[projection]") {
+  // Two points of mass 2 and 3 and one block over them (point -1 absent): the objective is
+  // sum m |d|^2 + d^T K d, and add_metric_product gives K d per point.
+  ProjectionProblem p;
+  p.mass = Eigen::Vector2d(2.0, 3.0);
+  p.target = Points::Zero(2, 3);
+  p.fixed = {0, 0};
+  MetricBlock b;
+  b.v = {1, -1, 0, -1};
+  Eigen::Matrix<double, 12, 12> A = Eigen::Matrix<double, 12, 12>::Random();
+  b.K = A * A.transpose();
+  p.metric.push_back(b);
+  Points x(2, 3);
+  x << 0.1, -0.2, 0.3, 0.5, 0.4, -0.1;
+  Eigen::Matrix<double, 12, 1> d = Eigen::Matrix<double, 12, 1>::Zero();
+  d.segment<3>(0) = x.row(1).transpose();
+  d.segment<3>(6) = x.row(0).transpose();
+  const double expect = 2.0 * x.row(0).squaredNorm() + 3.0 * x.row(1).squaredNorm() + d.dot(b.K * d);
+  CHECK(std::abs(projection_objective(p, x) - expect) <= 1e-12 * expect);
+  Points g = Points::Zero(2, 3);
+  add_metric_product(p, x, g);
+  const Eigen::Matrix<double, 12, 1> kd = b.K * d;
+  CHECK((g.row(1).transpose() - kd.segment<3>(0)).norm() < 1e-12 * kd.norm());
+  CHECK((g.row(0).transpose() - kd.segment<3>(6)).norm() < 1e-12 * kd.norm());
+  CHECK(metric_points(p) == std::vector<char>{1, 1});
+  CHECK_NOTHROW(validate(p));
+  ProjectionProblem bad = p;
+  bad.metric[0].K(0, 1) += 1.0;  // not symmetric
+  CHECK_THROWS_AS(validate(bad), std::invalid_argument);
+  bad = p;
+  bad.metric[0].v[1] = 2;  // no such point
+  CHECK_THROWS_AS(validate(bad), std::invalid_argument);
+}
+
+TEST_CASE("projection: the elastic metric is dt^2 times PSD element Hessians over real points", "[projection]") {
+  SheetSpec spec;
+  spec.cells = {3, 3};
+  spec.limits = std::array<double, 2>{0.9, 1.1};
+  SimDef d = sheet_def(spec);
+  d.dt = 0.02;
+  const Model model = build_model(d);
+  Points x = model.X;
+  x.col(0) *= 1.2;  // stretched: the stress is positive, and the Hessian is not the rest one
+  const std::vector<MetricBlock> m = elastic_metric(model, 0, x);
+  REQUIRE(m.size() == model.tris.size());
+  for (const MetricBlock& b : m) {
+    CHECK(b.v[3] == -1);  // a triangle's auxiliary point is not elastic
+    for (int a = 0; a < 3; ++a) CHECK((b.v[size_t(a)] >= 0 && b.v[size_t(a)] < model.num_vertices()));
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> eig(b.K);
+    CHECK(eig.eigenvalues().minCoeff() >= -1e-12 * eig.eigenvalues().maxCoeff());
+    CHECK(eig.eigenvalues().maxCoeff() > 0);
+  }
+  // dt^2 scaling: half the step, a quarter of the metric
+  d.dt = 0.01;
+  const std::vector<MetricBlock> m2 = elastic_metric(build_model(d), 0, x);
+  CHECK((m2[0].K - 0.25 * m[0].K).norm() <= 1e-12 * m[0].K.norm());
+}

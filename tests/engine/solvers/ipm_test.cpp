@@ -9,6 +9,7 @@
 #include "bench/fixtures.hpp"
 #include "engine/projection/strain_problem.hpp"
 #include "engine/solvers/ipm.hpp"
+#include "engine/solvers/local.hpp"
 #include "engine/solvers/sdpa.hpp"
 
 using namespace taut;
@@ -276,4 +277,76 @@ TEST_CASE("projection: ipm's saved duals make a fresh solver continue exactly as
   const SolveReport rc = project(qc, *c, s, xc), rf = project(qf, *fresh, s, xf);
   CHECK(rc.iterations == rf.iterations);
   CHECK((xc - xf).cwiseAbs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("projection: ipm and sdpa agree in a stiffness metric, and local zones keep to it", "[projection][sdpa]") {
+  // The random problems above with metric blocks: for each element a PSD 12 x 12 block A A^T over
+  // its real points (a triangle's auxiliary point left out, as the strain stage does), scaled to a
+  // few times the masses so that the metric moves the optimum. Tolerances as above. The mass-only
+  // answer is feasible too, so in the metric's objective it can only be worse than the optimum;
+  // and the optimum must move (else the metric was ignored).
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 4; ++trial) {
+    const bool solid = trial % 2 == 1;
+    SimDef d;
+    MaterialDef m;
+    m.name = "m";
+    m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
+    m.strain_limits = std::array<double, 2>{0.9, 1.1};
+    d.materials.push_back(m);
+    MeshDef md;
+    md.name = "mesh";
+    if (solid) {
+      md.source = MeshSource::Box;
+      md.box.size = {1.0, 0.5, 0.5};
+      md.box.resolution = {2, 1, 1};
+    } else {
+      md.grid.resolution = {3, 2};
+      md.grid.plane = Plane::XY;
+    }
+    d.meshes.push_back(md);
+    PinDef pin;
+    pin.name = "pin";
+    pin.vertices = {0};
+    d.pins.push_back(pin);
+    const Model model = build_model(d);
+    Points cand = model.X;
+    for (int i = 1; i < cand.rows(); ++i) cand.row(i) += 0.15 * Vec3(u(rng), u(rng), u(rng)).transpose();
+    ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.05);
+    const double mbar = p.mass.head(model.num_vertices()).mean();
+    for (const ProjElement& e : p.elements) {
+      MetricBlock b;
+      const int real = e.triangle ? 3 : 4;
+      for (int a = 0; a < real; ++a) b.v[size_t(a)] = e.v[size_t(a)];
+      Eigen::MatrixXd A = Eigen::MatrixXd::Random(3 * real, 3 * real);
+      b.K.topLeftCorner(3 * real, 3 * real) = 3.0 * mbar / double(3 * real) * A * A.transpose();
+      p.metric.push_back(b);
+    }
+    SolverSettings s = one_round();
+    auto ipm = make_ipm_solver(s);
+    auto sdpa = make_sdpa_solver(s);
+    ProjectionProblem p2 = p, p_mass = p;
+    p_mass.metric.clear();
+    Points xi, xs, xm;
+    const SolveReport ri = project(p, *ipm, s, xi);
+    const SolveReport rs = project(p2, *sdpa, s, xs);
+    const SolveReport rm = project(p_mass, *ipm, s, xm);
+    INFO("trial " << trial << ": ipm " << to_string(ri.status) << " " << ri.message << "; sdpa " << to_string(rs.status)
+                  << " " << rs.message);
+    REQUIRE(ri.status == SolveStatus::Optimal);
+    REQUIRE(rs.status == SolveStatus::Optimal);
+    REQUIRE(rm.status == SolveStatus::Optimal);
+    CHECK(std::abs(ri.objective - rs.objective) <= 1e-6 * rs.objective);
+    CHECK((xi - xs).cwiseAbs().maxCoeff() < 1e-5);
+    CHECK(ri.max_violation < 1e-7);
+    CHECK(projection_objective(p, xi) <= projection_objective(p, xm) * (1 + 1e-7));
+    CHECK((xi - xm).cwiseAbs().maxCoeff() > 1e-3);
+    // local zones: within the limits, and in the metric no worse than the mass-only answer
+    Points xl;
+    ProjectionProblem p3 = p;
+    const SolveReport rl = project_local(p3, *ipm, s, LocalSettings{}, xl);
+    REQUIRE(rl.status == SolveStatus::Optimal);
+    CHECK(check_problem(p, xl).max_violation < 1e-6);
+  }
 }

@@ -207,10 +207,12 @@ TEST_CASE("step: the strain stage reports the energy its projection adds: the in
           "[step][projection]") {
   // A 12 x 12 sheet of 50 N/m hanging by two corners, released from rest with no damping: gravity
   // stretches it past 5% within a few steps. Backward Euler on this convex-enough potential only
-  // loses energy, so with the limits out of reach the energy never rises above its start; with
-  // [0.95, 1.05] every joule it gains is one the projections reported (Eq. 1's mass metric ignores
-  // the elastic energy, docs/report.md). The 1e-9 J margin is Newton's tolerance on these steps.
-  auto run = [](double lo, double hi) {
+  // loses energy, so with the limits out of reach the energy never rises above its start. With
+  // [0.95, 1.05] and the paper's mass metric (Eq. 1) the projections add elastic energy and the
+  // sheet gains some (every joule of it one the projections reported); in the incremental
+  // potential's metric (M + dt^2 K, the default) the same sheet never rises above its start. The
+  // 1e-9 J margin is Newton's tolerance on these steps.
+  auto run = [](double lo, double hi, bool incremental) {
     SheetSpec spec;
     spec.cells = {12, 12};
     spec.limits = std::array<double, 2>{lo, hi};
@@ -218,6 +220,7 @@ TEST_CASE("step: the strain stage reports the energy its projection adds: the in
     d.materials[0].cloth.stretch = 50.0;
     d.materials[0].cloth.shear = 5.0;
     d.materials[0].limiting.mode = StrainMode::Global;
+    d.materials[0].limiting.incremental_metric = incremental;
     d.pins.push_back(far_corners_pin(spec));
     d.dt = 0.01;
     const Model model = build_model(d);
@@ -225,14 +228,18 @@ TEST_CASE("step: the strain stage reports the energy its projection adds: the in
     Stepper stepper(model);
     const double e0 = mechanical_energy(model, st);
     struct Out {
-      double rise = 0, added = 0;
+      double rise = 0, added = 0, max_violation = 0;
       int projected = 0, idle_nonzero = 0;
+      std::string metric;
     } out;
     for (int k = 0; k < 12; ++k) {
       const StepReport r = stepper.step(model, st);
       REQUIRE(r.limiting.active);
+      REQUIRE(r.limiting.status == SolveStatus::Optimal);
+      out.metric = r.limiting.metric;
       out.rise = std::max(out.rise, r.energy - e0);
       out.added += std::max(0.0, r.limiting.energy_change);
+      out.max_violation = std::max(out.max_violation, r.verdict.max_violation);
       if (r.limiting.iterations > 0)
         ++out.projected;
       else if (r.limiting.energy_change != 0.0)
@@ -240,13 +247,21 @@ TEST_CASE("step: the strain stage reports the energy its projection adds: the in
     }
     return out;
   };
-  const auto wide = run(0.01, 100.0);
+  const auto wide = run(0.01, 100.0, true);
   CHECK(wide.projected == 0);
   CHECK(wide.idle_nonzero == 0);
   CHECK(wide.rise <= 1e-9);
-  const auto tight = run(0.95, 1.05);
-  CHECK(tight.projected > 0);
-  CHECK(tight.idle_nonzero == 0);
-  CHECK(tight.rise > 0);                    // this sheet gains energy (measured 6.3e-4 J) ...
-  CHECK(tight.rise <= tight.added + 1e-9);  // ... and no more than its projections added
+  const auto mass = run(0.95, 1.05, false);
+  CHECK(mass.metric == "mass");
+  CHECK(mass.projected > 0);
+  CHECK(mass.idle_nonzero == 0);
+  CHECK(mass.rise > 0);                   // this sheet gains energy (measured 6.3e-4 J) ...
+  CHECK(mass.rise <= mass.added + 1e-9);  // ... and no more than its projections added
+  const auto inc = run(0.95, 1.05, true);
+  INFO("energy added by the projections: mass metric " << mass.added << " J, incremental " << inc.added << " J");
+  CHECK(inc.metric == "incremental");
+  CHECK(inc.projected > 0);
+  CHECK(inc.max_violation <= 1e-6);  // the limits still hold, to the verdict's tolerance
+  CHECK(inc.rise <= 1e-9);
+  CHECK(inc.added < 0.5 * mass.added);
 }

@@ -495,7 +495,9 @@ int run_command(const RunOptions& opt) {
                              {"max", model.substeps.max},
                              {"obstacle_travel", model.substeps.obstacle_travel},
                              {"budget_s", model.substeps.budget_s}}},
-                           {"strict", model.strict}};
+                           {"strict", model.strict},
+                           {"notes", model.notes}};
+  for (const std::string& n : model.notes) std::fprintf(stderr, "taut: note: %s\n", n.c_str());
   if (!resumes.empty()) report["resumed"] = resumes;
   nlohmann::json contact;  // the contact sheet's summary, once written
   std::string checkpoint_file;

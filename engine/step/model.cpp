@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <map>
 
 #include "engine/mesh/import.hpp"
@@ -86,6 +88,31 @@ void add_hinges(Model& model, const Tris& f, double bend) {
     h.v = {e.first, e.second, opp.first, opp.second};
     model.hinges.push_back(h);
   }
+}
+
+// The thickness is the cloth's own (a physical property, 1 mm by default, as in ARCSim), not a
+// tolerance: it is not scaled with the scene. A pair that starts closer than the gap is a contact
+// only when it comes within half its starting distance (docs/collisions.md), so a mesh finer than
+// the thickness has no contacts at rest; but folded layers are then held a thickness apart, which
+// on such a mesh is several edges. Say so, once, where that is the case.
+void scale_notes(Model& model) {
+  if (!model.collisions || !model.collisions->self || model.tris.empty()) return;
+  double shortest = std::numeric_limits<double>::infinity();
+  int mesh = -1;
+  for (const TriElement& t : model.tris)
+    for (int a = 0; a < 3; ++a) {
+      const double len = (model.X.row(t.v[a]) - model.X.row(t.v[(a + 1) % 3])).norm();
+      if (len < shortest) shortest = len, mesh = t.mesh;
+    }
+  const double h = model.collisions->thickness;
+  if (!(h > shortest)) return;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "collisions.thickness %.3g m is more than the shortest edge of mesh '%s' (%.3g m): layers that "
+                "fold onto each other are held %.3g m apart, %.1f of its edges; set collisions.thickness "
+                "for this scale",
+                h, model.meshes[size_t(mesh)].name.c_str(), shortest, h, h / shortest);
+  model.notes.push_back(buf);
 }
 
 void add_obstacles(Model& model, const SimDef& def) {
@@ -313,6 +340,7 @@ Model build_model(const SimDef& def) {
     model.glue.push_back(g);
   }
   add_obstacles(model, def);
+  scale_notes(model);
   return model;
 }
 

@@ -248,6 +248,9 @@ struct ObstacleInfo {
 Pose obstacle_pose(const ObstacleInfo& o, double t);
 
 struct Model {
+  // What the user should know about the model as built (run prints each as "taut: note: ..." and
+  // keeps them in report.json), e.g. a thickness larger than the mesh's edges.
+  std::vector<std::string> notes;
   double dt;
   int steps;
   Vec3 gravity;

@@ -265,3 +265,25 @@ TEST_CASE("step: the strain stage reports the energy its projection adds: the in
   CHECK(inc.rise <= 1e-9);
   CHECK(inc.added < 0.5 * mass.added);
 }
+
+TEST_CASE("build_model: a thickness above the mesh's edges is a note, not a change", "[step]") {
+  // A 1 cm sheet of 32 x 32 cells (edges of 0.31 mm) at the default thickness of 1 mm: the model
+  // keeps the thickness (it is the cloth's own) and says what it means; a 1 m sheet says nothing,
+  // and neither does the small sheet once the scene sets a thickness below its edges.
+  SheetSpec spec;
+  spec.cells = {32, 32};
+  spec.size = Vec2(0.01, 0.01);
+  SimDef d = sheet_def(spec);
+  d.collisions = CollisionDef{};
+  const Model small = build_model(d);
+  CHECK(small.collisions->thickness == CollisionDef{}.thickness);
+  REQUIRE(small.notes.size() == 1);
+  CHECK_THAT(small.notes[0], Catch::Matchers::StartsWith("collisions.thickness 0.001 m is more than the shortest "
+                                                         "edge of mesh 'sheet' (0.000312 m)"));
+  d.collisions->thickness = 1e-4;
+  CHECK(build_model(d).notes.empty());
+  spec.size = Vec2(1.0, 1.0);
+  SimDef big = sheet_def(spec);
+  big.collisions = CollisionDef{};
+  CHECK(build_model(big).notes.empty());
+}

@@ -51,6 +51,7 @@ struct BenchStabilityOptions {
   std::string out;
   std::vector<std::string> cases;  // empty: all (and the convergence study, "convergence")
   bool quick = false;              // a reduced matrix (under 3 minutes on a 2-core machine)
+  bool timing_rules = true;        // false: the budget and substep-spread rules are reported, not enforced
   bool plots = true;
   std::string command;
 };

@@ -14,8 +14,8 @@
 #include <stdexcept>
 
 #include "app/bench.hpp"
-#include "app/provenance.hpp"
 #include "app/plot_stability_script.hpp"
+#include "app/provenance.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "app/util.hpp"
@@ -41,7 +41,10 @@ struct Cell {
   std::string lua;    // the scene; "file:PATH" for a shipped one
   int steps = 10;
   double budget_s = 60;  // wall time for the whole cell
-  bool driven = false;   // scripted pins or moving obstacles: no energy check
+  // the time rules (budget, substep spread) fail the cell; off (--no-timing-rules), they are
+  // only reported: on a shared machine or in CI a timing is noise, not a regression
+  bool timing_rules = true;
+  bool driven = false;  // scripted pins or moving obstacles: no energy check
   // non-empty: the right outcome is a failure whose message contains this (a clean stop)
   std::string expect_failure;
   std::function<void(const fs::path&)> inputs;  // writes the mesh files the scene reads, if any
@@ -329,6 +332,7 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
   std::vector<double> substep_s;
   std::optional<std::string> failure;
   double e0 = 0, e_max = -INFINITY, exchanged = 0;
+  bool over_budget = false;
   try {
     LoadedScene loaded = load_scene(scene_file.string());
     loaded.scene.sim.steps = c.steps;
@@ -354,9 +358,12 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
       exchanged = std::max(exchanged, std::abs(e - e0));
       if (res.nonfinite)
         throw std::runtime_error("a position or velocity is not finite after step " + std::to_string(r.step));
-      if (clock.seconds() > c.budget_s && res.steps < c.steps)
-        throw std::runtime_error("the cell's budget of " + bench_number(c.budget_s) + " s ran out after " +
-                                 std::to_string(res.steps) + " of " + std::to_string(c.steps) + " steps");
+      if (clock.seconds() > c.budget_s && res.steps < c.steps && !over_budget) {
+        over_budget = true;
+        if (c.timing_rules)
+          throw std::runtime_error("the cell's budget of " + bench_number(c.budget_s) + " s ran out after " +
+                                   std::to_string(res.steps) + " of " + std::to_string(c.steps) + " steps");
+      }
     });
     res.final_x = sim.state().x;
   } catch (const StepError& e) {
@@ -387,9 +394,17 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
     why.push_back("energy grew by " + bench_number(*res.energy_growth) + " of the energy exchanged (" +
                   bench_number(std::max(0.0, e_max - e0)) + " J; the strain projections added " +
                   bench_number(res.projection_energy) + " J over the run)");
-  if (res.max_substep_ratio > kSubstepSpread)
+  if (res.max_substep_ratio > kSubstepSpread && c.timing_rules)
     why.push_back("a substep took " + bench_number(res.max_substep_ratio) + " times the median substep");
   res.pass = why.empty();
+  if (!c.timing_rules) {  // reported, not enforced
+    std::string t;
+    if (over_budget) t = "over its budget of " + bench_number(c.budget_s) + " s (not enforced)";
+    if (res.max_substep_ratio > kSubstepSpread)
+      t += (t.empty() ? "" : "; ") + std::string("a substep took ") + bench_number(res.max_substep_ratio) +
+           " times the median substep (not enforced)";
+    if (!t.empty()) res.message += (res.message.empty() ? "" : "; ") + t;
+  }
   if (!why.empty()) {
     std::string m;
     for (const std::string& w : why) m += (m.empty() ? "" : "; ") + w;
@@ -400,7 +415,7 @@ CellResult run_cell(const Cell& c, const fs::path& scene_file) {
 
 // Hanging sheets at three resolutions and three steps: each final shape against the finest, at the
 // coarsest grid's vertices (every grid's vertex (i, j) of the coarsest lies on the finer ones).
-nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann::json>& rows) {
+nlohmann::json convergence(const fs::path& dir, bool quick, bool timing_rules, std::vector<nlohmann::json>& rows) {
   const std::vector<int> ns = quick ? std::vector<int>{8, 16, 32} : std::vector<int>{16, 32, 64};
   const std::vector<int> rates = quick ? std::vector<int>{25, 50, 100} : std::vector<int>{50, 100, 200};
   const double t_end = quick ? 0.2 : 0.5;
@@ -418,6 +433,7 @@ nlohmann::json convergence(const fs::path& dir, bool quick, std::vector<nlohmann
       cell.lua = sheet_scene(c);
       cell.steps = c.steps;
       cell.budget_s = 600;
+      cell.timing_rules = timing_rules;
       const fs::path file = dir / ("converge_" + std::to_string(n) + "_" + std::to_string(rate) + ".lua");
       write_file_atomically(file.string(), cell.lua);
       const CellResult r = run_cell(cell, file);
@@ -503,11 +519,13 @@ int bench_stability(const BenchStabilityOptions& opt) {
       {"machine", machine_description()},
       {"command", opt.command},
       {"quick", opt.quick},
+      {"timing_rules", opt.timing_rules},
       {"criteria",
        {{"energy_growth_max", kEnergyGrowth}, {"substep_spread_max", kSubstepSpread}, {"strain_held", kStrainHeld}}}};
   std::vector<nlohmann::json> rows;
   bool all_pass = true;
-  for (const Cell& c : all) {
+  for (Cell& c : all) {
+    c.timing_rules = opt.timing_rules;
     fs::path file;
     if (c.lua.rfind("file:", 0) == 0) {
       file = c.lua.substr(5);
@@ -532,7 +550,7 @@ int bench_stability(const BenchStabilityOptions& opt) {
   if (with_convergence) {
     std::printf("%-24s %s\n", "convergence", "hanging sheets at three resolutions and three steps");
     std::fflush(stdout);
-    const nlohmann::json conv = convergence(out / "scenes", opt.quick, rows);
+    const nlohmann::json conv = convergence(out / "scenes", opt.quick, opt.timing_rules, rows);
     j["convergence"] = conv;
     const bool ok = conv["closer"].get<bool>();
     bool runs_ok = true;

@@ -200,6 +200,9 @@ int main(int argc, char** argv) {
   bstab_cmd->add_option("--case", bstab.cases, "Run only these cells (names as in stability.md; 'convergence')");
   bstab_cmd->add_flag("--quick", bstab.quick, "A reduced matrix: smaller and shorter cells, under 3 minutes here");
   bstab_cmd->add_flag("!--no-plots", bstab.plots, "Write no plot (no python3 needed)");
+  bstab_cmd->add_flag("!--no-timing-rules", bstab.timing_rules,
+                      "Report the time rules (a cell's budget, a substep over 20 times the median)\n"
+                      "without failing a cell on them: for CI and shared machines, where timings are noise");
   bstab_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bstab_cmd->footer(
       "A cell passes when nothing is NaN or infinite, every step holds every guarantee (or the expected\n"

@@ -280,7 +280,8 @@ check "bench collision of one scene twice exits 2" status_is $rc 2
 "$taut" bench stability --out "$tmp/bs_bad" --case nope >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "bench stability with an unknown case exits 2" status_is $rc 2
 check "... listing the cases" contains "$tmp/err" "unknown --case nope; the cases are: stretch_1 "
-"$taut" bench stability --out "$tmp/bs" --quick --case stretch_500 --case pins_pulled_apart >"$tmp/out" 2>"$tmp/err"; rc=$?
+# --no-timing-rules: ctest runs this beside other tests, where a substep's time says nothing
+"$taut" bench stability --out "$tmp/bs" --quick --no-timing-rules --case stretch_500 --case pins_pulled_apart >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "taut bench stability --quick on two cells exits 0" status_is $rc 0
 python3 - "$tmp/bs" <<'PY' && r=0 || r=1
 import json, os, sys
@@ -288,6 +289,7 @@ d = sys.argv[1]
 b = json.load(open(os.path.join(d, "stability.json")))
 assert b["provenance"]["tool"] == "taut" and b["provenance"]["command"].startswith("taut bench "), b["provenance"]
 assert b["bench"] == "stability" and b["pass"] and "bench stability" in b["command"], b
+assert b["timing_rules"] is False, b
 keys = ("case", "scene", "steps", "pass", "nonfinite", "max_violation", "flipped", "remaining", "energy_growth",
         "substeps_max", "degraded_steps", "wall_s", "max_step_s", "message")
 cells = {c["case"]: c for c in b["cells"]}

@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -53,6 +54,21 @@ std::string command_line() {
   return s;
 }
 
+void ensure_passive_wait(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;  // the user's choice (or ours, after the exec)
+  if (setenv("OMP_WAIT_POLICY", "PASSIVE", 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  // No /proc (or no exec): run as loaded, with libgomp's own policy; the report says which.
+  unsetenv("OMP_WAIT_POLICY");
+}
+
+std::string omp_wait_policy() {
+  const char* p = std::getenv("OMP_WAIT_POLICY");
+  std::string s = p ? p : "unset (libgomp's default: spin, then sleep)";
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
 nlohmann::json provenance(const std::string& renderer) {
   char date[32];
   const std::time_t now = std::time(nullptr);
@@ -66,6 +82,7 @@ nlohmann::json provenance(const std::string& renderer) {
           {"version", tool_version()},
           {"command", command_line()},
           {"threads", omp_get_max_threads()},
+          {"omp_wait_policy", omp_wait_policy()},
           {"date", date},
           {"machine",
            {{"host", host}, {"cpu", cpu_model()}, {"hardware_threads", std::thread::hardware_concurrency()}}},

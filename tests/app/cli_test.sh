@@ -150,6 +150,14 @@ check "... writes a 2x2 sheet of frames 0..2, listed in the report" status_is $r
 check "a rerun without frames removes nothing it did not write" test -e "$out/frames/0000.png"
 python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["provenance"]["renderer"] is None' "$out/report.json"
 check "... and its provenance names no renderer (no GL context was made)" status_is $? 0
+# OpenMP's idle threads sleep unless the environment says otherwise (provenance.hpp: spinning
+# threads made two threads 1.8 times slower than one beside another process)
+env -u OMP_WAIT_POLICY "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/wp" --steps 1 --no-frames -q >/dev/null 2>&1
+python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["provenance"]["omp_wait_policy"] == "passive"' "$tmp/wp/report.json"
+check "OpenMP threads wait passively by default, and the provenance says so" status_is $? 0
+OMP_WAIT_POLICY=ACTIVE "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$tmp/wp" --steps 1 --no-frames -q >/dev/null 2>&1
+python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["provenance"]["omp_wait_policy"] == "active"' "$tmp/wp/report.json"
+check "... and OMP_WAIT_POLICY in the environment is kept" status_is $? 0
 "$taut" run "$src/assets/scenes/hanging_cloth.lua" --out "$out" --steps 4 --every 4 -q >/dev/null 2>&1
 check "a rerun with frames clears stale frames" test -e "$out/frames/0001.png" -a ! -e "$out/frames/0002.png"
 

@@ -222,3 +222,63 @@ TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in 
   for (size_t i = 0; i < right.vertices.size(); ++i)
     CHECK((s.x.row(right.vertices[i]) - s.target.row(right.vertices[i])).norm() < 1e-12);
 }
+
+TEST_CASE("verdict: stiff materials hold every guarantee and gain no energy", "[step][verdict]") {
+  // The stability matrix's stiff cells, small enough for seconds: a 1e7 N/m sheet hanging by two
+  // corners and a strain-limited cantilever of 2e11 Pa at Poisson 0.49 (one end held), limits
+  // [0.95, 1.05], released from rest with no damping. Every step's verdict holds, and with no
+  // driving input the energy never rises above its start by more than 1e-9 J (Newton's
+  // tolerance on these steps). Both pass with the mass metric too (checked once by hand); the
+  // metric's own effect is held by the step test "the strain stage reports the energy".
+  auto run = [](SimDef d, int steps) {
+    const Model model = build_model(d);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    const double e0 = mechanical_energy(model, s);
+    double rise = 0;
+    for (int k = 0; k < steps; ++k) {
+      const StepReport r = stepper.step(model, s);
+      INFO("step " << k << ": " << r.verdict.broken());
+      CHECK(r.verdict.held());
+      CHECK(r.verdict.max_violation <= kStrainHeld);
+      CHECK(s.x.allFinite());
+      rise = std::max(rise, r.energy - e0);
+    }
+    return rise;
+  };
+  SheetSpec spec;
+  spec.plane = Plane::XZ;
+  spec.center = Vec3(0, 1, 0);
+  spec.limits = std::array<double, 2>{0.95, 1.05};
+  SimDef sheet = sheet_def(spec);
+  sheet.materials[0].cloth.stretch = 1e7;
+  sheet.materials[0].cloth.shear = 1e6;
+  sheet.pins.push_back(far_corners_pin(spec));
+  sheet.dt = 0.01;
+  CHECK(run(sheet, 20) <= 1e-9);
+
+  SimDef bar;
+  MaterialDef steel;
+  steel.name = "steel";
+  steel.kind = MaterialKind::Solid;
+  steel.solid.young = 2e11;
+  steel.solid.poisson = 0.49;
+  steel.solid.density = 7800;
+  steel.strain_limits = std::array<double, 2>{0.95, 1.05};
+  bar.materials.push_back(steel);
+  MeshDef md;
+  md.name = "bar";
+  md.source = MeshSource::Box;
+  md.box.size = {0.5, 0.1, 0.1};
+  md.box.resolution = {10, 2, 2};
+  bar.meshes.push_back(md);
+  bar.dt = 0.01;
+  const Model probe = build_model(bar);
+  PinDef held;
+  held.name = "held";
+  for (int i = 0; i < probe.num_vertices(); ++i)
+    if (probe.X(i, 0) < -0.249) held.vertices.push_back(i);
+  REQUIRE(!held.vertices.empty());
+  bar.pins.push_back(held);
+  CHECK(run(bar, 10) <= 1e-9);
+}

@@ -64,6 +64,7 @@ nlohmann::json step_json(const StepReport& r) {
                         {"converged", r.newton.converged},
                         {"stationary", r.newton.stationary},
                         {"capped", r.newton.capped},
+                        {"linearised", r.newton.linearised},
                         {"update", number_or_null(r.newton.update)},
                         {"line_search_cuts", r.newton.line_search_cuts}}},
                       {"strain", strain_json(r.strain)},

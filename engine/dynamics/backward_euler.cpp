@@ -286,6 +286,10 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
   // Out of iterations is not a failure: every iterate lowered G, so x is a consistent (if less
   // accurate) implicit step. The report says so (converged = false, the last update).
   rep.capped = !rep.converged && rep.failure.empty();
+  if (model.newton.max_iterations == 1 && rep.capped) {
+    rep.capped = false;
+    rep.linearised = true;
+  }
   return rep;
 }
 

@@ -18,12 +18,15 @@ namespace taut {
 struct NewtonReport {
   int iterations = 0;
   bool converged = false;
-  bool stationary = false; // converged by the decrease test, not the update test
-  bool capped = false;     // stopped at max_iterations with G decreasing: the step is usable
+  bool stationary = false;  // converged by the decrease test, not the update test
+  bool capped = false;      // stopped at max_iterations with G decreasing: the step is usable
+  // newton.max_iterations = 1: one linearised solve per step (ARCSim's scheme, with our line
+  // search), by request, so not `capped`
+  bool linearised = false;
   double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
   double objective = 0.0;  // J: G at the result
   int line_search_cuts = 0;
-  std::string failure;     // set when Newton failed: no descent, factorisation or non-finite values
+  std::string failure;  // set when Newton failed: no descent, factorisation or non-finite values
 };
 
 class BackwardEuler {
@@ -39,9 +42,9 @@ class BackwardEuler {
   double objective(const Model& model, const Points& x, bool derivatives);
   void assemble(const Model& model);
 
-  std::vector<int> dof_;        // per vertex: first reduced unknown, or -1 when pinned
+  std::vector<int> dof_;  // per vertex: first reduced unknown, or -1 when pinned
   int ndof_ = 0;
-  Eigen::VectorXd alpha_;       // per vertex mass damping, 1/s
+  Eigen::VectorXd alpha_;  // per vertex mass damping, 1/s
   Points x0_, xhat_;
   double h_ = 0;
   // per-element local derivatives of U + D at the current iterate

@@ -83,6 +83,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   n.converged = n.converged && r.newton.converged;
   n.stationary = n.stationary || r.newton.stationary;
   n.capped = n.capped || r.newton.capped;
+  n.linearised = n.linearised || r.newton.linearised;
   n.update = r.newton.update;
   n.objective = r.newton.objective;
   n.line_search_cuts += r.newton.line_search_cuts;

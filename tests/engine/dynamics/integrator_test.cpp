@@ -180,3 +180,33 @@ TEST_CASE("backward Euler gives the same bits with one thread and with three", "
   CHECK(f1 == f3);
   CHECK((x1 - x3).cwiseAbs().maxCoeff() == 0.0);
 }
+
+TEST_CASE("newton.max_iterations = 1 is one linearised solve: marked so, not capped, and it never gains energy",
+          "[step]") {
+  // An undamped 8 x 8 sheet swinging from two corners: each step's single Newton iteration with
+  // its line search still lowers the incremental potential, so the energy never rises above its
+  // start (1e-9 J: rounding of the energy sums). With the default cap, the same steps converge.
+  SimDef def = pinned_sheet(8, 0.02, 0.0);
+  def.newton.max_iterations = 1;
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  const double e0 = total_energy(model, s);
+  int linearised = 0;
+  for (int i = 0; i < 30; ++i) {
+    const StepReport r = stepper.step(model, s);
+    CHECK(r.newton.iterations == 1);
+    CHECK_FALSE(r.newton.capped);
+    CHECK(r.newton.failure.empty());
+    linearised += r.newton.linearised ? 1 : 0;
+    CHECK(total_energy(model, s) <= e0 + 1e-9);
+  }
+  CHECK(linearised > 20);  // a step that converges in one iteration is converged, not linearised
+  const Model full = build_model(pinned_sheet(8, 0.02, 0.0));
+  Stepper fs(full);
+  State t = initial_state(full);
+  for (int i = 0; i < 5; ++i) {
+    const StepReport r = fs.step(full, t);
+    CHECK_FALSE(r.newton.linearised);
+  }
+}

@@ -23,6 +23,33 @@ SolverSettings one_round(double tol = 1e-9) {
   return s;
 }
 
+// The random problems' model: a 3 x 2-cell sheet or a 2 x 1 x 1-cell box of tetrahedra, limits
+// [0.9, 1.1], vertex 0 pinned.
+Model small_model(bool solid) {
+  SimDef d;
+  MaterialDef m;
+  m.name = "m";
+  m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
+  m.strain_limits = std::array<double, 2>{0.9, 1.1};
+  d.materials.push_back(m);
+  MeshDef md;
+  md.name = "mesh";
+  if (solid) {
+    md.source = MeshSource::Box;
+    md.box.size = {1.0, 0.5, 0.5};
+    md.box.resolution = {2, 1, 1};
+  } else {
+    md.grid.resolution = {3, 2};
+    md.grid.plane = Plane::XY;
+  }
+  d.meshes.push_back(md);
+  PinDef pin;
+  pin.name = "pin";
+  pin.vertices = {0};
+  d.pins.push_back(pin);
+  return build_model(d);
+}
+
 }  // namespace
 
 TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projection][sdpa]") {
@@ -34,31 +61,7 @@ TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projectio
   std::uniform_real_distribution<double> u(-1, 1);
   for (int trial = 0; trial < 6; ++trial) {
     ProjectionProblem p;
-    const bool solid = trial % 2 == 1;
-    Model model = [&] {
-      SimDef d;
-      MaterialDef m;
-      m.name = "m";
-      m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
-      m.strain_limits = std::array<double, 2>{0.9, 1.1};
-      d.materials.push_back(m);
-      MeshDef md;
-      md.name = "mesh";
-      if (solid) {
-        md.source = MeshSource::Box;
-        md.box.size = {1.0, 0.5, 0.5};
-        md.box.resolution = {2, 1, 1};
-      } else {
-        md.grid.resolution = {3, 2};
-        md.grid.plane = Plane::XY;
-      }
-      d.meshes.push_back(md);
-      PinDef pin;
-      pin.name = "pin";
-      pin.vertices = {0};
-      d.pins.push_back(pin);
-      return build_model(d);
-    }();
+    const Model model = small_model(trial % 2 == 1);
     Points cand = model.X;
     for (int i = 1; i < cand.rows(); ++i) cand.row(i) += 0.15 * Vec3(u(rng), u(rng), u(rng)).transpose();
     p = strain_problem(model, 0, model.X, cand, 0.05);
@@ -288,29 +291,7 @@ TEST_CASE("projection: ipm and sdpa agree in a stiffness metric, and local zones
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int trial = 0; trial < 4; ++trial) {
-    const bool solid = trial % 2 == 1;
-    SimDef d;
-    MaterialDef m;
-    m.name = "m";
-    m.kind = solid ? MaterialKind::Solid : MaterialKind::Cloth;
-    m.strain_limits = std::array<double, 2>{0.9, 1.1};
-    d.materials.push_back(m);
-    MeshDef md;
-    md.name = "mesh";
-    if (solid) {
-      md.source = MeshSource::Box;
-      md.box.size = {1.0, 0.5, 0.5};
-      md.box.resolution = {2, 1, 1};
-    } else {
-      md.grid.resolution = {3, 2};
-      md.grid.plane = Plane::XY;
-    }
-    d.meshes.push_back(md);
-    PinDef pin;
-    pin.name = "pin";
-    pin.vertices = {0};
-    d.pins.push_back(pin);
-    const Model model = build_model(d);
+    const Model model = small_model(trial % 2 == 1);
     Points cand = model.X;
     for (int i = 1; i < cand.rows(); ++i) cand.row(i) += 0.15 * Vec3(u(rng), u(rng), u(rng)).transpose();
     ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.05);

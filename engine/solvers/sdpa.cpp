@@ -28,8 +28,11 @@
 //   - per element with `upper` (6x6):  [[s_max I, F], [F^T, s_max I]] >= 0;
 //   - per element with `lower` (3x3):  (R^T F + F^T R) / 2 - s_min I >= 0, R = e.frame;
 //   - one LP (diagonal) block for the linear rows: one entry per finite side, value - lo >= 0 and
-//     hi - value >= 0, each divided by a positive scale.
-// Cost: sqrt(w) on every t_i, 0 on every u, kappa = sqrt(w): SDPA's objective is
+//     hi - value >= 0, each divided by a positive scale;
+//   - per metric block b (ProjectionProblem::metric; its free points are all active, and it has
+//     its own epigraph variable t_b): [[t_b, c^T], [c, I_r]] >= 0, c = sqrt(kappa / mbar) L^T u_b
+//     with K_b = L L^T of rank r, i.e. t_b >= kappa (u_b^T K_b u_b) / mbar.
+// Cost: sqrt(w) on every t_i and t_b, 0 on every u, kappa = sqrt(w): SDPA's objective is
 // w * objective / (mbar ell^2). See choose_cost_weight and solve() for w.
 //
 // Per-iteration data: the library has no callback; its display stream (setDisplay) prints one
@@ -273,7 +276,7 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   if (nA == 0) return finish(SolveStatus::Optimal, "no constraint involves a free point");
   auto uvar = [&](int point, int c) { return 3 * var[point] + c + 1; };
   auto tvar = [&](int a) { return 3 * nA + a + 1; };
-  // metric block b's epigraph variable, t_b >= (w / mbar) |L_b^T u_b|^2 with K_b = L_b L_b^T
+  // metric block b's epigraph variable, t_b >= (sqrt(w) / mbar) |L_b^T u_b|^2 with K_b = L_b L_b^T
   auto mvar = [&](int b) { return 4 * nA + b + 1; };
 
   // 3. Scales. mbar: the mean mass of the active points. ell (length): with elements, the

@@ -90,11 +90,11 @@ void add_hinges(Model& model, const Tris& f, double bend) {
   }
 }
 
-// The thickness is the cloth's own (a physical property, 1 mm by default, as in ARCSim), not a
-// tolerance: it is not scaled with the scene. A pair that starts closer than the gap is a contact
-// only when it comes within half its starting distance (docs/collisions.md), so a mesh finer than
-// the thickness has no contacts at rest; but folded layers are then held a thickness apart, which
-// on such a mesh is several edges. Say so, once, where that is the case.
+// The thickness is the cloth's own (a physical property, 1 mm by default, like ARCSim's repulsion
+// thickness), not a tolerance: it is not scaled with the scene. A pair that starts closer than the
+// gap is a contact only when it comes within half its starting distance (docs/collisions.md), so a
+// mesh finer than the thickness has no contacts at rest; but folded layers are then held a
+// thickness apart, which on such a mesh is several edges. Say so, once, where that is the case.
 void scale_notes(Model& model) {
   if (!model.collisions || !model.collisions->self || model.tris.empty()) return;
   double shortest = std::numeric_limits<double>::infinity();

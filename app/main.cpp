@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   int threads = 0;
   double memory_mb = double(run.limits.memory_bytes >> 20);
   CLI::App* cmd = app.add_subcommand(
-      "run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/NNNN.obj|ply");
+      "run", "Simulate a scene: writes OUT/report.json, OUT/frames/NNNN.png and (--export) OUT/meshes/");
   cmd->add_option("scene", run.scene, "Scene script (Lua), e.g. assets/scenes/hanging_cloth.lua")->required();
   cmd->add_option("--out,-o", run.out, "Output directory (created if missing)")->required();
   cmd->add_option("--steps", run.steps, "Number of steps (overrides the scene's 'steps')")
@@ -207,8 +207,9 @@ int main(int argc, char** argv) {
   bstab_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bstab_cmd->footer(
       "A cell passes when nothing is NaN or infinite, every step holds every guarantee (or the expected\n"
-      "clean stop happens), the energy does not grow in cells without driving input, and no substep\n"
-      "takes more than 20 times the cell's median. Exit status: 0 every cell passed, 1 some cell\n"
+      "clean stop happens), the energy does not grow in cells without driving input, no substep takes\n"
+      "more than 20 times the cell's median and the cell keeps to its time budget (these two time\n"
+      "rules are only reported with --no-timing-rules). Exit status: 0 every cell passed, 1 some cell\n"
       "failed (or writing failed), 2 bad input. See docs/bench.md.");
   taut::BenchRenderOptions brender;
   CLI::App* brender_cmd = bench_cmd->add_subcommand(

@@ -45,25 +45,6 @@ double projection_objective(const ProjectionProblem& p, const Points& x) {
   return f;
 }
 
-void add_metric_product(const ProjectionProblem& p, const Points& d, Points& g) {
-  for (const MetricBlock& b : p.metric) {
-    Eigen::Matrix<double, 12, 1> db = Eigen::Matrix<double, 12, 1>::Zero();
-    for (int a = 0; a < 4; ++a)
-      if (b.v[a] >= 0) db.segment<3>(3 * a) = d.row(b.v[a]).transpose();
-    const Eigen::Matrix<double, 12, 1> kd = b.K * db;
-    for (int a = 0; a < 4; ++a)
-      if (b.v[a] >= 0) g.row(b.v[a]) += kd.segment<3>(3 * a).transpose();
-  }
-}
-
-std::vector<char> metric_points(const ProjectionProblem& p) {
-  std::vector<char> in(size_t(p.num_points()), 0);
-  for (const MetricBlock& b : p.metric)
-    for (const int v : b.v)
-      if (v >= 0) in[size_t(v)] = 1;
-  return in;
-}
-
 double row_value(const LinearRow& r, const Points& x) {
   double v = 0;
   for (const auto& t : r.terms) v += t.coef.dot(x.row(t.point).transpose());

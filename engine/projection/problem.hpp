@@ -92,10 +92,6 @@ ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
 // sum_k coef_k . x_point_k, the value a row bounds
 double row_value(const LinearRow& r, const Points& x);
 double projection_objective(const ProjectionProblem& p, const Points& x);
-// g += (sum_b K_b) d per point (half the gradient of the objective's metric term); d one row per point.
-void add_metric_product(const ProjectionProblem& p, const Points& d, Points& g);
-// Whether a point is in some metric block (it is then coupled to the block's other points).
-std::vector<char> metric_points(const ProjectionProblem& p);
 
 // Throws std::invalid_argument naming the first inconsistency (sizes, indices, limits).
 void validate(const ProjectionProblem& p);

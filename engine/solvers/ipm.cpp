@@ -462,7 +462,7 @@ void IpmSolver::residuals(const Points& x) {
   rx_.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
     if (free_[i] >= 0) rx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
-  add_metric(displacement(x), rx_);
+  if (!p.metric.empty()) add_metric(displacement(x), rx_);
   const long ne = long(p.elements.size());
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
@@ -1002,7 +1002,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     Eigen::VectorXd mdx(3 * nfree_);
     for (int i = 0; i < p.num_points(); ++i)
       if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
-    add_metric(displacement(x), mdx);
+    if (!p.metric.empty()) add_metric(displacement(x), mdx);
     const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), kTiny});
     const double dres = rx_.norm() / dscale;
 

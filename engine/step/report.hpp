@@ -32,7 +32,7 @@ struct LimitReport {
   SolvePhases phases;        // where the solves' time went (ipm)
   double max_violation = 0;  // after the projection, by the solver's check
   int flipped = 0;
-  double objective = 0;  // sum m |x - x*|^2 moved by the projection
+  double objective = 0;  // sum m |x - x*|^2 (+ the metric's d^T K d) moved by the projection
   // J: mechanical energy after the projection minus before it, velocities (x - x0) / dt on both
   // sides. Eq. 1's mass metric ignores the elastic energy, so where the limits push against stiff
   // elastic forces a projection can add energy (docs/report.md).

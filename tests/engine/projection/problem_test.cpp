@@ -49,9 +49,9 @@ TEST_CASE("projection: Kovalsky frames are rotations, with the reflection remove
   }
 }
 
-TEST_CASE("projection: the metric's objective, product and checks", "[projection]") {
+TEST_CASE("projection: the metric's objective and checks", "[projection]") {
   // Two points of mass 2 and 3 and one block over them (point -1 absent): the objective is
-  // sum m |d|^2 + d^T K d, and add_metric_product gives K d per point.
+  // sum m |d|^2 + d^T K d; validate refuses a block that is not symmetric or names no point.
   ProjectionProblem p;
   p.mass = Eigen::Vector2d(2.0, 3.0);
   p.target = Points::Zero(2, 3);
@@ -68,12 +68,6 @@ TEST_CASE("projection: the metric's objective, product and checks", "[projection
   d.segment<3>(6) = x.row(0).transpose();
   const double expect = 2.0 * x.row(0).squaredNorm() + 3.0 * x.row(1).squaredNorm() + d.dot(b.K * d);
   CHECK(std::abs(projection_objective(p, x) - expect) <= 1e-12 * expect);
-  Points g = Points::Zero(2, 3);
-  add_metric_product(p, x, g);
-  const Eigen::Matrix<double, 12, 1> kd = b.K * d;
-  CHECK((g.row(1).transpose() - kd.segment<3>(0)).norm() < 1e-12 * kd.norm());
-  CHECK((g.row(0).transpose() - kd.segment<3>(6)).norm() < 1e-12 * kd.norm());
-  CHECK(metric_points(p) == std::vector<char>{1, 1});
   CHECK_NOTHROW(validate(p));
   ProjectionProblem bad = p;
   bad.metric[0].K(0, 1) += 1.0;  // not symmetric

@@ -66,7 +66,8 @@ nlohmann::json step_json(const StepReport& r) {
                         {"capped", r.newton.capped},
                         {"linearised", r.newton.linearised},
                         {"update", number_or_null(r.newton.update)},
-                        {"line_search_cuts", r.newton.line_search_cuts}}},
+                        {"line_search_cuts", r.newton.line_search_cuts},
+                        {"projected_iterations", r.newton.projected_iterations}}},
                       {"strain", strain_json(r.strain)},
                       {"verdict", verdict_json(r.verdict)}};
   if (r.limiting.active)

@@ -45,6 +45,10 @@ BackwardEuler::BackwardEuler(const Model& model) {
   tri_H_.resize(model.tris.size());
   tet_g_.resize(model.tets.size());
   tet_H_.resize(model.tets.size());
+  if (model.newton.exact_hessian) {
+    tri_drop_.resize(model.tris.size());
+    tet_drop_.resize(model.tets.size());
+  }
   if (model.stiffness_damping) {
     tri_K0_.resize(model.tris.size());
     tet_K0_.resize(model.tets.size());
@@ -73,7 +77,8 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     Vec3 q[3];
     gather(x, el.v, q);
     elastic += membrane_energy(q, el.rest, model.membrane[el.material], derivatives ? &tri_g_[e] : nullptr,
-                               derivatives ? &tri_H_[e] : nullptr, true);
+                               derivatives ? &tri_H_[e] : nullptr, true,
+                               derivatives && !tri_drop_.empty() ? &tri_drop_[e] : nullptr);
     const double beta = model.materials[el.material].damping.stiffness;
     if (beta > 0) {
       const Vec9 d = local_delta(x, x0_, el.v);
@@ -93,7 +98,7 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     gather(x, el.v, q);
     elastic += tet_energy(q, el.rest, model.elastic[el.material], derivatives ? &tet_g_[e] : nullptr,
                           derivatives ? &tet_H_[e] : nullptr);
-    if (derivatives) project_psd(tet_H_[e]);
+    if (derivatives) project_psd(tet_H_[e], tet_drop_.empty() ? nullptr : &tet_drop_[e]);
     const double beta = model.materials[el.material].damping.stiffness;
     if (beta > 0) {
       const Vec12 d = local_delta(x, x0_, el.v);
@@ -130,56 +135,108 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
   return inertia + damping + elastic;
 }
 
-void BackwardEuler::assemble(const Model& model) {
-  // The first call builds the pattern from triplets and records where each lands in the value
-  // array; later calls add straight into those slots, in the same order. Every block is added even
-  // when zero, so the pattern (and CHOLMOD's analysis) never changes.
+void BackwardEuler::assemble(const Model& model, bool exact) {
+  // Only the upper triangle is stored: CHOLMOD reads no more (stype 1), half the entries halve
+  // the adding, and CHOLMOD's permuted transpose of an upper triangle measured half the time of a
+  // lower one's. The first call builds the pattern from triplets and records, for each run of up
+  // to three entries that one 3 x 3 block adds to one column (contiguous there, since a vertex's
+  // unknowns are consecutive), where the run starts in the value array; later calls add straight
+  // into those runs, in the same order. Every block is added even when zero, so the pattern (and
+  // CHOLMOD's analysis) never changes. The mass and bending terms come first and do not change
+  // while dt does not: their sum is kept and copied in, instead of added again.
   const bool first = slot_.empty();
+  std::vector<std::pair<int, int>> runs;  // first call: (row, column) where each run starts
+  const bool have_base = !first && base_h_ == h_;
   if (first)
     triplets_.clear();
+  else if (have_base)
+    std::copy(base_.begin(), base_.end(), H_.valuePtr());
   else
     std::fill(H_.valuePtr(), H_.valuePtr() + H_.nonZeros(), 0.0);
-  size_t k = 0;
+  size_t k = have_base ? base_runs_ : 0;
   double* values = H_.valuePtr();
-  auto emit = [&](int r, int c, double v) {
-    if (first)
-      triplets_.emplace_back(r, c, v);
-    else
-      values[slot_[k++]] += v;
-  };
-  const double h = h_;
-  for (int i = 0; i < model.num_vertices(); ++i)
-    if (dof_[i] >= 0) {
-      const double d = model.mass[i] * (1.0 / (h * h) + alpha_[i] / h);
-      for (int c = 0; c < 3; ++c) emit(dof_[i] + c, dof_[i] + c, d);
+  // block (ra, cb) of rows ra..ra+2 and columns cb..cb+2, entries B(r, c); its upper part only
+  auto block = [&](int ra, int cb, const auto& B) {
+    if (ra > cb) return;
+    for (int c = 0; c < 3; ++c) {
+      const int r1 = ra == cb ? c + 1 : 3;
+      if (first) {
+        for (int r = 0; r < r1; ++r) triplets_.emplace_back(ra + r, cb + c, B(r, c));
+        runs.emplace_back(ra, cb + c);
+      } else {
+        double* v = values + slot_[k++];
+        for (int r = 0; r < r1; ++r) v[r] += B(r, c);
+      }
     }
+  };
   auto add = [&](const auto& v, const auto& H) {
     for (size_t a = 0; a < v.size(); ++a) {
       const int ra = dof_[v[a]];
       if (ra < 0) continue;
       for (size_t b = 0; b < v.size(); ++b) {
         const int cb = dof_[v[b]];
-        if (cb < 0) continue;
-        for (int c = 0; c < 3; ++c)
-          for (int r = 0; r < 3; ++r) emit(ra + r, cb + c, H(3 * a + r, 3 * b + c));
+        if (cb >= 0) block(ra, cb, H.template block<3, 3>(3 * a, 3 * b));
       }
     }
   };
-  for (size_t e = 0; e < model.tris.size(); ++e) add(model.tris[e].v, tri_H_[e]);
-  for (size_t e = 0; e < model.tets.size(); ++e) add(model.tets[e].v, tet_H_[e]);
-  for (size_t e = 0; e < model.hinges.size(); ++e) add(model.hinges[e].v, hinge_H_[e]);
+  if (!have_base) {
+    const double h = h_;
+    for (int i = 0; i < model.num_vertices(); ++i)
+      if (dof_[i] >= 0) {
+        const double d = model.mass[i] * (1.0 / (h * h) + alpha_[i] / h);
+        block(dof_[i], dof_[i], (d * Mat3::Identity()).eval());
+      }
+    for (size_t e = 0; e < model.hinges.size(); ++e) add(model.hinges[e].v, hinge_H_[e]);
+    if (!first) {
+      base_.assign(H_.valuePtr(), H_.valuePtr() + H_.nonZeros());
+      base_h_ = h_;
+      base_runs_ = k;
+    }
+  }
+  Mat9 He;
+  for (size_t e = 0; e < model.tris.size(); ++e) {
+    if (!exact || tri_drop_.empty()) {
+      add(model.tris[e].v, tri_H_[e]);
+      continue;
+    }
+    He = tri_H_[e];
+    const Mat3& N = tri_drop_[e];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) He.block<3, 3>(3 * a, 3 * b).diagonal().array() += N(a, b);
+    add(model.tris[e].v, He);
+  }
+  Mat12 Ht;
+  for (size_t e = 0; e < model.tets.size(); ++e) {
+    if (!exact || tet_drop_.empty()) {
+      add(model.tets[e].v, tet_H_[e]);
+      continue;
+    }
+    Ht = tet_H_[e] + tet_drop_[e];
+    add(model.tets[e].v, Ht);
+  }
   if (!first) return;
   H_.resize(ndof_, ndof_);
   H_.setFromTriplets(triplets_.begin(), triplets_.end());
   H_.makeCompressed();
-  slot_.resize(triplets_.size());
-  for (size_t t = 0; t < triplets_.size(); ++t) {
-    const int c = triplets_[t].col(), r = triplets_[t].row();
+  slot_.resize(runs.size());
+  for (size_t t = 0; t < runs.size(); ++t) {
+    const auto [r, c] = runs[t];
     const int* begin = H_.innerIndexPtr() + H_.outerIndexPtr()[c];
     const int* end = H_.innerIndexPtr() + H_.outerIndexPtr()[c + 1];
+    // a run's slot points at the block's row 0 of this column (r0 subtracted back when adding)
     slot_[t] = int(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
   }
   triplets_ = {};
+}
+
+bool BackwardEuler::factorize() {
+  if (!analysed_) {
+    llt_.setMode(Eigen::CholmodAuto);  // CHOLMOD picks simplicial or supernodal by the pattern
+    with_serial_library([&] { llt_.analyzePattern(H_); });
+    analysed_ = true;
+  }
+  with_serial_library([&] { llt_.factorize(H_); });
+  return llt_.info() == Eigen::Success;
 }
 
 // Newton's loop with its line search and convergence tests; the iterate, the objective and the
@@ -227,14 +284,21 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
   for (int it = 0; it < model.newton.max_iterations; ++it) {
     check_stop();
     rep.iterations = it + 1;
-    assemble(model);
-    if (!analysed_) {
-      llt_.setMode(Eigen::CholmodAuto);  // CHOLMOD picks simplicial or supernodal by the pattern
-      with_serial_library([&] { llt_.analyzePattern(H_); });
-      analysed_ = true;
+    bool factored = false;
+    if (model.newton.exact_hessian) {
+      // an indefinite Hessian is an expected outcome here, not an error worth CHOLMOD's warning
+      const int print = llt_.cholmod().print;
+      llt_.cholmod().print = 0;
+      assemble(model, true);
+      factored = factorize();
+      llt_.cholmod().print = print;
     }
-    with_serial_library([&] { llt_.factorize(H_); });
-    if (llt_.info() != Eigen::Success) {
+    if (!factored) {
+      rep.projected_iterations++;
+      assemble(model, false);
+      factored = factorize();
+    }
+    if (!factored) {
       rep.failure = "sparse Cholesky factorisation failed (matrix not positive definite)";
       break;
     }

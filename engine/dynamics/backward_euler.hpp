@@ -3,8 +3,9 @@
 //   G(x) = sum_i m_i / (2 h^2) |x_i - xhat_i|^2 + U(x) + D(x),   xhat = x0 + h v0 + h^2 g,
 // with U the elastic energies and D the damping potential
 //   D(x) = sum_i alpha_i m_i / (2 h) |x_i - x0_i|^2 + sum_e beta_e / (2 h) (x - x0)_e^T K_e(x0) (x - x0)_e,
-// solved by Newton's method with per-element PSD-projected Hessians, a backtracking line search
-// and a sparse Cholesky factorisation (CHOLMOD) whose symbolic analysis is done once.
+// solved by Newton's method with a backtracking line search and a sparse Cholesky factorisation
+// (CHOLMOD) whose symbolic analysis is done once. Each iteration uses the exact Hessian where it is
+// positive definite and the per-element PSD-projected one where it is not.
 // Pinned vertices are eliminated: they sit at their targets.
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
@@ -26,6 +27,9 @@ struct NewtonReport {
   double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
   double objective = 0.0;  // J: G at the result
   int line_search_cuts = 0;
+  // iterations that used the projected Hessian because the exact one was not positive definite
+  // (every iteration when newton.exact_hessian is off)
+  int projected_iterations = 0;
   std::string failure;  // set when Newton failed: no descent, factorisation or non-finite values
 };
 
@@ -40,7 +44,9 @@ class BackwardEuler {
 
  private:
   double objective(const Model& model, const Points& x, bool derivatives);
-  void assemble(const Model& model);
+  // exact: add back what the per-element projections dropped
+  void assemble(const Model& model, bool exact);
+  bool factorize();
 
   std::vector<int> dof_;  // per vertex: first reduced unknown, or -1 when pinned
   int ndof_ = 0;
@@ -53,13 +59,20 @@ class BackwardEuler {
   std::vector<Mat9> tri_H_, tri_K0_;
   std::vector<Vec12> tet_g_;
   std::vector<Mat12> tet_H_, tet_K0_;
+  // what the projections left out of tri_H_ and tet_H_ (negative semi-definite; a triangle's is
+  // N (x) I_3 for the 3 x 3 N kept here)
+  std::vector<Mat3> tri_drop_;
+  std::vector<Mat12> tet_drop_;
   std::vector<Vec12> hinge_g_;
   std::vector<Mat12> hinge_H_;  // constant
   Eigen::VectorXd grad_;        // reduced gradient
   std::vector<Eigen::Triplet<double>> triplets_;
-  std::vector<int> slot_;  // per emitted entry: its index in H_'s value array
+  std::vector<int> slot_;  // per run of a 3 x 3 block in one column: where its first entry sits in H_
+  std::vector<double> base_;  // H_'s values with only the mass and bending terms, for dt = base_h_
+  double base_h_ = -1;
+  size_t base_runs_ = 0;  // the runs those terms take
   Eigen::SparseMatrix<double> H_;
-  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>> llt_;
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Upper> llt_;  // reads H_'s upper triangle
   bool analysed_ = false;
 };
 

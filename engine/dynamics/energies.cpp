@@ -11,7 +11,7 @@ NeoHookeanParams neo_hookean_from_young(double young, double poisson) {
   return {mu, lame + mu};
 }
 
-double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project) {
+double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project, Mat2* dropped) {
   const Mat2 E = 0.5 * (F.transpose() * F - Mat2::Identity());
   const double psi = 0.5 * p.stretch * (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1)) + p.shear * E(0, 1) * E(0, 1);
   // S = dpsi/dE, written symmetrically (shear / 2 on each of E_uv and E_vu)
@@ -25,9 +25,12 @@ double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPd
   if (dPdF) {
     Mat2 Sg = S;
     if (project) {
-      Eigen::SelfAdjointEigenSolver<Mat2> es(S);
-      Sg = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+      Eigen::SelfAdjointEigenSolver<Mat2> es;
+      es.computeDirect(S);
+      if (es.eigenvalues().minCoeff() < 0)
+        Sg = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
     }
+    if (dropped) *dropped = S - Sg;
     for (int k = 0; k < 6; ++k) {
       Mat32 dF = Mat32::Zero();
       dF(k % 3, k / 3) = 1.0;
@@ -119,15 +122,47 @@ Mat3 tet_F(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, const
   return Dx * Dm_inv;
 }
 
-double membrane_energy(const Vec3 x[3], const TriRest& r, const MembraneParams& p, Vec9* g, Mat9* H, bool project) {
+double membrane_energy(const Vec3 x[3], const TriRest& r, const MembraneParams& p, Vec9* g, Mat9* H, bool project,
+                       Mat3* dropped) {
   const Mat32 F = triangle_F(x[0], x[1], x[2], r.Dm_inv);
-  Mat32 P;
-  Mat6 dPdF;
-  const double psi = membrane_psi(F, p, g ? &P : nullptr, H ? &dPdF : nullptr, project);
-  if (g || H) {
-    const auto J = dF_dx<3, 2>(r.Dm_inv);
-    if (g) *g = r.area * J.transpose() * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(P.data());
-    if (H) *H = r.area * J.transpose() * dPdF * J;
+  const Mat2 E = 0.5 * (F.transpose() * F - Mat2::Identity());
+  const double psi = 0.5 * p.stretch * (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1)) + p.shear * E(0, 1) * E(0, 1);
+  if (dropped) dropped->setZero();
+  if (!g && !H) return r.area * psi;
+  Mat2 S;
+  S << p.stretch * E(0, 0), p.shear * E(0, 1), p.shear * E(1, 0), p.stretch * E(1, 1);
+  // F = sum_a x_a b_a^T: vertex a moves F's columns by b(0, a) and b(1, a)
+  Eigen::Matrix<double, 2, 3> b;
+  b.rightCols<2>() = r.Dm_inv.transpose();
+  b.col(0) = -r.Dm_inv.transpose().rowwise().sum();
+  if (g) {
+    const Mat32 P = F * S;
+    for (int a = 0; a < 3; ++a) g->segment<3>(3 * a) = r.area * (b(0, a) * P.col(0) + b(1, a) * P.col(1));
+  }
+  if (H) {
+    // The same tangent as membrane_psi's dPdF pulled back through F(x), in closed form:
+    //   H = area (b^T S b (x) I_3 + k p p^T + k q q^T + mu/2 s s^T),
+    // with p_a = b(0,a) f0, q_a = b(1,a) f1, s_a = b(0,a) f1 + b(1,a) f0 (f0, f1: F's columns,
+    // k: stretch, mu: shear): the geometric term, then the material term, which has rank 3.
+    Mat2 Sg = S;
+    if (project) {
+      Eigen::SelfAdjointEigenSolver<Mat2> es;
+      es.computeDirect(S);
+      if (es.eigenvalues().minCoeff() < 0)
+        Sg = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+    }
+    const Mat3 G = r.area * b.transpose() * Sg * b;
+    if (dropped && project) *dropped = r.area * b.transpose() * (S - Sg) * b;
+    Vec9 pv, qv, sv;
+    for (int a = 0; a < 3; ++a) {
+      pv.segment<3>(3 * a) = b(0, a) * F.col(0);
+      qv.segment<3>(3 * a) = b(1, a) * F.col(1);
+      sv.segment<3>(3 * a) = b(0, a) * F.col(1) + b(1, a) * F.col(0);
+    }
+    const double k = r.area * p.stretch, mu2 = 0.5 * r.area * p.shear;
+    *H = k * (pv * pv.transpose() + qv * qv.transpose()) + mu2 * sv * sv.transpose();
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c) H->block<3, 3>(3 * a, 3 * c).diagonal().array() += G(a, c);
   }
   return r.area * psi;
 }
@@ -188,14 +223,18 @@ double hinge_energy(const Hinge& h, const Vec3 x[4], Vec12* g, Mat12* H) {
 }
 
 template <int N>
-void project_psd(Eigen::Matrix<double, N, N>& H) {
+void project_psd(Eigen::Matrix<double, N, N>& H, Eigen::Matrix<double, N, N>* dropped) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(H);
   const auto& l = es.eigenvalues();
-  if (l.minCoeff() >= 0) return;
+  if (l.minCoeff() >= 0) {
+    if (dropped) dropped->setZero();
+    return;
+  }
+  if (dropped) *dropped = es.eigenvectors() * l.cwiseMin(0.0).asDiagonal() * es.eigenvectors().transpose();
   H = es.eigenvectors() * l.cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
 }
 
-template void project_psd<9>(Eigen::Matrix<double, 9, 9>&);
-template void project_psd<12>(Eigen::Matrix<double, 12, 12>&);
+template void project_psd<9>(Eigen::Matrix<double, 9, 9>&, Eigen::Matrix<double, 9, 9>*);
+template void project_psd<12>(Eigen::Matrix<double, 12, 12>&, Eigen::Matrix<double, 12, 12>*);
 
 }  // namespace taut

@@ -39,7 +39,9 @@ NeoHookeanParams neo_hookean_from_young(double young, double poisson);
 // `project`: return a positive semi-definite tangent instead of the exact one, by clamping the
 // eigenvalues of the stress S in the geometric term dF S (the other term, F C[dE], is PSD already).
 // Exact wherever S >= 0 (stretched in both directions); much cheaper than projecting the 9x9 Hessian.
-double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project = false);
+// `dropped` (with `project`): S minus its clamped copy, the negative part the tangent left out.
+double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project = false,
+                    Mat2* dropped = nullptr);
 double neo_hookean_psi(const Mat3& F, const NeoHookeanParams& p, Mat3* P, Mat9* dPdF);
 
 // Rest shape of a triangle in its own plane: D_m^-1 and area.
@@ -58,8 +60,11 @@ TetRest tet_rest(const Vec3& X0, const Vec3& X1, const Vec3& X2, const Vec3& X3)
 Mat3 tet_F(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, const Mat3& Dm_inv);
 
 // Element energies: value, and optionally gradient and Hessian w.r.t. the stacked vertex positions.
+// `dropped` (with `project`): what the projection left out of H, which is N (x) I_3 for a
+// negative semi-definite 3 x 3 N over the vertices (the geometric term is isotropic in space);
+// H + N (x) I_3 is the exact Hessian.
 double membrane_energy(const Vec3 x[3], const TriRest& r, const MembraneParams& p, Vec9* g, Mat9* H,
-                       bool project = false);
+                       bool project = false, Mat3* dropped = nullptr);
 double tet_energy(const Vec3 x[4], const TetRest& r, const NeoHookeanParams& p, Vec12* g, Mat12* H);
 
 // Bending: the quadratic model of Bergou et al. 2006 for a hinge (edge x0-x1, opposite x2, x3):
@@ -77,7 +82,8 @@ bool make_hinge(const Vec3& X0, const Vec3& X1, const Vec3& X2, const Vec3& X3, 
 double hinge_energy(const Hinge& h, const Vec3 x[4], Vec12* g, Mat12* H);
 
 // Nearest positive semi-definite matrix (negative eigenvalues clamped to zero), for Newton.
+// `dropped`: the original minus the result (zero when H was positive semi-definite already).
 template <int N>
-void project_psd(Eigen::Matrix<double, N, N>& H);
+void project_psd(Eigen::Matrix<double, N, N>& H, Eigen::Matrix<double, N, N>* dropped = nullptr);
 
 }  // namespace taut

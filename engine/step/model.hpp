@@ -162,6 +162,11 @@ struct NewtonSettings {
   // also converged when Newton's predicted decrease of the incremental potential, -g.d/2, is
   // below this fraction of it (nothing left to gain; see docs/scenes.md, "Newton")
   double decrease_tolerance = 1e-7;
+  // true: each iteration first factorises the exact Hessian, and only where that is not positive
+  // definite (compressed cloth buckling, far from the minimum) the per-element projected one.
+  // Projection drops the negative curvature of compressed elements everywhere, which makes Newton
+  // converge linearly on hanging and draped cloth (docs/scenes.md, "Newton"). false: always projected.
+  bool exact_hessian = true;
 };
 
 // Substeps (issue 17). A step starts as n substeps of dt / n when an obstacle moving into the

@@ -99,6 +99,52 @@ TEST_CASE("membrane projected tangent is positive semi-definite, and exact in te
   }
 }
 
+TEST_CASE("membrane: the projected Hessian plus what it dropped is the exact Hessian", "[energy]") {
+  // Newton factorises H + N (x) I_3 first (the exact Hessian); N must be exactly what the stress
+  // clamp removed, negative semi-definite, and zero in tension. 1e-12 relative: rounding only.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  const Vec3 X[3] = {{0, 0, 0}, {0.1, 0, 0}, {0.02, 0.09, 0}};
+  const TriRest rest = triangle_rest(X[0], X[1], X[2]);
+  const MembraneParams p{500.0, 50.0};
+  int compressed = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Vec3 x[3];
+    const double scale = trial % 2 ? 0.7 + 0.2 * std::abs(u(rng)) : 1.1 + std::abs(u(rng));
+    for (int i = 0; i < 3; ++i) x[i] = X[i] * scale + 0.02 * Vec3(u(rng), u(rng), u(rng));
+    Mat9 exact, projected;
+    Mat3 N;
+    membrane_energy(x, rest, p, nullptr, &exact, false);
+    membrane_energy(x, rest, p, nullptr, &projected, true, &N);
+    Mat9 sum = projected;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) sum.block<3, 3>(3 * a, 3 * b).diagonal().array() += N(a, b);
+    CHECK((sum - exact).norm() <= 1e-12 * exact.norm());
+    CHECK(Eigen::SelfAdjointEigenSolver<Mat9>(projected).eigenvalues().minCoeff() >= -1e-12 * exact.norm());
+    const double nmax = Eigen::SelfAdjointEigenSolver<Mat3>(N).eigenvalues().maxCoeff();
+    CHECK(nmax <= 1e-12 * exact.norm());
+    compressed += N.norm() > 0 ? 1 : 0;
+  }
+  CHECK(compressed >= 10);  // the compressed half of the trials exercises the dropped part
+}
+
+TEST_CASE("project_psd: the result plus what it dropped is the input", "[energy]") {
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 10; ++trial) {
+    Mat12 A;
+    for (int k = 0; k < 144; ++k) A.data()[k] = u(rng);
+    A = (A + A.transpose()).eval();
+    if (trial == 0) A = A * A.transpose();  // already PSD: nothing dropped
+    Mat12 H = A, dropped;
+    project_psd(H, &dropped);
+    CHECK((H + dropped - A).norm() <= 1e-12 * A.norm());
+    CHECK(Eigen::SelfAdjointEigenSolver<Mat12>(H).eigenvalues().minCoeff() >= -1e-12 * A.norm());
+    CHECK(Eigen::SelfAdjointEigenSolver<Mat12>(dropped).eigenvalues().maxCoeff() <= 1e-12 * A.norm());
+    if (trial == 0) CHECK(dropped.norm() == 0);
+  }
+}
+
 TEST_CASE("neo-Hookean energy: gradient and Hessian match finite differences, inverted too", "[energy]") {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-0.05, 0.05);

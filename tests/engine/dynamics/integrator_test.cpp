@@ -210,3 +210,38 @@ TEST_CASE("newton.max_iterations = 1 is one linearised solve: marked so, not cap
     CHECK_FALSE(r.newton.linearised);
   }
 }
+
+TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same steps, never more energy",
+          "[step]") {
+  // A 16 x 16 sheet at limits [0.95, 1.05] falling from two corners: once it swings in, the strain
+  // stage leaves compressed elements, where the exact Hessian differs from the projected one.
+  // With the exact Hessian wherever it is positive definite, Newton converges quadratically and
+  // needs fewer iterations (measured 136 against 245); both runs solve the same minimisations, so
+  // they stay within a few Newton tolerances (1e-3 m/s * dt per step) of each other.
+  auto run = [](bool exact, int& iterations, int& projected) {
+    SimDef def = pinned_sheet(16, 0.01, 0.0);
+    def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
+    def.newton.exact_hessian = exact;
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    const double e0 = total_energy(model, s);
+    iterations = projected = 0;
+    for (int i = 0; i < 40; ++i) {
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.newton.failure.empty());
+      CHECK(r.newton.converged);
+      iterations += r.newton.iterations;
+      projected += r.newton.projected_iterations;
+      CHECK(total_energy(model, s) <= e0 + 1e-9);
+    }
+    return s.x;
+  };
+  int it_exact = 0, proj_exact = 0, it_proj = 0, proj_proj = 0;
+  const Points xe = run(true, it_exact, proj_exact);
+  const Points xp = run(false, it_proj, proj_proj);
+  CHECK(proj_proj == it_proj);          // off: every iteration projected
+  CHECK(proj_exact < it_exact);         // on: the exact Hessian was used
+  CHECK(it_exact < 0.8 * it_proj);      // and it saves iterations
+  CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);  // m, after 40 steps of 1e-5 m tolerance each
+}

@@ -67,7 +67,8 @@ nlohmann::json step_json(const StepReport& r) {
                         {"linearised", r.newton.linearised},
                         {"update", number_or_null(r.newton.update)},
                         {"line_search_cuts", r.newton.line_search_cuts},
-                        {"projected_iterations", r.newton.projected_iterations}}},
+                        {"projected_factorisations", r.newton.projected_factorisations},
+                        {"factorisations", r.newton.factorisations}}},
                       {"strain", strain_json(r.strain)},
                       {"verdict", verdict_json(r.verdict)}};
   if (r.limiting.active)

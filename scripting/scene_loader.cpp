@@ -680,7 +680,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   }
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
-    r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance", "exact_hessian"});
+    r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance", "exact_hessian", "reuse_factor"});
     r.integer(
         -1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
         "an integer in [1, 10000]");
@@ -690,6 +690,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
         -1, "decrease_tolerance", "newton", sim.newton.decrease_tolerance, [](double v) { return v >= 0 && v < 1; },
         "a number in [0, 1) (fraction of the incremental potential)");
     r.boolean(-1, "exact_hessian", "newton", sim.newton.exact_hessian);
+    r.boolean(-1, "reuse_factor", "newton", sim.newton.reuse_factor);
     lua_pop(L, 1);
   }
 

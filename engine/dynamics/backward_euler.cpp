@@ -11,6 +11,12 @@ namespace taut {
 
 namespace {
 
+// A chord iteration must shrink the update to at most this fraction of the last one. At 0.5 the
+// update left to go after it, ratio / (1 - ratio) of its own, is at most the update itself, so the
+// update test means what it means after a Newton iteration. On hanging_cloth 0.7 and 0.85
+// factorised 13% and 20% less than 0.5 and took more iterations, for no clear gain in time.
+constexpr double kChordContraction = 0.5;
+
 // Below this many elements a parallel loop costs more than it saves: waking the OpenMP workers,
 // and their spinning afterwards while CHOLMOD runs, measured slower than one thread on 2k triangles.
 constexpr int kParallelElements = 20000;
@@ -59,7 +65,8 @@ BackwardEuler::BackwardEuler(const Model& model) {
   for (size_t e = 0; e < model.hinges.size(); ++e) hinge_energy(model.hinges[e], dummy, nullptr, &hinge_H_[e]);
 }
 
-double BackwardEuler::objective(const Model& model, const Points& x, bool derivatives) {
+double BackwardEuler::objective(const Model& model, const Points& x, Want want) {
+  const bool derivatives = want != Want::value, hessians = want == Want::hessian;
   const double h = h_;
   double inertia = 0, damping = 0;
   for (int i = 0; i < model.num_vertices(); ++i) {
@@ -77,17 +84,15 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     Vec3 q[3];
     gather(x, el.v, q);
     elastic += membrane_energy(q, el.rest, model.membrane[el.material], derivatives ? &tri_g_[e] : nullptr,
-                               derivatives ? &tri_H_[e] : nullptr, true,
-                               derivatives && !tri_drop_.empty() ? &tri_drop_[e] : nullptr);
+                               hessians ? &tri_H_[e] : nullptr, true,
+                               hessians && !tri_drop_.empty() ? &tri_drop_[e] : nullptr);
     const double beta = model.materials[el.material].damping.stiffness;
     if (beta > 0) {
       const Vec9 d = local_delta(x, x0_, el.v);
       const Vec9 Kd = tri_K0_[e] * d;
       elastic += beta / (2 * h) * d.dot(Kd);
-      if (derivatives) {
-        tri_g_[e] += beta / h * Kd;
-        tri_H_[e] += beta / h * tri_K0_[e];
-      }
+      if (derivatives) tri_g_[e] += beta / h * Kd;
+      if (hessians) tri_H_[e] += beta / h * tri_K0_[e];
     }
   }
 #pragma omp parallel for schedule(static) if (nt + nk > kParallelElements)
@@ -97,17 +102,15 @@ double BackwardEuler::objective(const Model& model, const Points& x, bool deriva
     Vec3 q[4];
     gather(x, el.v, q);
     elastic += tet_energy(q, el.rest, model.elastic[el.material], derivatives ? &tet_g_[e] : nullptr,
-                          derivatives ? &tet_H_[e] : nullptr);
-    if (derivatives) project_psd(tet_H_[e], tet_drop_.empty() ? nullptr : &tet_drop_[e]);
+                          hessians ? &tet_H_[e] : nullptr);
+    if (hessians) project_psd(tet_H_[e], tet_drop_.empty() ? nullptr : &tet_drop_[e]);
     const double beta = model.materials[el.material].damping.stiffness;
     if (beta > 0) {
       const Vec12 d = local_delta(x, x0_, el.v);
       const Vec12 Kd = tet_K0_[e] * d;
       elastic += beta / (2 * h) * d.dot(Kd);
-      if (derivatives) {
-        tet_g_[e] += beta / h * Kd;
-        tet_H_[e] += beta / h * tet_K0_[e];
-      }
+      if (derivatives) tet_g_[e] += beta / h * Kd;
+      if (hessians) tet_H_[e] += beta / h * tet_K0_[e];
     }
   }
   double elastic = 0;
@@ -277,30 +280,44 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
     rep.converged = true;
     return rep;
   }
-  if (objective(model, trial, false) < objective(model, x, false)) x = trial;
-  double G = objective(model, x, true);
+  if (objective(model, trial, Want::value) < objective(model, x, Want::value)) x = trial;
+  double G = objective(model, x, Want::gradient);
 
   Eigen::VectorXd d;
+  // A factor is reused (a chord iteration: the last factorised Hessian with the current gradient)
+  // while the iterations it drives shrink the update by kChordContraction or more; otherwise the
+  // next iteration factorises afresh. The first iteration of a step always factorises: the last
+  // step's factor, tried, needed more factorisations in all (the strain stage moves the start).
+  const double rho = model.newton.reuse_factor ? kChordContraction : 0.0;
+  bool factor_current = false;  // llt_ holds a factor from this step
+  bool reuse = false;           // the next iteration may use it
+  double last_update = 0;
   for (int it = 0; it < model.newton.max_iterations; ++it) {
     check_stop();
     rep.iterations = it + 1;
-    bool factored = false;
-    if (model.newton.exact_hessian) {
-      // an indefinite Hessian is an expected outcome here, not an error worth CHOLMOD's warning
-      const int print = llt_.cholmod().print;
-      llt_.cholmod().print = 0;
-      assemble(model, true);
-      factored = factorize();
-      llt_.cholmod().print = print;
-    }
-    if (!factored) {
-      rep.projected_iterations++;
-      assemble(model, false);
-      factored = factorize();
-    }
-    if (!factored) {
-      rep.failure = "sparse Cholesky factorisation failed (matrix not positive definite)";
-      break;
+    const bool chord = reuse && factor_current;
+    if (!chord) {
+      objective(model, x, Want::hessian);
+      bool factored = false;
+      if (model.newton.exact_hessian) {
+        // an indefinite Hessian is an expected outcome here, not an error worth CHOLMOD's warning
+        const int print = llt_.cholmod().print;
+        llt_.cholmod().print = 0;
+        assemble(model, true);
+        factored = factorize();
+        llt_.cholmod().print = print;
+      }
+      if (!factored) {
+        rep.projected_factorisations++;
+        assemble(model, false);
+        factored = factorize();
+      }
+      if (!factored) {
+        rep.failure = "sparse Cholesky factorisation failed (matrix not positive definite)";
+        break;
+      }
+      rep.factorisations++;
+      factor_current = true;
     }
     with_serial_library([&] { d = llt_.solve(-grad_); });
     if (!d.allFinite()) {
@@ -316,12 +333,19 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
       trial = x;
       for (int i = 0; i < model.num_vertices(); ++i)
         if (dof_[i] >= 0) trial.row(i) += t * d.segment<3>(dof_[i]).transpose();
-      Gt = objective(model, trial, true);
+      Gt = objective(model, trial, Want::gradient);
       if (std::isfinite(Gt) && Gt <= G + 1e-4 * t * slope) {
         accepted = true;
         break;
       }
       rep.line_search_cuts++;
+    }
+    if (!accepted && chord) {
+      // the old factor gave no decrease here: factorise afresh at x and try again
+      reuse = false;
+      objective(model, x, Want::gradient);
+      --it;
+      continue;
     }
     if (!accepted) {
       // no representable decrease left: converged to roundoff if the predicted decrease is negligible
@@ -334,7 +358,15 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
     }
     x.swap(trial);
     G = Gt;
-    if (rep.update * t < model.newton.tolerance) {
+    // a chord iteration that did not contract enough is not evidence of convergence
+    const double ratio = chord ? rep.update * t / last_update : 0.0;
+    const bool contracting = !chord || ratio <= rho;
+    reuse = rho > 0 && t == 1.0 && contracting;
+    last_update = rep.update * t;
+    if (!contracting) continue;
+    // a chord iteration contracting by `ratio` leaves about ratio / (1 - ratio) of its update to go
+    const double left = rep.update * t * std::max(1.0, ratio / (1.0 - ratio));
+    if (left < model.newton.tolerance) {
       rep.converged = true;
       break;
     }

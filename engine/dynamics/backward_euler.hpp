@@ -27,9 +27,10 @@ struct NewtonReport {
   double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
   double objective = 0.0;  // J: G at the result
   int line_search_cuts = 0;
-  // iterations that used the projected Hessian because the exact one was not positive definite
-  // (every iteration when newton.exact_hessian is off)
-  int projected_iterations = 0;
+  // factorisations of the projected Hessian because the exact one was not positive definite
+  // (all of them when newton.exact_hessian is off)
+  int projected_factorisations = 0;
+  int factorisations = 0;  // Hessians factorised (the other iterations reused the last factor)
   std::string failure;  // set when Newton failed: no descent, factorisation or non-finite values
 };
 
@@ -43,7 +44,9 @@ class BackwardEuler {
   int free_dofs() const { return ndof_; }
 
  private:
-  double objective(const Model& model, const Points& x, bool derivatives);
+  enum class Want { value, gradient, hessian };
+  // G(x); the gradient in grad_ (and tri_g_, ...), and with Want::hessian the element Hessians
+  double objective(const Model& model, const Points& x, Want want);
   // exact: add back what the per-element projections dropped
   void assemble(const Model& model, bool exact);
   bool factorize();

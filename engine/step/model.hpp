@@ -167,6 +167,12 @@ struct NewtonSettings {
   // Projection drops the negative curvature of compressed elements everywhere, which makes Newton
   // converge linearly on hanging and draped cloth (docs/scenes.md, "Newton"). false: always projected.
   bool exact_hessian = true;
+  // true: reuse the last factorised Hessian within a step while the iterations it drives contract
+  // (chord iterations, each a solve instead of a factorisation); false: factorise every iteration.
+  // Off by default: it meets the tolerance and no more, where full Newton iterations overshoot it
+  // by orders of magnitude, and the difference (mm on hanging_cloth) shows in snapshots and in the
+  // stability matrix's convergence check (docs/scenes.md, "Newton").
+  bool reuse_factor = false;
 };
 
 // Substeps (issue 17). A step starts as n substeps of dt / n when an obstacle moving into the

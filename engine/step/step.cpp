@@ -87,7 +87,8 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   n.update = r.newton.update;
   n.objective = r.newton.objective;
   n.line_search_cuts += r.newton.line_search_cuts;
-  n.projected_iterations += r.newton.projected_iterations;
+  n.projected_factorisations += r.newton.projected_factorisations;
+  n.factorisations += r.newton.factorisations;
   LimitReport& l = total.limiting;
   if (int(r.limiting.status) > int(l.status)) {
     l.status = r.limiting.status;

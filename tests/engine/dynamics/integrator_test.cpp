@@ -222,6 +222,7 @@ TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same s
     SimDef def = pinned_sheet(16, 0.01, 0.0);
     def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
     def.newton.exact_hessian = exact;
+    def.newton.reuse_factor = false;  // the default: every iteration factorised
     const Model model = build_model(def);
     Stepper stepper(model);
     State s = initial_state(model);
@@ -232,7 +233,7 @@ TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same s
       REQUIRE(r.newton.failure.empty());
       CHECK(r.newton.converged);
       iterations += r.newton.iterations;
-      projected += r.newton.projected_iterations;
+      projected += r.newton.projected_factorisations;
       CHECK(total_energy(model, s) <= e0 + 1e-9);
     }
     return s.x;
@@ -240,8 +241,42 @@ TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same s
   int it_exact = 0, proj_exact = 0, it_proj = 0, proj_proj = 0;
   const Points xe = run(true, it_exact, proj_exact);
   const Points xp = run(false, it_proj, proj_proj);
-  CHECK(proj_proj == it_proj);          // off: every iteration projected
+  CHECK(proj_proj == it_proj);          // off: every factorisation projected
   CHECK(proj_exact < it_exact);         // on: the exact Hessian was used
   CHECK(it_exact < 0.8 * it_proj);      // and it saves iterations
   CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);  // m, after 40 steps of 1e-5 m tolerance each
+}
+
+TEST_CASE("newton.reuse_factor: fewer factorisations, the same steps to the tolerance, never more energy",
+          "[step]") {
+  // The same hanging sheet as above. Chord iterations reuse the last factor while they halve the
+  // update, and count the update still to go (ratio / (1 - ratio) of it) against the tolerance, so
+  // both runs meet the same Newton tolerance: after 40 steps of 1e-5 m (1e-3 m/s * dt) each they
+  // stay within 1e-3 m of each other. Measured: 65 factorisations against 136.
+  auto run = [](bool reuse, int& iterations, int& factorisations) {
+    SimDef def = pinned_sheet(16, 0.01, 0.0);
+    def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
+    def.newton.reuse_factor = reuse;
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    const double e0 = total_energy(model, s);
+    iterations = factorisations = 0;
+    for (int i = 0; i < 40; ++i) {
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.newton.failure.empty());
+      CHECK(r.newton.converged);
+      CHECK(r.newton.factorisations >= 1);
+      iterations += r.newton.iterations;
+      factorisations += r.newton.factorisations;
+      CHECK(total_energy(model, s) <= e0 + 1e-9);
+    }
+    return s.x;
+  };
+  int it_reuse = 0, fa_reuse = 0, it_full = 0, fa_full = 0;
+  const Points xr = run(true, it_reuse, fa_reuse);
+  const Points xf = run(false, it_full, fa_full);
+  CHECK(fa_full == it_full);  // off: a factorisation per iteration
+  CHECK(fa_reuse < 0.8 * fa_full);
+  CHECK((xr - xf).cwiseAbs().maxCoeff() < 1e-3);
 }

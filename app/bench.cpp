@@ -28,6 +28,11 @@ namespace fs = std::filesystem;
 namespace taut {
 namespace {
 
+// Reference solves (issue 19): ipm this much tighter than its default 1e-8, and SDPA (about 1e-8,
+// its double-precision limit here) up to this many elements, beyond which one solve takes minutes.
+constexpr double kIpmReferenceTolerance = 1e-10;
+constexpr size_t kSdpaReferenceElements = 20000;
+
 struct SolverRun {
   std::string label;   // unique within a case: "ipm", "narain_arcsim", ...
   std::string solver;  // make_solver name
@@ -198,6 +203,18 @@ std::string machine_description() {
 
 namespace {
 
+// Issue 19's accuracy target: violation and relative gap to the reference both at most this.
+constexpr double kAccuracy = 1e-6;
+
+// First trace time at which the violation and the gap to the reference are at most kAccuracy and
+// nothing is flipped (null when never, or when there is no reference).
+template <class Gap>
+nlohmann::json time_to_accuracy(const std::vector<TracePoint>& tr, const Gap& rel_gap) {
+  for (const auto& t : tr)
+    if (t.max_violation <= kAccuracy && t.flipped == 0 && rel_gap(t.objective) <= kAccuracy) return t.wall_s;
+  return nullptr;
+}
+
 // First trace time at which the violation is at most v and nothing is flipped.
 nlohmann::json time_to(const std::vector<TracePoint>& tr, double v) {
   for (const auto& t : tr)
@@ -260,27 +277,94 @@ int bench_strain(const BenchOptions& opt) {
       if (r.solver != "narain" && rep.status != SolveStatus::Optimal) failed = true;
       done.push_back({r, std::move(rep)});
     }
-    // the best objective among results that meet the limits (else among all)
-    double best = std::numeric_limits<double>::infinity();
+    // Independent references (issue 19): the same problem solved tighter by ipm and, up to
+    // kSdpaReferenceElements, by SDPA, with the rounds of the case's ipm run. Each result's gap is
+    // measured against the other solver's reference (ipm's and narain's against SDPA's where it
+    // exists), never its own, and only down to that reference's certified relative gap.
+    int rounds = 1;
     for (const auto& d : done)
-      if (d.rep.max_violation <= 1e-6 && d.rep.flipped == 0) best = std::min(best, d.rep.objective);
-    if (!std::isfinite(best))
-      for (const auto& d : done) best = std::min(best, d.rep.objective);
+      if (d.run.solver == "ipm") rounds = d.run.settings.max_rounds;
+    struct Reference {
+      std::string solver;
+      SolveReport rep;
+      double accuracy = 0;  // certified: the final relative duality gap the solver reports
+      bool usable = false;  // optimal, within the limits, nothing flipped
+    };
+    std::vector<Reference> refs;
+    auto reference = [&](const std::string& solver, double tol) {
+      SolverSettings st;
+      st.tolerance = tol;
+      st.max_iterations = 300;
+      st.max_rounds = rounds;
+      ProjectionProblem p = base;
+      auto sv = make_solver(solver, st);
+      Points x;
+      Reference r{solver, project(p, *sv, st, x)};
+      r.accuracy = r.rep.trace.empty() ? 1.0 : std::max(r.rep.trace.back().gap, 1e-16);
+      r.usable = r.rep.status == SolveStatus::Optimal && r.rep.max_violation <= 1e-6 && r.rep.flipped == 0;
+      std::fprintf(stderr, "  reference %-5s %-17s %8.3f s  objective %.12g  certified gap %.1e\n", solver.c_str(),
+                   to_string(r.rep.status), r.rep.wall_s, r.rep.objective, r.accuracy);
+      refs.push_back(std::move(r));
+    };
+    reference("ipm", kIpmReferenceTolerance);
+    if (base.elements.size() <= kSdpaReferenceElements) reference("sdpa", 1e-8);
+    auto ref_for = [&](const std::string& solver) -> const Reference* {
+      // the other family's reference where it is usable; ipm's own tighter solve only where SDPA's
+      // is missing (too large) or unusable, and the result says so
+      const std::string other = solver == "sdpa" ? "ipm" : "sdpa";
+      for (const auto& r : refs)
+        if (r.solver == other && r.usable) return &r;
+      for (const auto& r : refs)
+        if (r.usable && r.solver != solver) return &r;
+      for (const auto& r : refs)
+        if (r.usable) return &r;
+      return nullptr;
+    };
+    nlohmann::json jrefs = nlohmann::json::array();
+    for (const auto& r : refs)
+      jrefs.push_back({{"solver", r.solver},
+                       {"status", to_string(r.rep.status)},
+                       {"usable", r.usable},
+                       {"settings", {{"tolerance", r.solver == "ipm" ? kIpmReferenceTolerance : 1e-8},
+                                     {"max_rounds", rounds}}},
+                       {"objective", number_or_null(r.rep.objective)},
+                       {"max_violation", number_or_null(r.rep.max_violation)},
+                       {"flipped", r.rep.flipped},
+                       {"certified_gap", number_or_null(r.accuracy)},
+                       {"primal_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().primal_residual)},
+                       {"dual_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().dual_residual)},
+                       {"wall_s", r.rep.wall_s},
+                       {"message", r.rep.message}});
+    nlohmann::json agreement = nullptr;
+    if (refs.size() == 2 && refs[0].usable && refs[1].usable && refs[1].rep.objective > 0)
+      agreement = std::abs(refs[0].rep.objective - refs[1].rep.objective) / refs[1].rep.objective;
     nlohmann::json jc = {{"case", c.name},
                          {"description", c.description},
                          {"elements", base.elements.size()},
                          {"points", base.num_points()},
                          {"limits", {c.limits[0], c.limits[1]}},
-                         {"best_objective", number_or_null(best)}};
+                         {"references", jrefs},
+                         {"reference_agreement", agreement}};
     jc["results"] = nlohmann::json::array();
     for (const auto& d : done) {
+      const Reference* ref = ref_for(d.run.solver);
+      const double best = ref ? ref->rep.objective : std::numeric_limits<double>::quiet_NaN();
+      // with frame rounds the two references may end on different linearisations; their
+      // disagreement then bounds what either can resolve, as their certified gaps do
+      const double floor =
+          ref ? std::max(ref->accuracy, agreement.is_number() ? agreement.get<double>() : 0.0) : 1.0;
+      // below the reference's certified accuracy a gap measures the reference, not the solver
+      auto rel_gap = [&](double objective) {
+        return ref && best > 0 ? std::max(std::abs(objective - best) / best, floor)
+                               : std::numeric_limits<double>::quiet_NaN();
+      };
       const std::string csv = "traces/" + c.name + "_" + d.run.label + ".csv";
       {
         std::ostringstream f;
         f << "wall_s,max_violation,flipped,objective,rel_gap,primal_residual,dual_residual,gap,round\n";
         char buf[256];
         for (const auto& t : d.rep.trace) {
-          const double rg = best > 0 ? std::abs(t.objective - best) / best : 0.0;
+          const double rg = rel_gap(t.objective);
           std::snprintf(buf, sizeof buf, "%.6f,%.6e,%d,%.12e,%.6e,%.6e,%.6e,%.6e,%d\n", t.wall_s, t.max_violation,
                         t.flipped, t.objective, rg, t.primal_residual, t.dual_residual, t.gap, t.round);
           f << buf;
@@ -309,9 +393,29 @@ int bench_strain(const BenchOptions& opt) {
                                {"max_violation", number_or_null(d.rep.max_violation)},
                                {"flipped", d.rep.flipped},
                                {"objective", number_or_null(d.rep.objective)},
-                               {"rel_gap", number_or_null(best > 0 ? std::abs(d.rep.objective - best) / best : 0.0)},
+                               {"reference", ref ? nlohmann::json(ref->solver) : nlohmann::json(nullptr)},
+                               {"reference_is_own_solver", ref && ref->solver == d.run.solver},
+                               {"rel_gap", number_or_null(rel_gap(d.rep.objective))},
+                               {"rel_gap_floor", number_or_null(floor)},
                                {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
+                               {"time_to_accuracy",
+                                {{"max_violation", kAccuracy},
+                                 {"rel_gap", kAccuracy},
+                                 {"wall_s", time_to_accuracy(d.rep.trace, rel_gap)}}},
                                {"trace_csv", csv}});
+    }
+    {
+      // ipm's lead over SDPA to the same accuracy, where both ran in this case
+      nlohmann::json ti = nullptr, ts = nullptr;
+      for (const auto& r : jc["results"]) {
+        if (r["label"] == "ipm") ti = r["time_to_accuracy"]["wall_s"];
+        if (r["label"] == "sdpa") ts = r["time_to_accuracy"]["wall_s"];
+      }
+      if (ti.is_number() && ts.is_number() && ti.get<double>() > 0) {
+        jc["sdpa_over_ipm_to_accuracy"] = ts.get<double>() / ti.get<double>();
+        std::fprintf(stderr, "  to violation and gap 1e-6: ipm %.3f s, sdpa %.3f s (%.1fx)\n", ti.get<double>(),
+                     ts.get<double>(), ts.get<double>() / ti.get<double>());
+      }
     }
     if (c.name.rfind("scale_", 0) == 0 && !done.empty())
       scaling.emplace_back(double(base.elements.size()), done[0].rep.wall_s);

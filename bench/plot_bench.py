@@ -38,20 +38,30 @@ def main(d):
     os.makedirs(os.path.join(d, "plots"), exist_ok=True)
     for case in bench["cases"]:
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        floors = set()
         for res in case["results"]:
             tr = read_trace(os.path.join(d, res["trace_csv"]))
             if not tr:
                 continue
             t = [max(r["wall_s"], 1e-4) for r in tr]
-            label = "%s (%s, %.2f s)" % (res["label"], res["status"], res["wall_s"])
+            label = "%s (%s, %.2f s; vs %s)" % (res["label"], res["status"], res["wall_s"], res.get("reference"))
+            if len(tr) == 1:
+                label += ", one point"
             a1.plot(t, [max(r["max_violation"], FLOOR) for r in tr], marker=".", label=label)
-            a2.plot(t, [max(r["rel_gap"], FLOOR) for r in tr], marker=".", label=label)
+            # the bench clamps gaps at the reference's certified accuracy; NaN: no reference
+            gaps = [r["rel_gap"] for r in tr]
+            if not all(math.isnan(g) for g in gaps):
+                a2.plot(t, [max(g, FLOOR) for g in gaps], marker=".", label=label)
+            if res.get("rel_gap_floor"):
+                floors.add(res["rel_gap_floor"])
             flipped = [r for r in tr if r["flipped"] > 0]
             if flipped:
                 a1.plot([max(r["wall_s"], 1e-4) for r in flipped], [max(r["max_violation"], FLOOR) for r in flipped],
                         "x", color="k", ms=4)
         lo, hi = case["limits"]
-        for a, what in ((a1, "max strain violation"), (a2, "relative objective gap to the best")):
+        for f in sorted(floors):
+            a2.axhline(f, color="grey", lw=0.8, ls=":")
+        for a, what in ((a1, "max strain violation (1)"), (a2, "relative objective gap to the reference (1)")):
             a.set_xscale("log")
             a.set_yscale("log")
             a.set_xlabel("wall time (s)")
@@ -59,9 +69,12 @@ def main(d):
             a.grid(True, which="both", alpha=0.3)
         a1.axhline(1e-6, color="grey", lw=0.8, ls="--")
         a1.set_title("violation (x: iterates with flipped elements)", fontsize=9)
-        a2.set_title("best objective %.9g" % (case["best_objective"] or float("nan")), fontsize=9)
+        refs = ", ".join("%s %.10g (gap %.0e)" % (r["solver"], r["objective"] or float("nan"), r["certified_gap"] or 1)
+                         for r in case.get("references", []) if r["usable"])
+        a2.set_title("refs: %s; dotted: floors" % (refs or "none usable"), fontsize=7)
         a1.legend(fontsize=7)
-        fig.suptitle("%s: %d elements, limits [%g, %g]" % (case["case"], case["elements"], lo, hi), fontsize=10)
+        fig.suptitle("%s: %d elements, limits [%g, %g]; %s" % (case["case"], case["elements"], lo, hi,
+                                                                bench.get("machine", "")), fontsize=9)
         fig.tight_layout()
         save(fig, os.path.join(d, "plots", case["case"] + ".png"))
         plt.close(fig)

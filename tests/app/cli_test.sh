@@ -248,7 +248,21 @@ for c in b["cases"]:
         if res["solver"] in ("ipm", "sdpa"):
             assert res["status"] == "optimal" and res["max_violation"] <= 1e-6 and res["flipped"] == 0, res
     assert os.path.getsize(os.path.join(d, "plots", c["case"] + ".png")) > 0
+    # independent references (issue 19): recorded, usable, and never a solver's own where SDPA's exists
+    refs = {r["solver"]: r for r in c["references"]}
+    assert refs["ipm"]["usable"] and refs["sdpa"]["usable"], refs
+    for r in refs.values():
+        assert r["certified_gap"] > 0 and r["objective"] > 0, r
+    for res in c["results"]:
+        assert res["reference"] == ("ipm" if res["solver"] == "sdpa" else "sdpa"), res
+        assert not res["reference_is_own_solver"]
+        assert res["rel_gap"] >= res["rel_gap_floor"] > 0, res
+        if res["solver"] == "ipm":  # at its default 1e-8 ipm meets the limits and SDPA's objective
+            assert res["rel_gap"] <= max(1e-6, res["rel_gap_floor"]), res
 three = [c for c in b["cases"] if c["case"] == "three_solvers"][0]
+# one frame round: both references solve the same convex problem and agree to SDPA's accuracy
+assert three["reference_agreement"] <= 1e-7, three["reference_agreement"]
+assert three["sdpa_over_ipm_to_accuracy"] > 1, three
 obj = {r["solver"]: r["objective"] for r in three["results"] if r["solver"] != "narain"}
 assert abs(obj["ipm"] - obj["sdpa"]) <= 1e-6 * obj["sdpa"], obj
 assert b["scaling"]["exponent"] > 0

@@ -254,7 +254,8 @@ int bench_strain(const BenchOptions& opt) {
     std::fprintf(stderr, "taut bench strain: %s: %s\n", opt.out.c_str(), ec.message().c_str());
     return 2;
   }
-  nlohmann::json out = {{"bench", "strain"}, {"provenance", provenance()}, {"machine", machine_description()}, {"quick", opt.quick}};
+  nlohmann::json out = {
+      {"bench", "strain"}, {"provenance", provenance()}, {"machine", machine_description()}, {"quick", opt.quick}};
   out["cases"] = nlohmann::json::array();
   bool failed = false;
   std::vector<std::pair<double, double>> scaling;  // (elements, wall_s)
@@ -322,19 +323,19 @@ int bench_strain(const BenchOptions& opt) {
     };
     nlohmann::json jrefs = nlohmann::json::array();
     for (const auto& r : refs)
-      jrefs.push_back({{"solver", r.solver},
-                       {"status", to_string(r.rep.status)},
-                       {"usable", r.usable},
-                       {"settings", {{"tolerance", r.solver == "ipm" ? kIpmReferenceTolerance : 1e-8},
-                                     {"max_rounds", rounds}}},
-                       {"objective", number_or_null(r.rep.objective)},
-                       {"max_violation", number_or_null(r.rep.max_violation)},
-                       {"flipped", r.rep.flipped},
-                       {"certified_gap", number_or_null(r.accuracy)},
-                       {"primal_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().primal_residual)},
-                       {"dual_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().dual_residual)},
-                       {"wall_s", r.rep.wall_s},
-                       {"message", r.rep.message}});
+      jrefs.push_back(
+          {{"solver", r.solver},
+           {"status", to_string(r.rep.status)},
+           {"usable", r.usable},
+           {"settings", {{"tolerance", r.solver == "ipm" ? kIpmReferenceTolerance : 1e-8}, {"max_rounds", rounds}}},
+           {"objective", number_or_null(r.rep.objective)},
+           {"max_violation", number_or_null(r.rep.max_violation)},
+           {"flipped", r.rep.flipped},
+           {"certified_gap", number_or_null(r.accuracy)},
+           {"primal_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().primal_residual)},
+           {"dual_residual", r.rep.trace.empty() ? nullptr : number_or_null(r.rep.trace.back().dual_residual)},
+           {"wall_s", r.rep.wall_s},
+           {"message", r.rep.message}});
     nlohmann::json agreement = nullptr;
     if (refs.size() == 2 && refs[0].usable && refs[1].usable && refs[1].rep.objective > 0)
       agreement = std::abs(refs[0].rep.objective - refs[1].rep.objective) / refs[1].rep.objective;
@@ -351,8 +352,7 @@ int bench_strain(const BenchOptions& opt) {
       const double best = ref ? ref->rep.objective : std::numeric_limits<double>::quiet_NaN();
       // with frame rounds the two references may end on different linearisations; their
       // disagreement then bounds what either can resolve, as their certified gaps do
-      const double floor =
-          ref ? std::max(ref->accuracy, agreement.is_number() ? agreement.get<double>() : 0.0) : 1.0;
+      const double floor = ref ? std::max(ref->accuracy, agreement.is_number() ? agreement.get<double>() : 0.0) : 1.0;
       // below the reference's certified accuracy a gap measures the reference, not the solver
       auto rel_gap = [&](double objective) {
         return ref && best > 0 ? std::max(std::abs(objective - best) / best, floor)
@@ -381,28 +381,27 @@ int bench_strain(const BenchOptions& opt) {
                                  {"max_rounds", d.run.settings.max_rounds}};
       if (d.run.solver == "narain") settings["inner_iterations"] = d.run.settings.narain_inner;
       const double tgt = d.run.solver == "narain" ? 1e-3 : c.target_violation;
-      jc["results"].push_back({{"solver", d.run.solver},
-                               {"label", d.run.label},
-                               {"note", d.run.note},
-                               {"settings", settings},
-                               {"status", to_string(d.rep.status)},
-                               {"message", d.rep.message},
-                               {"wall_s", d.rep.wall_s},
-                               {"iterations", d.rep.iterations},
-                               {"rounds", d.rep.rounds},
-                               {"max_violation", number_or_null(d.rep.max_violation)},
-                               {"flipped", d.rep.flipped},
-                               {"objective", number_or_null(d.rep.objective)},
-                               {"reference", ref ? nlohmann::json(ref->solver) : nlohmann::json(nullptr)},
-                               {"reference_is_own_solver", ref && ref->solver == d.run.solver},
-                               {"rel_gap", number_or_null(rel_gap(d.rep.objective))},
-                               {"rel_gap_floor", number_or_null(floor)},
-                               {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
-                               {"time_to_accuracy",
-                                {{"max_violation", kAccuracy},
-                                 {"rel_gap", kAccuracy},
-                                 {"wall_s", time_to_accuracy(d.rep.trace, rel_gap)}}},
-                               {"trace_csv", csv}});
+      jc["results"].push_back(
+          {{"solver", d.run.solver},
+           {"label", d.run.label},
+           {"note", d.run.note},
+           {"settings", settings},
+           {"status", to_string(d.rep.status)},
+           {"message", d.rep.message},
+           {"wall_s", d.rep.wall_s},
+           {"iterations", d.rep.iterations},
+           {"rounds", d.rep.rounds},
+           {"max_violation", number_or_null(d.rep.max_violation)},
+           {"flipped", d.rep.flipped},
+           {"objective", number_or_null(d.rep.objective)},
+           {"reference", ref ? nlohmann::json(ref->solver) : nlohmann::json(nullptr)},
+           {"reference_is_own_solver", ref && ref->solver == d.run.solver},
+           {"rel_gap", number_or_null(rel_gap(d.rep.objective))},
+           {"rel_gap_floor", number_or_null(floor)},
+           {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
+           {"time_to_accuracy",
+            {{"max_violation", kAccuracy}, {"rel_gap", kAccuracy}, {"wall_s", time_to_accuracy(d.rep.trace, rel_gap)}}},
+           {"trace_csv", csv}});
     }
     {
       // ipm's lead over SDPA to the same accuracy, where both ran in this case

@@ -31,7 +31,7 @@ struct NewtonReport {
   // (all of them when newton.exact_hessian is off)
   int projected_factorisations = 0;
   int factorisations = 0;  // Hessians factorised (the other iterations reused the last factor)
-  std::string failure;  // set when Newton failed: no descent, factorisation or non-finite values
+  std::string failure;     // set when Newton failed: no descent, factorisation or non-finite values
 };
 
 class BackwardEuler {
@@ -70,7 +70,7 @@ class BackwardEuler {
   std::vector<Mat12> hinge_H_;  // constant
   Eigen::VectorXd grad_;        // reduced gradient
   std::vector<Eigen::Triplet<double>> triplets_;
-  std::vector<int> slot_;  // per run of a 3 x 3 block in one column: where its first entry sits in H_
+  std::vector<int> slot_;     // per run of a 3 x 3 block in one column: where its first entry sits in H_
   std::vector<double> base_;  // H_'s values with only the mass and bending terms, for dt = base_h_
   double base_h_ = -1;
   size_t base_runs_ = 0;  // the runs those terms take

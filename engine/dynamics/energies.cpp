@@ -11,7 +11,19 @@ NeoHookeanParams neo_hookean_from_young(double young, double poisson) {
   return {mu, lame + mu};
 }
 
-double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project, Mat2* dropped) {
+namespace {
+
+// S with its negative eigenvalues clamped to zero
+Mat2 clamp_psd(const Mat2& S) {
+  Eigen::SelfAdjointEigenSolver<Mat2> es;
+  es.computeDirect(S);
+  if (es.eigenvalues().minCoeff() >= 0) return S;
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+}
+
+}  // namespace
+
+double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project) {
   const Mat2 E = 0.5 * (F.transpose() * F - Mat2::Identity());
   const double psi = 0.5 * p.stretch * (E(0, 0) * E(0, 0) + E(1, 1) * E(1, 1)) + p.shear * E(0, 1) * E(0, 1);
   // S = dpsi/dE, written symmetrically (shear / 2 on each of E_uv and E_vu)
@@ -23,14 +35,7 @@ double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPd
   const Mat2 S = stress(E);
   if (P) *P = F * S;
   if (dPdF) {
-    Mat2 Sg = S;
-    if (project) {
-      Eigen::SelfAdjointEigenSolver<Mat2> es;
-      es.computeDirect(S);
-      if (es.eigenvalues().minCoeff() < 0)
-        Sg = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
-    }
-    if (dropped) *dropped = S - Sg;
+    const Mat2 Sg = project ? clamp_psd(S) : S;
     for (int k = 0; k < 6; ++k) {
       Mat32 dF = Mat32::Zero();
       dF(k % 3, k / 3) = 1.0;
@@ -144,13 +149,7 @@ double membrane_energy(const Vec3 x[3], const TriRest& r, const MembraneParams& 
     //   H = area (b^T S b (x) I_3 + k p p^T + k q q^T + mu/2 s s^T),
     // with p_a = b(0,a) f0, q_a = b(1,a) f1, s_a = b(0,a) f1 + b(1,a) f0 (f0, f1: F's columns,
     // k: stretch, mu: shear): the geometric term, then the material term, which has rank 3.
-    Mat2 Sg = S;
-    if (project) {
-      Eigen::SelfAdjointEigenSolver<Mat2> es;
-      es.computeDirect(S);
-      if (es.eigenvalues().minCoeff() < 0)
-        Sg = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
-    }
+    const Mat2 Sg = project ? clamp_psd(S) : S;
     const Mat3 G = r.area * b.transpose() * Sg * b;
     if (dropped && project) *dropped = r.area * b.transpose() * (S - Sg) * b;
     Vec9 pv, qv, sv;

@@ -39,9 +39,7 @@ NeoHookeanParams neo_hookean_from_young(double young, double poisson);
 // `project`: return a positive semi-definite tangent instead of the exact one, by clamping the
 // eigenvalues of the stress S in the geometric term dF S (the other term, F C[dE], is PSD already).
 // Exact wherever S >= 0 (stretched in both directions); much cheaper than projecting the 9x9 Hessian.
-// `dropped` (with `project`): S minus its clamped copy, the negative part the tangent left out.
-double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project = false,
-                    Mat2* dropped = nullptr);
+double membrane_psi(const Mat32& F, const MembraneParams& p, Mat32* P, Mat6* dPdF, bool project = false);
 double neo_hookean_psi(const Mat3& F, const NeoHookeanParams& p, Mat3* P, Mat9* dPdF);
 
 // Rest shape of a triangle in its own plane: D_m^-1 and area.

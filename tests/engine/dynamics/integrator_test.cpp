@@ -1,6 +1,8 @@
 // Backward Euler: settling, energy behaviour and stiff stability.
 #include <catch2/catch.hpp>
 
+#include <functional>
+
 #include <omp.h>
 
 #include "bench/fixtures.hpp"
@@ -211,72 +213,59 @@ TEST_CASE("newton.max_iterations = 1 is one linearised solve: marked so, not cap
   }
 }
 
-TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same steps, never more energy",
-          "[step]") {
-  // A 16 x 16 sheet at limits [0.95, 1.05] falling from two corners: once it swings in, the strain
-  // stage leaves compressed elements, where the exact Hessian differs from the projected one.
-  // With the exact Hessian wherever it is positive definite, Newton converges quadratically and
-  // needs fewer iterations (measured 136 against 245); both runs solve the same minimisations, so
-  // they stay within a few Newton tolerances (1e-3 m/s * dt per step) of each other.
-  auto run = [](bool exact, int& iterations, int& projected) {
-    SimDef def = pinned_sheet(16, 0.01, 0.0);
-    def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
-    def.newton.exact_hessian = exact;
-    def.newton.reuse_factor = false;  // the default: every iteration factorised
-    const Model model = build_model(def);
-    Stepper stepper(model);
-    State s = initial_state(model);
-    const double e0 = total_energy(model, s);
-    iterations = projected = 0;
-    for (int i = 0; i < 40; ++i) {
-      const StepReport r = stepper.step(model, s);
-      REQUIRE(r.newton.failure.empty());
-      CHECK(r.newton.converged);
-      iterations += r.newton.iterations;
-      projected += r.newton.projected_factorisations;
-      CHECK(total_energy(model, s) <= e0 + 1e-9);
-    }
-    return s.x;
-  };
-  int it_exact = 0, proj_exact = 0, it_proj = 0, proj_proj = 0;
-  const Points xe = run(true, it_exact, proj_exact);
-  const Points xp = run(false, it_proj, proj_proj);
-  CHECK(proj_proj == it_proj);          // off: every factorisation projected
-  CHECK(proj_exact < it_exact);         // on: the exact Hessian was used
-  CHECK(it_exact < 0.8 * it_proj);      // and it saves iterations
-  CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);  // m, after 40 steps of 1e-5 m tolerance each
+namespace {
+
+// 40 steps of a 16 x 16 sheet at limits [0.95, 1.05] falling from two corners, with `set` applied
+// to its definition: every step converges and never ends above the start's energy (1e-9 J:
+// rounding of the sums). Returns the end positions; `totals` sums the Newton reports.
+Points run_limited_sheet(const std::function<void(SimDef&)>& set, NewtonReport& totals) {
+  SimDef def = pinned_sheet(16, 0.01, 0.0);
+  def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
+  set(def);
+  const Model model = build_model(def);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  const double e0 = total_energy(model, s);
+  totals = {};
+  for (int i = 0; i < 40; ++i) {
+    const StepReport r = stepper.step(model, s);
+    REQUIRE(r.newton.failure.empty());
+    CHECK(r.newton.converged);
+    CHECK(r.newton.factorisations >= 1);
+    totals.iterations += r.newton.iterations;
+    totals.factorisations += r.newton.factorisations;
+    totals.projected_factorisations += r.newton.projected_factorisations;
+    CHECK(total_energy(model, s) <= e0 + 1e-9);
+  }
+  return s.x;
 }
 
-TEST_CASE("newton.reuse_factor: fewer factorisations, the same steps to the tolerance, never more energy",
-          "[step]") {
-  // The same hanging sheet as above. Chord iterations reuse the last factor while they halve the
-  // update, and count the update still to go (ratio / (1 - ratio) of it) against the tolerance, so
-  // both runs meet the same Newton tolerance: after 40 steps of 1e-5 m (1e-3 m/s * dt) each they
-  // stay within 1e-3 m of each other. Measured: 65 factorisations against 136.
-  auto run = [](bool reuse, int& iterations, int& factorisations) {
-    SimDef def = pinned_sheet(16, 0.01, 0.0);
-    def.materials[0].strain_limits = std::array<double, 2>{0.95, 1.05};
-    def.newton.reuse_factor = reuse;
-    const Model model = build_model(def);
-    Stepper stepper(model);
-    State s = initial_state(model);
-    const double e0 = total_energy(model, s);
-    iterations = factorisations = 0;
-    for (int i = 0; i < 40; ++i) {
-      const StepReport r = stepper.step(model, s);
-      REQUIRE(r.newton.failure.empty());
-      CHECK(r.newton.converged);
-      CHECK(r.newton.factorisations >= 1);
-      iterations += r.newton.iterations;
-      factorisations += r.newton.factorisations;
-      CHECK(total_energy(model, s) <= e0 + 1e-9);
-    }
-    return s.x;
-  };
-  int it_reuse = 0, fa_reuse = 0, it_full = 0, fa_full = 0;
-  const Points xr = run(true, it_reuse, fa_reuse);
-  const Points xf = run(false, it_full, fa_full);
-  CHECK(fa_full == it_full);  // off: a factorisation per iteration
-  CHECK(fa_reuse < 0.8 * fa_full);
+}  // namespace
+
+TEST_CASE("newton.exact_hessian: fewer iterations on a hanging sheet, the same steps, never more energy", "[step]") {
+  // Once the sheet swings in, the strain stage leaves compressed elements, where the exact Hessian
+  // differs from the projected one. With the exact Hessian wherever it is positive definite,
+  // Newton converges quadratically and needs fewer iterations (measured 136 against 245); both
+  // runs solve the same minimisations, so they stay within a few Newton tolerances (1e-3 m/s * dt
+  // per step) of each other. Every iteration factorises (reuse_factor off, the default).
+  NewtonReport exact, projected;
+  const Points xe = run_limited_sheet([](SimDef& d) { d.newton.exact_hessian = true; }, exact);
+  const Points xp = run_limited_sheet([](SimDef& d) { d.newton.exact_hessian = false; }, projected);
+  CHECK(projected.projected_factorisations == projected.iterations);  // off: every factorisation projected
+  CHECK(exact.projected_factorisations < exact.iterations);           // on: the exact Hessian was used
+  CHECK(exact.iterations < 0.8 * projected.iterations);               // and it saves iterations
+  CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);                      // m, after 40 steps of 1e-5 m tolerance each
+}
+
+TEST_CASE("newton.reuse_factor: fewer factorisations, the same steps to the tolerance, never more energy", "[step]") {
+  // Chord iterations reuse the last factor while they halve the update, and count the update
+  // still to go (ratio / (1 - ratio) of it) against the tolerance, so both runs meet the same
+  // Newton tolerance: after 40 steps of 1e-5 m (1e-3 m/s * dt) each they stay within 1e-3 m of
+  // each other. Measured: 65 factorisations against 136.
+  NewtonReport reuse, full;
+  const Points xr = run_limited_sheet([](SimDef& d) { d.newton.reuse_factor = true; }, reuse);
+  const Points xf = run_limited_sheet([](SimDef& d) { d.newton.reuse_factor = false; }, full);
+  CHECK(full.factorisations == full.iterations);  // off: a factorisation per iteration
+  CHECK(reuse.factorisations < 0.8 * full.factorisations);
   CHECK((xr - xf).cwiseAbs().maxCoeff() < 1e-3);
 }

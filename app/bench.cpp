@@ -111,6 +111,30 @@ SolverRun narain_long(int total) {
   return r;
 }
 
+// Issue 19's settings sweep, added to each case's own runs: ipm at looser tolerances (its default
+// is 1e-8) with the same rounds, and narain at 300 and 1,000 CG iterations in all (50 per
+// sub-solve, as narain_long); every setting is a point of the case's Pareto plot.
+void add_sweep(std::vector<SolverRun>& runs, int longit) {
+  int rounds = 10;
+  for (const auto& r : runs)
+    if (r.label == "ipm") rounds = r.settings.max_rounds;
+  for (const double tol : {1e-4, 1e-6}) {
+    SolverRun r = ipm_run(rounds);
+    char label[32];
+    std::snprintf(label, sizeof label, "ipm_tol%.0e", tol);
+    r.label = label;
+    r.settings.tolerance = tol;
+    r.note = "tolerance " + std::string(label + 7);
+    runs.push_back(r);
+  }
+  for (const int total : {300, 1000})
+    if (total < longit) {
+      SolverRun r = narain_long(total);
+      r.label = "narain_" + std::to_string(total);
+      runs.push_back(r);
+    }
+}
+
 std::vector<Case> all_cases(const BenchOptions& opt) {
   const bool q = opt.quick;
   std::vector<Case> cs;
@@ -128,6 +152,7 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     };  // clang 14: no bindings in [=]
     c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
     if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add_sweep(c.runs, longit);
     add(c);
   }
   {
@@ -140,6 +165,7 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     c.build = [=] { return sheet_problem(nx, ny, 2.0, 1.0, 0.5, 1.0, 0.99, 1.01); };
     c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
     if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add_sweep(c.runs, longit);
     add(c);
   }
   {
@@ -152,6 +178,7 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     c.build = [=] { return bar_problem(nx, n, n, 0.95, 1.05); };
     c.runs = {ipm_run(), narain_arcsim(), narain_long(longit)};
     if (opt.sdpa_everywhere) c.runs.push_back(sdpa_run());
+    add_sweep(c.runs, longit);
     add(c);
   }
   {
@@ -165,6 +192,7 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
     c.build = [=] { return sheet_problem(n, n, 1.0, 1.0, 2.0, 0.5, 0.99, 1.01); };
     c.runs = {ipm_run(1), sdpa_run(), narain_arcsim(), narain_long(longit)};
     c.runs[1].settings.max_rounds = 1;
+    add_sweep(c.runs, longit);
     add(c);
   }
   const std::vector<int> sizes = q ? std::vector<int>{8, 16} : std::vector<int>{32, 64, 128, 256};
@@ -402,6 +430,69 @@ int bench_strain(const BenchOptions& opt) {
            {"time_to_accuracy",
             {{"max_violation", kAccuracy}, {"rel_gap", kAccuracy}, {"wall_s", time_to_accuracy(d.rep.trace, rel_gap)}}},
            {"trace_csv", csv}});
+    }
+    // SDPA has no per-iteration callback: its curve is one run per iteration cap, until a capped
+    // run is optimal (each point a whole run; the plot says so). The caps grow by about sqrt(2)
+    // (1, 2, 3, 4, 6, 8, 11, 16, ...): every cap would cost the square of SDPA's iterations in all (25
+    // minutes on fig4 with --sdpa-everywhere), these about 3.4 times one run.
+    for (const auto& d : done) {
+      if (d.run.solver != "sdpa") continue;
+      const Reference* ref = ref_for("sdpa");
+      nlohmann::json pts = nlohmann::json::array();
+      const int last = std::max(1, d.rep.iterations);
+      for (int cap = 1;; cap = std::min(last, std::max(cap + 1, int(std::lround(cap * std::sqrt(2.0)))))) {
+        SolverSettings st = d.run.settings;
+        st.max_iterations = cap;
+        ProjectionProblem p = base;
+        auto sv = make_solver("sdpa", st);
+        Points x;
+        const SolveReport rep = project(p, *sv, st, x);
+        const double g =
+            ref && ref->rep.objective > 0
+                ? std::max(std::abs(rep.objective - ref->rep.objective) / ref->rep.objective, ref->accuracy)
+                : std::numeric_limits<double>::quiet_NaN();
+        pts.push_back({{"cap", cap},
+                       {"status", to_string(rep.status)},
+                       {"wall_s", rep.wall_s},
+                       {"max_violation", number_or_null(rep.max_violation)},
+                       {"flipped", rep.flipped},
+                       {"rel_gap", number_or_null(g)}});
+        if (rep.status == SolveStatus::Optimal || cap >= last) break;
+      }
+      std::fprintf(stderr, "  sdpa capped at 1..%zu iterations: one run per cap\n", pts.size());
+      jc["sdpa_capped"] = {{"note", "one SDPA run per iteration cap (SDPA has no per-iteration callback)"},
+                           {"reference", ref ? nlohmann::json(ref->solver) : nlohmann::json(nullptr)},
+                           {"points", pts}};
+    }
+    {
+      // Pareto front of final error (the larger of violation and gap to the reference) against
+      // wall time, over the settings with nothing flipped; is the default (label "ipm") on it?
+      struct P {
+        std::string label;
+        double t, e;
+      };
+      // one floor for all: the gaps of different solvers are resolved to different references'
+      // accuracies, and a difference below the coarser one decides nothing
+      double floor = 0;
+      for (const auto& r : jc["results"])
+        if (r["rel_gap_floor"].is_number()) floor = std::max(floor, r["rel_gap_floor"].get<double>());
+      std::vector<P> ps;
+      for (const auto& r : jc["results"]) {
+        if (r["flipped"].get<int>() != 0 || !r["rel_gap"].is_number() || !r["max_violation"].is_number()) continue;
+        ps.push_back({r["label"], r["wall_s"].get<double>(),
+                      std::max({r["max_violation"].get<double>(), r["rel_gap"].get<double>(), floor})});
+      }
+      nlohmann::json front = nlohmann::json::array();
+      for (const auto& a : ps) {
+        bool dominated = false;
+        for (const auto& b : ps)
+          if (&a != &b && b.t <= a.t && b.e <= a.e && (b.t < a.t || b.e < a.e)) dominated = true;
+        if (!dominated) front.push_back(a.label);
+      }
+      const bool on = std::find(front.begin(), front.end(), nlohmann::json("ipm")) != front.end();
+      jc["pareto_front"] = front;
+      jc["default_on_front"] = on;
+      if (!on) std::fprintf(stderr, "  note: the default (ipm) is not on this case's Pareto front\n");
     }
     {
       // ipm's lead over SDPA to the same accuracy, where both ran in this case

@@ -32,6 +32,41 @@ def read_trace(path):
     return rows
 
 
+def pareto(d, bench, case):
+    """Final error (the larger of violation and gap to the reference) against wall time, one point
+    per setting; the front (bench.json's pareto_front) joined by a line."""
+    # the bench's common floor: the coarsest reference accuracy among the case's results
+    floor = max([r["rel_gap_floor"] for r in case["results"] if r.get("rel_gap_floor")] or [FLOOR])
+    pts = []
+    for r in case["results"]:
+        if r.get("rel_gap") is None or r.get("max_violation") is None:
+            continue
+        pts.append((r["label"], max(r["wall_s"], 1e-4), max(r["max_violation"], r["rel_gap"], floor), r["flipped"]))
+    if not pts:
+        return
+    fig, a = plt.subplots(figsize=(6.5, 4.6))
+    for label, t, e, flipped in pts:
+        a.plot([t], [e], "x" if flipped else "o", color="k" if flipped else None, label=label)
+        a.annotate(label, (t, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    front = [p for p in pts if p[0] in case.get("pareto_front", [])]
+    front.sort(key=lambda p: p[1])
+    if front:
+        a.plot([p[1] for p in front], [p[2] for p in front], "-", color="grey", lw=0.8)
+    a.set_xscale("log")
+    a.set_yscale("log")
+    a.set_xlabel("wall time (s)")
+    a.set_ylabel("final error: max(violation, gap to reference, floor) (1)")
+    a.axhline(floor, color="grey", lw=0.8, ls=":")
+    a.grid(True, which="both", alpha=0.3)
+    a.legend(fontsize=6)
+    on = "yes" if case.get("default_on_front") else "NO"
+    a.set_title("%s: Pareto front (x: flipped elements); default ipm on the front: %s\n%s"
+                % (case["case"], on, bench.get("machine", "")), fontsize=8)
+    fig.tight_layout()
+    save(fig, os.path.join(d, "plots", case["case"] + "_pareto.png"))
+    plt.close(fig)
+
+
 def main(d):
     with open(os.path.join(d, "bench.json")) as f:
         bench = json.load(f)
@@ -59,6 +94,15 @@ def main(d):
                 a1.plot([max(r["wall_s"], 1e-4) for r in flipped], [max(r["max_violation"], FLOOR) for r in flipped],
                         "x", color="k", ms=4)
         lo, hi = case["limits"]
+        cap = case.get("sdpa_capped")
+        if cap and cap["points"]:
+            pts = cap["points"]
+            t = [max(q["wall_s"], 1e-4) for q in pts]
+            label = "sdpa, one run per iteration cap 1..%d" % len(pts)
+            a1.plot(t, [max(q["max_violation"] if q["max_violation"] is not None else 1.0, FLOOR) for q in pts],
+                    "s--", ms=3, label=label)
+            a2.plot(t, [max(q["rel_gap"] if q["rel_gap"] is not None else 1.0, FLOOR) for q in pts], "s--", ms=3,
+                    label=label)
         for f in sorted(floors):
             a2.axhline(f, color="grey", lw=0.8, ls=":")
         for a, what in ((a1, "max strain violation (1)"), (a2, "relative objective gap to the reference (1)")):
@@ -78,6 +122,7 @@ def main(d):
         fig.tight_layout()
         save(fig, os.path.join(d, "plots", case["case"] + ".png"))
         plt.close(fig)
+        pareto(d, bench, case)
     sc = bench.get("scaling")
     if sc:
         fig, a = plt.subplots(figsize=(5.5, 4.2))

@@ -226,7 +226,7 @@ void BackwardEuler::assemble(const Model& model, bool exact) {
     const auto [r, c] = runs[t];
     const int* begin = H_.innerIndexPtr() + H_.outerIndexPtr()[c];
     const int* end = H_.innerIndexPtr() + H_.outerIndexPtr()[c + 1];
-    // a run's slot points at the block's row 0 of this column (r0 subtracted back when adding)
+    // a run starts at its block's row 0 in this column
     slot_[t] = int(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
   }
   triplets_ = {};

@@ -257,9 +257,21 @@ for c in b["cases"]:
         assert res["reference"] == ("ipm" if res["solver"] == "sdpa" else "sdpa"), res
         assert not res["reference_is_own_solver"]
         assert res["rel_gap"] >= res["rel_gap_floor"] > 0, res
-        if res["solver"] == "ipm":  # at its default 1e-8 ipm meets the limits and SDPA's objective
+        if res["label"] == "ipm":  # at its default 1e-8 ipm meets the limits and SDPA's objective
             assert res["rel_gap"] <= max(1e-6, res["rel_gap_floor"]), res
+    # the settings sweep and its Pareto front (issue 19); the scale_ cases run ipm alone
+    labels = [r["label"] for r in c["results"]]
+    if not c["case"].startswith("scale_"):
+        for l in ("ipm_tol1e-04", "ipm_tol1e-06", "narain_300"):
+            assert l in labels, (c["case"], labels)
+    assert c["pareto_front"] and all(l in labels for l in c["pareto_front"]), c["pareto_front"]
+    assert isinstance(c["default_on_front"], bool)
+    assert os.path.getsize(os.path.join(d, "plots", c["case"] + "_pareto.png")) > 0
 three = [c for c in b["cases"] if c["case"] == "three_solvers"][0]
+# SDPA's curve from capped runs: caps 1, 2, 3, 4, 6, ... ending at the first optimal run
+caps = three["sdpa_capped"]["points"]
+assert [q["cap"] for q in caps][:4] == [1, 2, 3, 4] and caps[-1]["status"] == "optimal", caps
+assert all(b["cap"] > a["cap"] for a, b in zip(caps, caps[1:])), caps
 # one frame round: both references solve the same convex problem and agree to SDPA's accuracy
 assert three["reference_agreement"] <= 1e-7, three["reference_agreement"]
 assert three["sdpa_over_ipm_to_accuracy"] > 1, three

@@ -53,7 +53,7 @@ BackwardEuler::BackwardEuler(const Model& model) {
   tet_H_.resize(model.tets.size());
   if (model.newton.exact_hessian) {
     tri_drop_.resize(model.tris.size());
-    tet_drop_.resize(model.tets.size());
+    tet_proj_.resize(model.tets.size());
   }
   if (model.stiffness_damping) {
     tri_K0_.resize(model.tris.size());
@@ -103,7 +103,9 @@ double BackwardEuler::objective(const Model& model, const Points& x, Want want) 
     gather(x, el.v, q);
     elastic += tet_energy(q, el.rest, model.elastic[el.material], derivatives ? &tet_g_[e] : nullptr,
                           hessians ? &tet_H_[e] : nullptr);
-    if (hessians) project_psd(tet_H_[e], tet_drop_.empty() ? nullptr : &tet_drop_[e]);
+    // with the exact Hessian first, a tetrahedron's projection (a 12 x 12 eigenproblem, most of a
+    // solid's Newton iteration) waits until an iteration needs it (project_tets)
+    if (hessians && tet_proj_.empty()) project_psd(tet_H_[e]);
     const double beta = model.materials[el.material].damping.stiffness;
     if (beta > 0) {
       const Vec12 d = local_delta(x, x0_, el.v);
@@ -113,6 +115,7 @@ double BackwardEuler::objective(const Model& model, const Points& x, Want want) 
       if (hessians) tet_H_[e] += beta / h * tet_K0_[e];
     }
   }
+  if (hessians) tets_projected_ = false;
   double elastic = 0;
   for (const double u : energy_) elastic += u;
   for (int e = 0; e < nh; ++e) {
@@ -208,14 +211,9 @@ void BackwardEuler::assemble(const Model& model, bool exact) {
       for (int b = 0; b < 3; ++b) He.block<3, 3>(3 * a, 3 * b).diagonal().array() += N(a, b);
     add(model.tris[e].v, He);
   }
-  Mat12 Ht;
+  if (!exact) project_tets(model);
   for (size_t e = 0; e < model.tets.size(); ++e) {
-    if (!exact || tet_drop_.empty()) {
-      add(model.tets[e].v, tet_H_[e]);
-      continue;
-    }
-    Ht = tet_H_[e] + tet_drop_[e];
-    add(model.tets[e].v, Ht);
+    add(model.tets[e].v, exact || tet_proj_.empty() ? tet_H_[e] : tet_proj_[e]);
   }
   if (!first) return;
   H_.resize(ndof_, ndof_);
@@ -230,6 +228,22 @@ void BackwardEuler::assemble(const Model& model, bool exact) {
     slot_[t] = int(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
   }
   triplets_ = {};
+}
+
+void BackwardEuler::project_tets(const Model& model) {
+  if (tet_proj_.empty() || tets_projected_) return;
+  const double h = h_;
+#pragma omp parallel for schedule(static) if (int(model.tets.size()) > kParallelElements)
+  for (int e = 0; e < int(model.tets.size()); ++e) {
+    // tet_H_ is the exact elastic Hessian plus the (PSD) stiffness damping term: project the first
+    Mat12& P = tet_proj_[size_t(e)];
+    const double beta = model.materials[model.tets[e].material].damping.stiffness;
+    P = tet_H_[size_t(e)];
+    if (beta > 0) P -= beta / h * tet_K0_[size_t(e)];
+    project_psd(P);
+    if (beta > 0) P += beta / h * tet_K0_[size_t(e)];
+  }
+  tets_projected_ = true;
 }
 
 bool BackwardEuler::factorize() {
@@ -289,24 +303,35 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
   // next iteration factorises afresh. The first iteration of a step always factorises: the last
   // step's factor, tried, needed more factorisations in all (the strain stage moves the start).
   const double rho = model.newton.reuse_factor ? kChordContraction : 0.0;
-  bool factor_current = false;  // llt_ holds a factor from this step
-  bool reuse = false;           // the next iteration may use it
+  bool factor_current = false;   // llt_ holds a factor from this step
+  bool reuse = false;            // the next iteration may use it
+  bool force_projected = false;  // the next iteration skips the exact Hessian
   double last_update = 0;
   for (int it = 0; it < model.newton.max_iterations; ++it) {
     check_stop();
     rep.iterations = it + 1;
     const bool chord = reuse && factor_current;
+    bool solved = false;  // d already holds this iteration's direction
+    bool used_exact = false;
     if (!chord) {
       objective(model, x, Want::hessian);
       bool factored = false;
-      if (model.newton.exact_hessian) {
+      if (model.newton.exact_hessian && !force_projected) {
         // an indefinite Hessian is an expected outcome here, not an error worth CHOLMOD's warning
         const int print = llt_.cholmod().print;
         llt_.cholmod().print = 0;
         assemble(model, true);
         factored = factorize();
         llt_.cholmod().print = print;
+        if (factored) {
+          // CHOLMOD's simplicial LDL^T (its choice for small systems) accepts an indefinite
+          // matrix, so the factorisation's success is not enough: the exact Hessian is used only
+          // if its direction descends. (Forcing LL^T instead made a 2e11 Pa bar's line search fail.)
+          with_serial_library([&] { d = llt_.solve(-grad_); });
+          factored = solved = used_exact = d.allFinite() && grad_.dot(d) < 0;
+        }
       }
+      force_projected = false;
       if (!factored) {
         rep.projected_factorisations++;
         assemble(model, false);
@@ -319,7 +344,7 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
       rep.factorisations++;
       factor_current = true;
     }
-    with_serial_library([&] { d = llt_.solve(-grad_); });
+    if (!solved) with_serial_library([&] { d = llt_.solve(-grad_); });
     if (!d.allFinite()) {
       rep.failure = "Newton direction is not finite";
       break;
@@ -340,9 +365,11 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
       }
       rep.line_search_cuts++;
     }
-    if (!accepted && chord) {
-      // the old factor gave no decrease here: factorise afresh at x and try again
+    if (!accepted && (chord || used_exact)) {
+      // the old factor, or the exact Hessian (near roundoff, on very stiff materials), gave no
+      // decrease here: try again at x with a fresh factor of the projected Hessian
       reuse = false;
+      force_projected = used_exact;
       objective(model, x, Want::gradient);
       --it;
       continue;

@@ -50,6 +50,7 @@ class BackwardEuler {
   // exact: add back what the per-element projections dropped
   void assemble(const Model& model, bool exact);
   bool factorize();
+  void project_tets(const Model& model);
 
   std::vector<int> dof_;  // per vertex: first reduced unknown, or -1 when pinned
   int ndof_ = 0;
@@ -62,10 +63,12 @@ class BackwardEuler {
   std::vector<Mat9> tri_H_, tri_K0_;
   std::vector<Vec12> tet_g_;
   std::vector<Mat12> tet_H_, tet_K0_;
-  // what the projections left out of tri_H_ and tet_H_ (negative semi-definite; a triangle's is
-  // N (x) I_3 for the 3 x 3 N kept here)
+  // what the stress clamp left out of tri_H_ (negative semi-definite: N (x) I_3 for the 3 x 3 N
+  // kept here); with newton.exact_hessian tet_H_ is exact and tet_proj_ its projection, formed
+  // only when an iteration falls back to it (else tet_H_ is projected and tet_proj_ empty)
   std::vector<Mat3> tri_drop_;
-  std::vector<Mat12> tet_drop_;
+  std::vector<Mat12> tet_proj_;
+  bool tets_projected_ = false;  // tet_proj_ holds the projections of the current tet_H_
   std::vector<Vec12> hinge_g_;
   std::vector<Mat12> hinge_H_;  // constant
   Eigen::VectorXd grad_;        // reduced gradient

@@ -269,3 +269,50 @@ TEST_CASE("newton.reuse_factor: fewer factorisations, the same steps to the tole
   CHECK(reuse.factorisations < 0.8 * full.factorisations);
   CHECK((xr - xf).cwiseAbs().maxCoeff() < 1e-3);
 }
+
+TEST_CASE("newton.exact_hessian on tetrahedra: the deferred projection serves the iterations that need it", "[step]") {
+  // A bar squashed to a quarter of its length and released: the compressed neo-Hookean elements
+  // make the exact Hessian indefinite in the first iterations, so those fall back to the
+  // projected one (formed only then); the run with the projection always on solves the same
+  // minimisations, so the two end within a few Newton tolerances (1e-3 m/s * dt per step). The
+  // system is small enough for CHOLMOD's simplicial factorisation, which as LDL^T once accepted
+  // the indefinite Hessian: Newton then found no decrease and called the unmoved bar converged.
+  auto run = [](bool exact, NewtonReport& totals) {
+    SimDef def;
+    MaterialDef m;
+    m.name = "rubber";
+    m.kind = MaterialKind::Solid;
+    m.damping.mass = 1.0;
+    m.damping.stiffness = 0.01;  // the projection must leave the damping term out, then add it back
+    def.materials.push_back(m);
+    MeshDef mesh;
+    mesh.name = "bar";
+    mesh.source = MeshSource::Box;
+    mesh.box.size = {1.0, 0.2, 0.2};
+    mesh.box.resolution = {10, 2, 2};
+    def.meshes.push_back(mesh);
+    def.newton.exact_hessian = exact;
+    def.dt = 0.02;
+    def.gravity = Vec3::Zero();
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    s.x.col(0) *= 0.25;
+    totals = {};
+    for (int i = 0; i < 10; ++i) {
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.newton.failure.empty());
+      CHECK(r.newton.line_search_cuts < 40);  // each step found a decrease
+      totals.iterations += r.newton.iterations;
+      totals.projected_factorisations += r.newton.projected_factorisations;
+    }
+    return s.x;
+  };
+  NewtonReport exact, projected;
+  const Points xe = run(true, exact);
+  const Points xp = run(false, projected);
+  CHECK(exact.projected_factorisations > 0);  // the fallback ran
+  CHECK(exact.projected_factorisations < exact.iterations);
+  CHECK(projected.projected_factorisations == projected.iterations);
+  CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);
+}

@@ -26,6 +26,24 @@ SimDef pinned_sheet(int n, double dt, double mass_damping) {
   return def;
 }
 
+// A 1 x 0.2 x 0.2 m box of 10 x 2 x 2 cells of tetrahedra, the default solid material.
+SimDef rubber_bar(double mass_damping, const Vec3& center) {
+  SimDef def;
+  MaterialDef m;
+  m.name = "rubber";
+  m.kind = MaterialKind::Solid;
+  m.damping.mass = mass_damping;
+  def.materials.push_back(m);
+  MeshDef mesh;
+  mesh.name = "bar";
+  mesh.source = MeshSource::Box;
+  mesh.box.size = {1.0, 0.2, 0.2};
+  mesh.box.resolution = {10, 2, 2};
+  mesh.box.center = center;
+  def.meshes.push_back(mesh);
+  return def;
+}
+
 double kinetic(const Model& m, const State& s) {
   double k = 0;
   for (int i = 0; i < m.num_vertices(); ++i) k += 0.5 * m.mass[i] * s.v.row(i).squaredNorm();
@@ -111,20 +129,8 @@ TEST_CASE("stretch 1e6 times the default with a large step stays finite", "[step
 }
 
 TEST_CASE("a tetrahedral bar pinned at one end sags and settles", "[step]") {
-  SimDef def;
-  MaterialDef m;
-  m.name = "rubber";
-  m.kind = MaterialKind::Solid;
-  m.damping.mass = 5.0;
-  def.materials.push_back(m);
-  MeshDef mesh;
-  mesh.name = "bar";
-  mesh.source = MeshSource::Box;
-  mesh.box.size = {1.0, 0.2, 0.2};
-  mesh.box.resolution = {10, 2, 2};
-  mesh.box.center = {0.5, 0, 0};
-  def.meshes.push_back(mesh);
-  const TetMesh box = make_box(mesh.box);
+  SimDef def = rubber_bar(5.0, Vec3(0.5, 0, 0));
+  const TetMesh box = make_box(def.meshes[0].box);
   PinDef pin;
   pin.name = "clamp";
   for (int v = 0; v < box.x.rows(); ++v)
@@ -278,19 +284,9 @@ TEST_CASE("newton.exact_hessian on tetrahedra: the deferred projection serves th
   // system is small enough for CHOLMOD's simplicial factorisation, which as LDL^T once accepted
   // the indefinite Hessian: Newton then found no decrease and called the unmoved bar converged.
   auto run = [](bool exact, NewtonReport& totals) {
-    SimDef def;
-    MaterialDef m;
-    m.name = "rubber";
-    m.kind = MaterialKind::Solid;
-    m.damping.mass = 1.0;
-    m.damping.stiffness = 0.01;  // the projection must leave the damping term out, then add it back
-    def.materials.push_back(m);
-    MeshDef mesh;
-    mesh.name = "bar";
-    mesh.source = MeshSource::Box;
-    mesh.box.size = {1.0, 0.2, 0.2};
-    mesh.box.resolution = {10, 2, 2};
-    def.meshes.push_back(mesh);
+    SimDef def = rubber_bar(1.0, Vec3::Zero());
+    // the projection must leave the damping term out, then add it back
+    def.materials[0].damping.stiffness = 0.01;
     def.newton.exact_hessian = exact;
     def.dt = 0.02;
     def.gravity = Vec3::Zero();

@@ -12,15 +12,21 @@ void limit_blas_threads();
 // Runs f (a CHOLMOD analysis, factorisation or solve) with the library's own OpenMP regions
 // reduced to one thread. CHOLMOD 3 opens `num_threads(4)` regions inside every large supernode, a
 // compile-time choice: on 2 cores that oversubscribes, and a 15k-unknown factorisation ran 1.9x
-// slower (27 ms against 51 ms). A host teams region with thread_limit(1) caps every parallel
-// region nested in it (OpenMP 5.0), so f runs on the calling thread alone.
+// slower (27 ms against 51 ms). A `num_threads` clause overrides omp_set_num_threads, but no
+// region is active while max-active-levels is 0, so every region f opens runs on the calling
+// thread alone. (A host `teams thread_limit(1)` region did the same, but LLVM 14's Archer, which
+// ThreadSanitizer runs need, crashes on it.)
 template <typename F>
 void with_serial_library(F&& f) {
   if (omp_in_parallel()) {
     f();
     return;
   }
-#pragma omp teams num_teams(1) thread_limit(1)
+  struct Restore {
+    int levels = omp_get_max_active_levels();
+    ~Restore() { omp_set_max_active_levels(levels); }
+  } restore;
+  omp_set_max_active_levels(0);
   f();
 }
 

@@ -51,13 +51,21 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const 
     for (Eigen::Index f = 0; f < nf; ++f) {
       for (int c = 0; c < 3; ++c) d.tris[3 * f + c] = mesh.surface(f, c) - mesh.first_vertex;
       const int e = mesh.face_element[f];
+      // a woven cloth's threads: warp and weft for stretch u and v, the one furthest from 1 for strain
+      const bool woven = cloth && model.materials[size_t(mesh.material)].anisotropic && e < int(strain.size());
       if (e < int(strain.size())) {
-        d.strain[f] = float(dominant_strain(strain[e]));
-        d.flipped[f] = strain[e].flipped;
+        const ElementStrain& es = strain[e];
+        d.strain[f] =
+            float(woven ? (std::abs(es.warp - 1) >= std::abs(es.weft - 1) ? es.warp : es.weft) : dominant_strain(es));
+        d.flipped[f] = es.flipped;
       }
-      if (stretch)
+      if (stretch && woven)
+        d.strain[f] = float(along_u ? strain[e].warp : strain[e].weft);
+      else if (stretch)
         d.strain[f] = float(cloth ? triangle_stretch(model, state, model.tris[size_t(e)], along_u)
                                   : tet_stretch(state, model.tets[size_t(e)], along_u));
+      else if (scalar == "shear")
+        d.strain[f] = woven ? float(std::abs(strain[e].shear)) : 0.0f;
       else if (scalar == "contacts")
         d.strain[f] =
             touching(mesh.surface(f, 0)) || touching(mesh.surface(f, 1)) || touching(mesh.surface(f, 2)) ? 1.0f : 0.0f;
@@ -108,14 +116,19 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
                       : r.scalar == "stretch_v" ? "stretch v"
                       : r.scalar == "speed"     ? "speed, m/s"
                       : r.scalar == "contacts"  ? "in contact"
+                      : r.scalar == "shear"     ? "shear |a.S b|"
                                                 : "strain";
-  spec.sequential = r.scalar == "speed" || r.scalar == "contacts";
+  spec.sequential = r.scalar == "speed" || r.scalar == "contacts" || r.scalar == "shear";
   if (r.strain_range) {
     spec.strain_lo = float((*r.strain_range)[0]);
     spec.strain_hi = float((*r.strain_range)[1]);
   } else {
     for (const auto& m : model.materials)
-      if (m.strain_limits) {
+      if (m.anisotropic) {  // the threads' limits, not the envelope
+        spec.strain_lo = float(std::min(m.anisotropic->warp[0], m.anisotropic->weft[0]));
+        spec.strain_hi = float(std::max(m.anisotropic->warp[1], m.anisotropic->weft[1]));
+        break;
+      } else if (m.strain_limits) {
         spec.strain_lo = float((*m.strain_limits)[0]);
         spec.strain_hi = float((*m.strain_limits)[1]);
         break;
@@ -147,6 +160,15 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
   if (r.scalar == "contacts") {  // 0: free (white), 1: a vertex in a contact of the step (red)
     spec.strain_lo = 0;
     spec.strain_hi = 1;
+  }
+  if (r.scalar == "shear") {  // 0 to the first woven material's bound
+    spec.strain_lo = 0;
+    spec.strain_hi = 0.1f;
+    for (const auto& m : model.materials)
+      if (m.anisotropic) {
+        spec.strain_hi = float(std::max(m.anisotropic->shear, 1e-3));
+        break;
+      }
   }
   if (r.scalar == "speed") {
     spec.strain_lo = float(r.speed_range ? (*r.speed_range)[0] : 0.0);

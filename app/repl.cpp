@@ -285,7 +285,10 @@ int lua_set(lua_State* L) {
     if (!ok) return fail(L, "set: strain_limits: expected {lo, hi} (two numbers, 0 < lo <= 1 <= hi)");
     return guarded(L, [&] {
       SimDef def = sc.sim;
-      for (auto& m : def.materials) m.strain_limits = std::array<double, 2>{lim[0], lim[1]};
+      for (auto& m : def.materials) {
+        m.strain_limits = std::array<double, 2>{lim[0], lim[1]};
+        m.anisotropic.reset();  // isotropic limits replace a woven cloth's
+      }
       rebuild_or_explain(s, def, "strain_limits");
     });
   }

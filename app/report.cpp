@@ -16,10 +16,15 @@ namespace taut {
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 nlohmann::json strain_json(const StrainStats& s) {
-  return {{"max_sigma", number_or_null(s.max_sigma)},
-          {"min_sigma", number_or_null(s.min_sigma)},
-          {"max_violation", s.max_violation ? number_or_null(*s.max_violation) : nlohmann::json(nullptr)},
-          {"flipped", s.flipped}};
+  nlohmann::json j = {{"max_sigma", number_or_null(s.max_sigma)},
+                      {"min_sigma", number_or_null(s.min_sigma)},
+                      {"max_violation", s.max_violation ? number_or_null(*s.max_violation) : nlohmann::json(nullptr)},
+                      {"flipped", s.flipped}};
+  if (s.threads)
+    j["threads"] = {{"min_stretch", number_or_null((*s.threads)[0])},
+                    {"max_stretch", number_or_null((*s.threads)[1])},
+                    {"max_shear", number_or_null((*s.threads)[2])}};
+  return j;
 }
 
 std::string limiting_status(const StepReport& r) {

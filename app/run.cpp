@@ -203,10 +203,7 @@ VtuGrid vtu_grid(const Model& model, const State& state) {
     const double hi = e ? e->sigma_max : 1.0, lo = e ? e->sigma_min : 1.0;
     smax.value.push_back(hi);
     smin.value.push_back(lo);
-    double violation = 0;
-    if (const auto& lim = model.materials[size_t(material)].strain_limits)
-      violation = std::max({0.0, hi - (*lim)[1], (*lim)[0] - lo});
-    viol.value.push_back(violation);
+    viol.value.push_back(e ? limit_violation(model.materials[size_t(material)], *e) : 0.0);
     flip.value.push_back(e && e->flipped ? 1 : 0);
     mesh.value.push_back(mesh_of[size_t(v[0])]);
   };

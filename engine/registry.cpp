@@ -29,12 +29,14 @@ constexpr StrainSolverEntry kStrainSolvers[] = {
      "our interior-point method (SDPA rescues its numerical failures on small problems)",
      make_rescued_ipm,
      {true, true, true},
+     true,
      true},
-    {"sdpa", "SDPA 7.3, the reference SDP solver", make_sdpa_solver, {true, true, true}, true},
+    {"sdpa", "SDPA 7.3, the reference SDP solver", make_sdpa_solver, {true, true, true}, true, true},
     {"narain",
      "Narain et al.'s strain limiting (ARCSim), the baseline: no guarantee",
      make_narain_solver,
      {false, false, false},
+     false,
      false},
 };
 

@@ -28,6 +28,7 @@ struct StrainSolverEntry {
   std::unique_ptr<ProjectionSolver> (*make)(const SolverSettings&);
   SolverPromises promises;
   bool takes_metric = false;  // solves in ProjectionProblem::metric (else in the masses alone)
+  bool anisotropic = false;   // takes rank-one directional elements and frame rows (anisotropic limits)
 };
 std::span<const StrainSolverEntry> strain_solvers();
 const StrainSolverEntry* find_strain_solver(std::string_view name);  // null when unknown

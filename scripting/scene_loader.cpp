@@ -226,11 +226,46 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   }
   if (r.field(-1, "strain_limits")) {
     const std::string p = Reader::join(path, "strain_limits");
-    const std::string what = "{s_min, s_max} with 0 < s_min <= 1 <= s_max";
-    const auto a = r.numbers<2>(p, what);
-    if (!(a[0] > 0 && a[0] <= 1 && a[1] >= 1)) r.expected(p, what, -1);
-    m.strain_limits = {a[0], a[1]};
-    lua_pop(L, 1);
+    bool named = false;  // the record form {warp = ..., weft = ..., shear = ...}
+    if (lua_istable(L, -1))
+      for (const char* k : {"warp", "weft", "shear", "warp_direction"})
+        if (r.field(-1, k)) {
+          lua_pop(L, 1);
+          named = true;
+        }
+    if (named) {
+      if (m.kind != MaterialKind::Cloth) r.fail(p, "anisotropic limits (warp, weft, shear) are for cloth");
+      r.keys(-1, p, {"warp", "weft", "shear", "warp_direction"});
+      AnisotropicLimits a;
+      for (auto [key, lim] : {std::pair{"warp", &a.warp}, std::pair{"weft", &a.weft}}) {
+        const std::string what = "{lo, hi} with 0 < lo <= 1 <= hi (the thread's stretch)";
+        if (!r.field(-1, key)) r.fail(p, std::string("missing key '") + key + "' (" + what + ")");
+        *lim = r.numbers<2>(Reader::join(p, key), what);
+        if (!((*lim)[0] > 0 && (*lim)[0] <= 1 && (*lim)[1] >= 1)) r.expected(Reader::join(p, key), what, -1);
+        lua_pop(L, 1);
+      }
+      const std::string shear_what =
+          "a number >= 0 below the warp and weft lower limits (|a^T S b|: sin of half the shear angle)";
+      a.shear = -1;
+      r.number(
+          -1, "shear", p, a.shear, [&](double v) { return v >= 0 && v < std::min(a.warp[0], a.weft[0]); }, shear_what);
+      if (a.shear < 0) r.fail(p, "missing key 'shear' (" + shear_what + ")");
+      const std::string dir_what = "a nonzero list of three numbers {x, y, z}";
+      if (r.vec3(-1, "warp_direction", p, a.warp_direction, dir_what) && !(a.warp_direction.norm() > 0)) {
+        rawfield(L, -1, "warp_direction");
+        r.expected(Reader::join(p, "warp_direction"), dir_what, -1);
+      }
+      m.anisotropic = a;
+      m.strain_limits = anisotropic_envelope(a);
+      lua_pop(L, 1);
+    } else {
+      const std::string what =
+          "{s_min, s_max} with 0 < s_min <= 1 <= s_max, or {warp = {lo, hi}, weft = {lo, hi}, shear = s}";
+      const auto a = r.numbers<2>(p, what);
+      if (!(a[0] > 0 && a[0] <= 1 && a[1] >= 1)) r.expected(p, what, -1);
+      m.strain_limits = {a[0], a[1]};
+      lua_pop(L, 1);
+    }
   }
   if (r.field(-1, "strain_limiting")) {
     const std::string p = Reader::join(path, "strain_limiting");
@@ -278,6 +313,9 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
     }
     lua_pop(L, 1);
   }
+  if (const StrainSolverEntry* e = find_strain_solver(m.limiting.solver); m.anisotropic && e && !e->anisotropic)
+    r.fail(Reader::join(path, "strain_limiting.solver"),
+           "anisotropic strain_limits need solver ipm or sdpa, not '" + m.limiting.solver + "'");
 }
 
 // The keys `file`, `scale` and `translate` of the table at the stack top (at `path`); the file is
@@ -594,9 +632,10 @@ void read_render(const Reader& r, const std::string& path, RenderDef& d) {
     lua_pop(L, 1);
   }
   if (r.string(-1, "scalar", path, d.scalar) && d.scalar != "strain" && d.scalar != "stretch_u" &&
-      d.scalar != "stretch_v" && d.scalar != "speed" && d.scalar != "contacts") {
+      d.scalar != "stretch_v" && d.scalar != "speed" && d.scalar != "contacts" && d.scalar != "shear") {
     rawfield(L, -1, "scalar");
-    r.expected(Reader::join(path, "scalar"), "\"strain\", \"stretch_u\", \"stretch_v\", \"speed\" or \"contacts\"", -1);
+    r.expected(Reader::join(path, "scalar"),
+               "\"strain\", \"stretch_u\", \"stretch_v\", \"shear\", \"speed\" or \"contacts\"", -1);
   }
   if (r.field(-1, "speed_range")) {
     const std::string p = Reader::join(path, "speed_range");

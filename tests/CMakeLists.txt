@@ -20,7 +20,7 @@ taut_test(test_engine
   engine/dynamics/energies_test.cpp engine/dynamics/integrator_test.cpp
   engine/mesh/mesh_test.cpp engine/mesh/import_test.cpp
   engine/measure/strain_test.cpp
-  engine/projection/problem_test.cpp
+  engine/projection/problem_test.cpp engine/projection/anisotropic_test.cpp
   engine/solvers/ipm_test.cpp engine/solvers/local_test.cpp engine/solvers/sdpa_test.cpp engine/solvers/narain_test.cpp
   engine/solvers/contract_test.cpp
   engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/halfspace_test.cpp

@@ -104,6 +104,12 @@ TriRest triangle_rest(const Vec3& X0, const Vec3& X1, const Vec3& X2) {
   return {Dm.inverse(), 0.5 * n.norm()};
 }
 
+Vec2 rest_direction(const Vec3& X0, const Vec3& X1, const Vec3& X2, const Vec3& d) {
+  const Vec3 t = (X1 - X0).normalized(), n = (X1 - X0).cross(X2 - X0).normalized(), b = n.cross(t);
+  const Vec2 p(d.dot(t), d.dot(b));
+  return p.norm() > 1e-6 * d.norm() ? Vec2(p.normalized()) : Vec2::Zero();
+}
+
 Mat32 triangle_F(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Mat2& Dm_inv) {
   Mat32 Dx;
   Dx.col(0) = x1 - x0;

@@ -48,6 +48,9 @@ struct TriRest {
   double area;
 };
 TriRest triangle_rest(const Vec3& X0, const Vec3& X1, const Vec3& X2);
+// A direction d of the rest shape in the rest frame triangle_rest uses (first axis along X1 - X0):
+// d projected onto the triangle's plane, normalised; zero when d is within 1e-6 of its normal.
+Vec2 rest_direction(const Vec3& X0, const Vec3& X1, const Vec3& X2, const Vec3& d);
 Mat32 triangle_F(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Mat2& Dm_inv);
 
 struct TetRest {

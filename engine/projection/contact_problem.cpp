@@ -127,6 +127,8 @@ ContactProblem strain_and_contacts_problem(const Model& model, const Points& x0,
     }
     for (LinearRow row : s.rows) {
       for (auto& t : row.terms) t.point = global(t.point);
+      if (row.frame)
+        for (int& a : row.frame->v) a = global(a);
       p.rows.push_back(row);
     }
   }

@@ -16,7 +16,10 @@ Mat3 element_F(const ProjElement& e, const Points& x) {
 ElementCheck check_element(const ProjElement& e, const Points& x) {
   const Mat3 F = element_F(e, x);
   ElementCheck c{};
-  if (e.triangle) {
+  if (e.directional) {
+    c.sigma_min = c.sigma_max = F.col(0).norm();
+    c.flipped = false;
+  } else if (e.triangle) {
     const Vec2 s = singular_values(Mat32(F.leftCols<2>()));
     c.sigma_min = s[0];
     c.sigma_max = s[1];
@@ -51,6 +54,54 @@ double row_value(const LinearRow& r, const Points& x) {
   return v;
 }
 
+namespace {
+
+Mat32 frame_row_F2(const FrameRow& f, const Points& x) {
+  Mat32 F = Mat32::Zero();
+  for (int a = 0; a < 4; ++a) F += x.row(f.v[a]).transpose() * f.G.block<1, 2>(a, 0);
+  return F;
+}
+
+Mat32 polar_factor(const Mat32& F) {
+  Eigen::JacobiSVD<Mat32> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);  // fixed size: no thin U
+  return svd.matrixU().leftCols<2>() * svd.matrixV().transpose();
+}
+
+}  // namespace
+
+double row_truth(const LinearRow& r, const Points& x) {
+  if (!r.frame) return row_value(r, x);
+  const FrameRow& f = *r.frame;
+  const Mat32 F = frame_row_F2(f, x);
+  const double along = (F * f.d.head<2>()).norm();
+  if (f.kind == FrameRow::Kind::Stretch) return along;
+  return along - 0.5 * singular_values(F).sum();
+}
+
+double update_frame_row(LinearRow& r, const Points& x) {
+  FrameRow& f = *r.frame;
+  const Mat32 F = frame_row_F2(f, x);
+  const Mat32 R = polar_factor(F);
+  const Vec2 d = f.d.head<2>();
+  Mat32 M;
+  if (f.kind == FrameRow::Kind::Stretch) {
+    M = (R * d) * d.transpose();
+  } else {
+    Vec3 u = F * d;
+    u = u.norm() > 1e-12 ? Vec3(u.normalized()) : Vec3(R * d);
+    Vec3 n = R.col(0).cross(R.col(1));
+    n = (n - n.dot(u) * u).normalized();
+    const Vec3 g = f.signs[0] * u + f.signs[1] * n.cross(u) + f.signs[2] * n;
+    M = g * d.transpose() - 0.5 * R;
+  }
+  const double change = (M - f.form).norm();
+  f.form = M;
+  r.terms.clear();
+  // <M, F2> = sum_a x_a . (M G2_a^T), G2_a the first two entries of G's row a
+  for (int a = 0; a < 3; ++a) r.terms.push_back({f.v[a], M * f.G.block<1, 2>(a, 0).transpose()});
+  return change;
+}
+
 ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
   ProblemCheck c;
   for (const auto& e : p.elements) {
@@ -59,7 +110,7 @@ ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
     c.flipped += ec.flipped ? 1 : 0;
   }
   for (const auto& r : p.rows) {
-    const double v = row_value(r, x);
+    const double v = row_truth(r, x);
     c.max_row_violation = std::max({c.max_row_violation, r.lo - v, v - r.hi});
   }
   c.objective = projection_objective(p, x);
@@ -89,6 +140,9 @@ void validate(const ProjectionProblem& p) {
     if (r.lo > r.hi) fail("row " + std::to_string(k) + ": lo > hi");
     for (const auto& t : r.terms)
       if (t.point < 0 || t.point >= n) fail("row " + std::to_string(k) + " names point " + std::to_string(t.point));
+    if (r.frame)
+      for (int a : r.frame->v)
+        if (a < 0 || a >= n) fail("frame row " + std::to_string(k) + " names point " + std::to_string(a));
   }
   for (size_t k = 0; k < p.metric.size(); ++k) {
     const MetricBlock& b = p.metric[k];
@@ -115,6 +169,8 @@ double update_frames(ProjectionProblem& p, const Points& x) {
     change = std::max(change, (R - e.frame).norm());
     e.frame = R;
   }
+  for (auto& r : p.rows)
+    if (r.frame) change = std::max(change, update_frame_row(r, x));
   return change;
 }
 

@@ -11,6 +11,7 @@
 // start of the step, against which "flipped" is measured.
 #include <array>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,8 +29,11 @@ struct ProjElement {
   Mat3 frame = Mat3::Identity();    // R of the lower LMI (a rotation)
   bool fixed_frame = false;         // keep `frame` (collision determinants: the start of the step's frame)
   bool triangle = false;            // v[3] is the triangle's auxiliary vertex
-  Vec3 normal0 = Vec3::Zero();      // triangles: unit normal at the start of the step
-  int source = -1;                  // caller's index (model triangle or tetrahedron)
+  // A thread of an anisotropic triangle (directional_element): F = (F_tri a) e_1^T is of rank one,
+  // its upper LMI is |F_tri a| <= s_max, exact, and it is never flipped.
+  bool directional = false;
+  Vec3 normal0 = Vec3::Zero();  // triangles: unit normal at the start of the step
+  int source = -1;              // caller's index (model triangle or tetrahedron)
 };
 
 struct LinearTerm {
@@ -37,11 +41,37 @@ struct LinearTerm {
   Vec3 coef;
 };
 
+// A row of an anisotropic triangle (issue 22), linear in x but built about a configuration,
+// each kind conservative whatever that configuration: at any x that meets it, the limit it stands
+// for holds. F2 is the 3x2 in-plane part of the triangle's F, R2 = U V^T its polar factor about the
+// configuration, S = sqrt(F2^T F2) the stretch tensor.
+//   stretch (lower bound lo on a thread a): (R2 a) . (F2 a) >= lo. Since |R2 a| = 1 this is at
+//     most |F2 a|, so the thread's stretch is at least lo.
+//   bias (upper bound s on the shear a^T S b): with d = (a + b)/sqrt 2 or (a - b)/sqrt 2,
+//     +-a^T S b = d^T S d - tr(S)/2 <= |F2 d| - <R2, F2>/2 (Cauchy-Schwarz, and tr S = ||F2||_*
+//     >= <R2, F2> for any R2 with orthonormal columns), and |y| <= g . y for the eight sign
+//     vectors g = +-u +- e2 +- e3 of an orthonormal basis (u along F2 d at the configuration): the
+//     octahedron inside the ball. So the eight rows (g d^T - R2 / 2) : F2 <= s bound the shear.
+//     At the configuration itself the bound is tight up to |S d| - d^T S d, which is zero where d
+//     is an eigenvector of S (threads stretched alike) and of second order otherwise.
+// update_frame_row writes `form` (the row's value is <form, F2>) and the terms; row_truth gives
+// the exact function each row bounds (|F2 a|, or |F2 d| - ||F2||_* / 2).
+struct FrameRow {
+  enum class Kind { Stretch, Bias };
+  std::array<int, 4> v{};   // the triangle's element points
+  Mat43 G = Mat43::Zero();  // its F = sum_a x_{v[a]} G.row(a)
+  Kind kind = Kind::Stretch;
+  Vec3 d = Vec3::UnitX();             // rest-frame direction: the thread, or the bias (third component 0)
+  std::array<int, 3> signs{1, 1, 1};  // bias: the signs of u, e2 and e3 in g
+  Mat32 form = Mat32::Zero();
+};
+
 struct LinearRow {
   std::vector<LinearTerm> terms;
   double lo = -std::numeric_limits<double>::infinity();
   double hi = std::numeric_limits<double>::infinity();
-  std::string label;  // what it came from, for reports ("glue 3")
+  std::string label;              // what it came from, for reports ("glue 3")
+  std::optional<FrameRow> frame;  // terms follow this frame (update_frames)
 };
 
 // A stiffness term of the objective: d_b^T K d_b, with d_b the block's points' x - x* stacked.
@@ -89,8 +119,14 @@ struct ProblemCheck {
   double objective = 0;          // sum m_i |x_i - x*_i|^2
 };
 ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
-// sum_k coef_k . x_point_k, the value a row bounds
+// sum_k coef_k . x_point_k, the value a row bounds (what solvers see)
 double row_value(const LinearRow& r, const Points& x);
+// What the row promises at x: row_value, or for a frame row its exact measure (FrameRow).
+double row_truth(const LinearRow& r, const Points& x);
+// Linearises a frame row about positions x: its form, then its terms (one per triangle vertex, so
+// that the pattern never changes); returns how far the form moved (Frobenius).
+double update_frame_row(LinearRow& r, const Points& x);
+
 double projection_objective(const ProjectionProblem& p, const Points& x);
 
 // Throws std::invalid_argument naming the first inconsistency (sizes, indices, limits).

@@ -1,10 +1,16 @@
 #include "engine/projection/strain_problem.hpp"
 
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "engine/dynamics/energies.hpp"
 
 namespace taut {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}  // namespace
 
 ProjElement triangle_element(int i, int j, int k, int aux, const Mat2& Dm_inv, const Vec3& normal0, double s_min,
                              double s_max) {
@@ -31,6 +37,34 @@ ProjElement tet_element(const std::array<int, 4>& v, const Mat3& Dm_inv, double 
   e.s_min = s_min;
   e.s_max = s_max;
   return e;
+}
+
+ProjElement directional_element(const ProjElement& tri, const Vec2& d, double s_max) {
+  ProjElement e;
+  e.v = {tri.v[0], tri.v[1], tri.v[2], tri.v[0]};  // the auxiliary point plays no part
+  e.G.setZero();
+  for (int a = 0; a < 3; ++a) e.G(a, 0) = tri.G.block<1, 2>(a, 0).dot(d);
+  e.s_max = s_max;
+  e.lower = false;
+  e.directional = true;
+  e.source = tri.source;
+  return e;
+}
+
+LinearRow frame_row(const ProjElement& tri, FrameRow::Kind kind, const Vec2& d, std::array<int, 3> signs, double lo,
+                    double hi) {
+  LinearRow r;
+  FrameRow f;
+  f.v = {tri.v[0], tri.v[1], tri.v[2], tri.v[0]};  // F2 does not see the auxiliary point
+  f.G = tri.G;
+  f.G.row(3).setZero();
+  f.kind = kind;
+  f.d << d, 0.0;
+  f.signs = signs;
+  r.frame = f;
+  r.lo = lo;
+  r.hi = hi;
+  return r;
 }
 
 ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_start, const Points& candidate,
@@ -70,8 +104,30 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     p.target.row(aux) = candidate.row(te.v[0]) + n0.transpose();
     p.fallback.row(aux) = x_start.row(te.v[0]) + n0.transpose();
     p.elements.push_back(e);
+    if (mat.anisotropic) {
+      // the threads: |F a| and |F b| at most their upper limits (exact), at least their lower
+      // ones and the shear within its bound in the element's frame (FrameRow)
+      const AnisotropicLimits& al = *mat.anisotropic;
+      const Vec2 wa = te.warp, wb(-te.warp.y(), te.warp.x());
+      p.elements.push_back(directional_element(e, wa, al.warp[1]));
+      p.elements.push_back(directional_element(e, wb, al.weft[1]));
+      const std::string at = "triangle " + std::to_string(t);
+      p.rows.push_back(frame_row(e, FrameRow::Kind::Stretch, wa, {1, 1, 1}, al.warp[0], kInf));
+      p.rows.back().label = at + " warp";
+      p.rows.push_back(frame_row(e, FrameRow::Kind::Stretch, wb, {1, 1, 1}, al.weft[0], kInf));
+      p.rows.back().label = at + " weft";
+      for (const Vec2& bias : {Vec2((wa + wb) / std::sqrt(2.0)), Vec2((wa - wb) / std::sqrt(2.0))})
+        for (int g = 0; g < 8; ++g) {
+          const std::array<int, 3> signs{g & 1 ? -1 : 1, g & 2 ? -1 : 1, g & 4 ? -1 : 1};
+          p.rows.push_back(frame_row(e, FrameRow::Kind::Bias, bias, signs, -kInf, al.shear));
+          p.rows.back().label = at + " shear";
+        }
+    }
     ++aux;
   }
+  // frame rows start linearised about the targets (project() moves them with every round)
+  for (LinearRow& r : p.rows)
+    if (r.frame) update_frame_row(r, p.target);
   for (size_t t = 0; t < model.tets.size(); ++t) {
     const TetElement& te = model.tets[t];
     if (te.mesh != mesh) continue;

@@ -16,6 +16,14 @@ ProjElement triangle_element(int i, int j, int k, int aux, const Mat2& Dm_inv, c
 // A tetrahedron (points v) with rest inverse Dm_inv: F = [x1 - x0, x2 - x0, x3 - x0] Dm_inv.
 ProjElement tet_element(const std::array<int, 4>& v, const Mat3& Dm_inv, double s_min, double s_max);
 
+// A thread of an anisotropic triangle `tri`: |F_tri d| <= s_max (d a unit rest-frame direction)
+// as the upper LMI of a rank-one F (ProjElement::directional).
+ProjElement directional_element(const ProjElement& tri, const Vec2& d, double s_max);
+// A frame row of `tri` (FrameRow) along the rest-frame direction d: lo <= value <= hi. Its terms
+// are written by update_frame_row.
+LinearRow frame_row(const ProjElement& tri, FrameRow::Kind kind, const Vec2& d, std::array<int, 3> signs, double lo,
+                    double hi);
+
 // The problem of one mesh of the model whose material has strain limits. Points: the mesh's
 // vertices in order (local index = global - first_vertex), then one auxiliary point per triangle.
 // x_start: positions at the start of the step (the triangles' reference normals); candidate: x*.

@@ -114,7 +114,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     // violated rows pull their points' elements in, and join their points into one zone
     std::vector<int> violated_rows;
     for (int r = 0; r < int(p.rows.size()); ++r) {
-      const double v = row_value(p.rows[r], x);
+      const double v = row_truth(p.rows[r], x);
       if (!p.rows[r].terms.empty() && (forced_row[r] || p.rows[r].lo - v > detect || v - p.rows[r].hi > detect)) {
         violated_rows.push_back(r);
         for (const auto& t : p.rows[r].terms)
@@ -188,6 +188,8 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       for (int r : zone_rows) {
         LinearRow row = p.rows[r];
         for (auto& t : row.terms) t.point = local.at(t.point);
+        if (row.frame)
+          for (int& a : row.frame->v) a = local.at(a);
         z.rows.push_back(row);
       }
       // The metric restricted to the zone's own points: the points outside stay where they are,

@@ -43,6 +43,10 @@ void load_file_mesh(FileMeshDef& d) {
   d.mesh.x.rowwise() += d.translate.transpose();
 }
 
+std::array<double, 2> anisotropic_envelope(const AnisotropicLimits& a) {
+  return {std::min(a.warp[0], a.weft[0]) - a.shear, std::hypot(a.warp[1], a.weft[1])};
+}
+
 namespace {
 
 void check(bool ok, const std::string& what) {
@@ -60,9 +64,24 @@ void check_material(const MaterialDef& m) {
     check(m.solid.poisson >= 0 && m.solid.poisson < 0.5, at + "poisson must be in [0, 0.5)");
   }
   check(m.damping.mass >= 0 && m.damping.stiffness >= 0, at + "damping must be >= 0");
+  if (m.anisotropic) {
+    const AnisotropicLimits& a = *m.anisotropic;
+    check(m.kind == MaterialKind::Cloth, at + "anisotropic strain_limits (warp, weft, shear) are for cloth");
+    for (const auto& [name, lim] : {std::pair{"warp", a.warp}, std::pair{"weft", a.weft}})
+      check(lim[0] > 0 && lim[0] <= 1 && lim[1] >= 1 && std::isfinite(lim[1]),
+            at + "strain_limits." + name + " must satisfy 0 < lo <= 1 <= hi");
+    check(a.shear >= 0 && a.shear < std::min(a.warp[0], a.weft[0]),
+          at + "strain_limits.shear must be >= 0 and below the warp and weft lower limits (else an element could "
+               "collapse)");
+    check(a.warp_direction.allFinite() && a.warp_direction.norm() > 0,
+          at + "strain_limits.warp_direction must be a nonzero vector");
+    const StrainSolverEntry* solver = find_strain_solver(m.limiting.solver);
+    check(solver == nullptr || solver->anisotropic,
+          at + "anisotropic strain_limits need solver ipm or sdpa, not '" + m.limiting.solver + "'");
+  }
   if (m.strain_limits) {
     const auto [lo, hi] = *m.strain_limits;
-    check(lo > 0 && lo <= 1 && hi >= 1, at + "strain_limits must satisfy 0 < s_min <= 1 <= s_max");
+    check(m.anisotropic || (lo > 0 && lo <= 1 && hi >= 1), at + "strain_limits must satisfy 0 < s_min <= 1 <= s_max");
   }
   const StrainLimitingDef& l = m.limiting;
   check(find_strain_solver(l.solver) != nullptr, at + "unknown strain solver '" + l.solver + "'");
@@ -221,8 +240,10 @@ Model build_model(const SimDef& def) {
   check(def.substeps.max >= 1 && def.substeps.max <= 1024, "substeps.max must be in 1..1024");
   model.substeps = def.substeps;
   model.materials = def.materials;
-  for (const auto& m : def.materials) {
+  for (MaterialDef& m : model.materials) {
     check_material(m);
+    // the envelope is what the singular-value checks and the base LMIs of each element see
+    if (m.anisotropic) m.strain_limits = anisotropic_envelope(*m.anisotropic);
     model.membrane.push_back({m.cloth.stretch, m.cloth.shear});
     model.elastic.push_back(neo_hookean_from_young(m.solid.young, m.solid.poisson));
     if (m.damping.stiffness > 0) model.stiffness_damping = true;
@@ -272,6 +293,12 @@ Model build_model(const SimDef& def) {
         check(e.rest.area > 0 && e.rest.Dm_inv.allFinite(), at + "degenerate triangle");
         e.material = md.material;
         e.mesh = int(mi);
+        if (mat.anisotropic) {
+          e.warp = rest_direction(model.X.row(e.v[0]), model.X.row(e.v[1]), model.X.row(e.v[2]),
+                                  mat.anisotropic->warp_direction);
+          check(e.warp.norm() > 0, at + "strain_limits.warp_direction is normal to triangle " + std::to_string(t + 1) +
+                                       " of the mesh: it has no warp direction there");
+        }
         for (int v : e.v) model.mass[v] += mat.cloth.density * e.rest.area / 3.0;
         info.face_element.push_back(int(model.tris.size()));
         model.tris.push_back(e);

@@ -50,6 +50,20 @@ struct StrainLimitingDef {
   bool incremental_metric = true;
 };
 
+// Anisotropic limits of a woven cloth (issue 22): the stretch |F a| of the warp threads and |F b|
+// of the weft threads (a the warp direction in the triangle's rest plane, b across it), and their
+// shear |a^T S b|, S = sqrt(F^T F) the stretch tensor. For threads at their rest length sheared by
+// an angle g, a^T S b = sin(g / 2).
+struct AnisotropicLimits {
+  Vec3 warp_direction{1.0, 0.0, 0.0};  // in the rest shape, projected onto each triangle's plane
+  std::array<double, 2> warp{1.0, 1.0}, weft{1.0, 1.0};
+  double shear = 0.0;
+};
+
+// The singular-value limits the anisotropic ones imply (never binding where they hold):
+// sigma_min >= min(warp_lo, weft_lo) - shear and sigma_max <= sqrt(warp_hi^2 + weft_hi^2).
+std::array<double, 2> anisotropic_envelope(const AnisotropicLimits& a);
+
 struct MaterialDef {
   std::string name;
   MaterialKind kind = MaterialKind::Cloth;
@@ -57,8 +71,10 @@ struct MaterialDef {
   SolidParams solid;
   DampingParams damping;
   // Strain limits [s_min, s_max] on the singular values of F: measured in every step's report and
-  // enforced after integration (unless limiting.enabled is false).
+  // enforced after integration (unless limiting.enabled is false). With `anisotropic` set these
+  // are the envelope its limits imply (anisotropic_envelope), which bounds the singular values.
   std::optional<std::array<double, 2>> strain_limits;
+  std::optional<AnisotropicLimits> anisotropic;
   StrainLimitingDef limiting;
 };
 
@@ -227,6 +243,7 @@ struct TriElement {
   TriRest rest;
   int material;
   int mesh;
+  Vec2 warp{1.0, 0.0};  // anisotropic materials: the unit warp direction in the rest frame of `rest`
 };
 
 struct TetElement {

@@ -9,7 +9,7 @@ namespace taut {
 namespace {
 
 // Bumped whenever State's fields change: an old checkpoint is refused, not misread.
-constexpr char kMagic[8] = {'T', 'A', 'U', 'T', 'S', 'T', '0', '1'};
+constexpr char kMagic[8] = {'T', 'A', 'U', 'T', 'S', 'T', '0', '2'};
 
 class Writer {
  public:
@@ -102,15 +102,21 @@ void write_strain(Writer& w, const std::vector<ElementStrain>& v) {
     w.pod(e.sigma_min);
     w.pod(e.sigma_max);
     w.pod(uint8_t(e.flipped));
+    w.pod(e.warp);
+    w.pod(e.weft);
+    w.pod(e.shear);
   }
 }
 
 std::vector<ElementStrain> read_strain(Reader& r, size_t elements) {
-  std::vector<ElementStrain> v(r.count(elements, 2 * sizeof(double) + 1));
+  std::vector<ElementStrain> v(r.count(elements, 5 * sizeof(double) + 1));
   for (ElementStrain& e : v) {
     e.sigma_min = r.pod<double>();
     e.sigma_max = r.pod<double>();
     e.flipped = r.pod<uint8_t>() != 0;
+    e.warp = r.pod<double>();
+    e.weft = r.pod<double>();
+    e.shear = r.pod<double>();
   }
   return v;
 }

@@ -25,9 +25,8 @@ void collect(const Model& model, const std::vector<Element>& elements, const std
     if (first[el.mesh] < 0) first[el.mesh] = int(e);
     const MaterialDef& mat = model.materials[el.material];
     if (!enforced(mat)) continue;
-    const auto [lo, hi] = *mat.strain_limits;
     const ElementStrain& s = strain[e];
-    const double violation = std::max({0.0, s.sigma_max - hi, lo - s.sigma_min});
+    const double violation = limit_violation(mat, s);
     v.max_violation = std::max(v.max_violation, violation);
     v.flipped += s.flipped;
     if (violation > kStrainHeld || s.flipped)
@@ -62,8 +61,8 @@ StepVerdict check_step(const Model& model, const State& state, const StepReport&
     v.contacts = v.remaining == 0;
     v.collisions_fell_back = !r.collisions.message.empty();
     if (v.collisions_fell_back) v.used.push_back("collisions: " + r.collisions.message);
-    if (r.collisions.rescued > 0) v.used.push_back("collisions: " + std::to_string(r.collisions.rescued) +
-                                                   " zone solve(s) rescued by sdpa");
+    if (r.collisions.rescued > 0)
+      v.used.push_back("collisions: " + std::to_string(r.collisions.rescued) + " zone solve(s) rescued by sdpa");
   }
   if (r.limiting.rescued > 0)
     v.used.push_back("strain: " + std::to_string(r.limiting.rescued) + " solve(s) rescued by sdpa");

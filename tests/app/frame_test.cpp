@@ -238,3 +238,35 @@ TEST_CASE("render.scalar: stretch along u and v and speed per face, with their l
   CHECK(red[0] > 0.8f);
   CHECK(red[2] < 0.2f);
 }
+
+TEST_CASE("render.scalar: a woven cloth's warp, weft and shear, with the shear's legend", "[render]") {
+  // a 4 x 4 sheet in the XY plane, its warp along y, mapped by [[1, 0.2], [0.2, 1.1]]: warp |F e_y|
+  // = |(0.2, 1.1)|, weft (across, -x) |(1, 0.2)|, shear a^T S b of that symmetric S = -0.2 (b = -x)
+  const std::string scene = R"(return {
+  materials = { cotton = { kind = "cloth",
+    strain_limits = { warp = {0.95, 1.2}, weft = {0.9, 1.1}, shear = 0.4, warp_direction = {0, 1, 0} } } },
+  meshes = { { name = "sheet", material = "cotton", grid = { size = {1, 1}, resolution = {4, 4}, plane = "xy" } } },
+  render = { width = 160, height = 120, scalar = "shear" },
+})";
+  Loaded l(scene);
+  for (int i = 0; i < l.state.x.rows(); ++i) {
+    const double x = l.model.X(i, 0), y = l.model.X(i, 1);
+    l.state.x.row(i) << x + 0.2 * y, 0.2 * x + 1.1 * y, 0.0;
+  }
+  StrainStats stats;
+  measure_state(l.model, l.state, stats);
+  REQUIRE(stats.threads);
+  CHECK((*stats.threads)[2] == Approx(0.2).epsilon(1e-9));
+  const double warp = std::hypot(0.2, 1.1), weft = std::hypot(1.0, 0.2);
+  for (const auto& [which, want] : {std::pair{"stretch_u", warp}, std::pair{"stretch_v", weft}, std::pair{"shear", 0.2},
+                                    std::pair{"strain", warp}}) {
+    const std::vector<DrawMesh> m = draw_meshes(l.model, l.state, which);
+    INFO(which);
+    for (float v : m[0].strain) CHECK(v == Approx(want).epsilon(1e-6));
+  }
+  const FrameSpec spec = frame_spec(l.scene.scene, l.model);
+  CHECK(spec.scalar_label == "shear |a.S b|");
+  CHECK(spec.sequential);
+  CHECK(spec.strain_lo == 0.0f);
+  CHECK(spec.strain_hi == Approx(0.4f));
+}

@@ -272,7 +272,63 @@ TEST_CASE("render.scalar and render.speed_range: the choices, and errors naming 
   CHECK_THAT(
       error_of(edit("render = { every = 2,", "render = { scalar = \"heat\", every = 2,")),
       Contains(
-          "render.scalar: expected \"strain\", \"stretch_u\", \"stretch_v\", \"speed\" or \"contacts\", got 'heat'"));
+          "render.scalar: expected \"strain\", \"stretch_u\", \"stretch_v\", \"shear\", \"speed\" or \"contacts\", "
+          "got 'heat'"));
   CHECK_THAT(error_of(edit("render = { every = 2,", "render = { speed_range = {2, 1}, every = 2,")),
              Contains("render.speed_range: expected {lo, hi} with 0 <= lo < hi (m/s)"));
+}
+
+TEST_CASE("anisotropic strain_limits: warp, weft, shear and the warp direction, and errors naming the key", "[scene]") {
+  const std::string woven =
+      "stretch = 100, strain_limits = { warp = {0.99, 1.01}, weft = {0.97, 1.04}, shear = 0.3, "
+      "warp_direction = {0, 1, 0} }";
+  const LoadedScene s = load_scene_source(edit("stretch = 100", woven), "scene.lua");
+  const MaterialDef& m = s.scene.sim.materials[0];
+  REQUIRE(m.anisotropic);
+  CHECK(m.anisotropic->warp == std::array<double, 2>{0.99, 1.01});
+  CHECK(m.anisotropic->weft == std::array<double, 2>{0.97, 1.04});
+  CHECK(m.anisotropic->shear == 0.3);
+  CHECK(m.anisotropic->warp_direction == Vec3(0, 1, 0));
+  // the envelope: sigma_min >= 0.97 - 0.3, sigma_max <= hypot(1.01, 1.04)
+  REQUIRE(m.strain_limits);
+  CHECK((*m.strain_limits)[0] == Approx(0.67));
+  CHECK((*m.strain_limits)[1] == Approx(std::hypot(1.01, 1.04)));
+  // the warp direction defaults to the rest x axis
+  CHECK(load_scene_source(edit("stretch = 100",
+                               "strain_limits = { warp = {0.99, 1.01}, weft = {0.99, 1.01}, "
+                               "shear = 0.2 }"),
+                          "scene.lua")
+            .scene.sim.materials[0]
+            .anisotropic->warp_direction == Vec3::UnitX());
+  auto err = [&](const std::string& limits) { return error_of(edit("stretch = 100", "strain_limits = " + limits)); };
+  CHECK_THAT(err("{ warp = {0.99, 1.01}, weft = {0.99, 1.01} }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits: missing key 'shear'"));
+  CHECK_THAT(err("{ warp = {0.99, 1.01}, shear = 0.1 }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits: missing key 'weft'"));
+  CHECK_THAT(err("{ warp = {1.01, 1.02}, weft = {0.99, 1.01}, shear = 0.1 }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits.warp: expected {lo, hi} with 0 < lo <= 1 <= hi"));
+  CHECK_THAT(err("{ warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = 0.995 }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits.shear: expected a number >= 0 below the warp "
+                        "and weft lower limits"));
+  CHECK_THAT(err("{ warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = 0.1, warp_direction = {0, 0, 0} }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits.warp_direction: expected a nonzero list"));
+  CHECK_THAT(err("{ warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = 0.1, weave = 1 }"),
+             StartsWith("scene.lua:6: materials.cotton.strain_limits.weave: unknown key"));
+  CHECK_THAT(err("{0.9}"), StartsWith("scene.lua:6: materials.cotton.strain_limits: expected {s_min, s_max}") &&
+                               Contains("or {warp = {lo, hi}, weft = {lo, hi}, shear = s}"));
+  // a solid takes no threads; narain cannot project them
+  CHECK_THAT(error_of(edit("poisson = 0.3",
+                           "poisson = 0.3, strain_limits = { warp = {0.99, 1.01}, weft = {0.99, "
+                           "1.01}, shear = 0.1 }")),
+             StartsWith("scene.lua:7: materials.rubber.strain_limits: anisotropic limits (warp, weft, shear) are for "
+                        "cloth"));
+  CHECK_THAT(error_of(edit("stretch = 100",
+                           "strain_limits = { warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = "
+                           "0.1 }, strain_limiting = { solver = \"narain\" }")),
+             Contains("anisotropic strain_limits need solver ipm or sdpa, not 'narain'"));
+  // a warp direction along a sheet's normal leaves it no warp
+  CHECK_THAT(error_of(edit("stretch = 100",
+                           "strain_limits = { warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = "
+                           "0.1, warp_direction = {0, 0, 1} }")),
+             Contains("strain_limits.warp_direction is normal to triangle 1 of the mesh"));
 }

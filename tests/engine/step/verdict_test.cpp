@@ -282,3 +282,52 @@ TEST_CASE("verdict: stiff materials hold every guarantee and gain no energy", "[
   bar.pins.push_back(held);
   CHECK(run(bar, 10) <= 1e-9);
 }
+
+TEST_CASE("verdict: a woven sheet keeps its threads' limits and shears where isotropic limits forbid it",
+          "[step][verdict]") {
+  // The soft sheet above (5 N/m, so that gravity alone would stretch it far past its limits),
+  // its threads at [0.99, 1.01] along and across its rest x axis and shear up to 0.25. Every step
+  // holds every guarantee, with the verdict measuring the threads and the shear; the threads end
+  // at their limits, and the sheet shears: its singular values leave [0.99, 1.01], which the
+  // isotropic limits of the same numbers would forbid.
+  SimDef d = soft_hanging_sheet(0.99, 1.01, "ipm");
+  AnisotropicLimits a;
+  a.warp = {0.99, 1.01};
+  a.weft = {0.99, 1.01};
+  a.shear = 0.25;
+  d.materials[0].anisotropic = a;
+  const Model model = build_model(d);
+  Stepper stepper(model);
+  State s = initial_state(model);
+  double sigma_lo = 1, sigma_hi = 1;
+  std::array<double, 3> threads{1, 1, 0};
+  for (int k = 0; k < 20; ++k) {
+    const StepReport r = stepper.step(model, s);
+    INFO("step " << k << ": " << r.verdict.broken());
+    CHECK(r.verdict.held());
+    CHECK(r.verdict.max_violation <= kStrainHeld);
+    REQUIRE(r.strain.threads);
+    threads = *r.strain.threads;
+    CHECK(threads[0] >= 0.99 - kStrainHeld);
+    CHECK(threads[1] <= 1.01 + kStrainHeld);
+    CHECK(threads[2] <= 0.25 + kStrainHeld);
+    sigma_lo = std::min(sigma_lo, r.strain.min_sigma);
+    sigma_hi = std::max(sigma_hi, r.strain.max_sigma);
+  }
+  CHECK(threads[1] > 1.01 - 1e-4);  // the threads are at their limit: the limits are active
+  CHECK((sigma_hi > 1.02 || sigma_lo < 0.98));
+  // the same sheet sheared no further than a^T S b = 0.02 ends within a tighter band
+  AnisotropicLimits tight = a;
+  tight.shear = 0.02;
+  d.materials[0].anisotropic = tight;
+  const Model stiff = build_model(d);
+  Stepper stepper2(stiff);
+  State s2 = initial_state(stiff);
+  for (int k = 0; k < 20; ++k) {
+    const StepReport r = stepper2.step(stiff, s2);
+    INFO("tight shear, step " << k << ": " << r.verdict.broken());
+    CHECK(r.verdict.held());
+    REQUIRE(r.strain.threads);
+    CHECK((*r.strain.threads)[2] <= 0.02 + kStrainHeld);
+  }
+}

@@ -25,7 +25,8 @@ void Simulation::rebuild(const SimDef& def) {
   // the last configuration within the limits stays a valid reference unless the limits changed
   bool same_limits = def.materials.size() == loaded_.scene.sim.materials.size();
   for (size_t m = 0; same_limits && m < def.materials.size(); ++m)
-    same_limits = def.materials[m].strain_limits == loaded_.scene.sim.materials[m].strain_limits;
+    same_limits = def.materials[m].strain_limits == loaded_.scene.sim.materials[m].strain_limits &&
+                  def.materials[m].anisotropic == loaded_.scene.sim.materials[m].anisotropic;
   if (!same_limits) state_.last_valid = {};
   loaded_.scene.sim = def;
 }

@@ -58,6 +58,7 @@ struct AnisotropicLimits {
   Vec3 warp_direction{1.0, 0.0, 0.0};  // in the rest shape, projected onto each triangle's plane
   std::array<double, 2> warp{1.0, 1.0}, weft{1.0, 1.0};
   double shear = 0.0;
+  bool operator==(const AnisotropicLimits&) const = default;
 };
 
 // The singular-value limits the anisotropic ones imply (never binding where they hold):

@@ -105,8 +105,8 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
     p.fallback.row(aux) = x_start.row(te.v[0]) + n0.transpose();
     p.elements.push_back(e);
     if (mat.anisotropic) {
-      // the threads: |F a| and |F b| at most their upper limits (exact), at least their lower
-      // ones and the shear within its bound in the element's frame (FrameRow)
+      // the threads: |F a| and |F b| at most their upper limits (exact LMIs); their lower limits
+      // and the shear as frame rows, each implying its limit whatever frame it was built in (FrameRow)
       const AnisotropicLimits& al = *mat.anisotropic;
       const Vec2 wa = te.warp, wb(-te.warp.y(), te.warp.x());
       p.elements.push_back(directional_element(e, wa, al.warp[1]));

@@ -116,7 +116,7 @@ FrameSpec frame_spec(const Scene& scene, const Model& model) {
                       : r.scalar == "stretch_v" ? "stretch v"
                       : r.scalar == "speed"     ? "speed, m/s"
                       : r.scalar == "contacts"  ? "in contact"
-                      : r.scalar == "shear"     ? "shear |a.S b|"
+                      : r.scalar == "shear"     ? "shear"
                                                 : "strain";
   spec.sequential = r.scalar == "speed" || r.scalar == "contacts" || r.scalar == "shear";
   if (r.strain_range) {

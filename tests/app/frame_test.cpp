@@ -265,7 +265,7 @@ TEST_CASE("render.scalar: a woven cloth's warp, weft and shear, with the shear's
     for (float v : m[0].strain) CHECK(v == Approx(want).epsilon(1e-6));
   }
   const FrameSpec spec = frame_spec(l.scene.scene, l.model);
-  CHECK(spec.scalar_label == "shear |a.S b|");
+  CHECK(spec.scalar_label == "shear");
   CHECK(spec.sequential);
   CHECK(spec.strain_lo == 0.0f);
   CHECK(spec.strain_hi == Approx(0.4f));

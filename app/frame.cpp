@@ -14,13 +14,11 @@ namespace {
 // the triangle (a sheet in the YZ plane), u is the rest y axis instead.
 double triangle_stretch(const Model& model, const State& state, const TriElement& el, bool along_u) {
   const Vec3 X0 = model.X.row(el.v[0]), X1 = model.X.row(el.v[1]), X2 = model.X.row(el.v[2]);
-  const Vec3 t = (X1 - X0).normalized(), n = (X1 - X0).cross(X2 - X0).normalized(), b = n.cross(t);
-  Vec3 d = Vec3::UnitX() - n.x() * n;
-  if (d.norm() < 0.1) d = Vec3::UnitY() - n.y() * n;
-  d.normalize();
-  if (!along_u) d = n.cross(d);
+  const Vec3 n = (X1 - X0).cross(X2 - X0).normalized();
+  Vec2 a = rest_direction(X0, X1, X2, (Vec3::UnitX() - n.x() * n).norm() < 0.1 ? Vec3::UnitY() : Vec3::UnitX());
+  if (!along_u) a = Vec2(-a.y(), a.x());  // n x a, in the rest frame
   const Mat32 F = triangle_F(state.x.row(el.v[0]), state.x.row(el.v[1]), state.x.row(el.v[2]), el.rest.Dm_inv);
-  return (F * Vec2(d.dot(t), d.dot(b))).norm();
+  return (F * a).norm();
 }
 
 // The same for a tetrahedron: along the rest x (u) or y (v) axis.
@@ -55,8 +53,7 @@ std::vector<DrawMesh> draw_meshes(const Model& model, const State& state, const 
       const bool woven = cloth && model.materials[size_t(mesh.material)].anisotropic && e < int(strain.size());
       if (e < int(strain.size())) {
         const ElementStrain& es = strain[e];
-        d.strain[f] =
-            float(woven ? (std::abs(es.warp - 1) >= std::abs(es.weft - 1) ? es.warp : es.weft) : dominant_strain(es));
+        d.strain[f] = float(woven ? dominant_thread(es) : dominant_strain(es));
         d.flipped[f] = es.flipped;
       }
       if (stretch && woven)

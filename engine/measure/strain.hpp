@@ -2,6 +2,7 @@
 // Strain of every element: singular values of its deformation gradient, violation of its
 // material's limits and whether it is flipped (DESIGN.md section 2).
 #include <array>
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -49,6 +50,10 @@ void measure_threads(const Mat32& F, const Vec2& warp, ElementStrain& s);
 // The scalar a heatmap shows: the singular value farthest from 1.
 inline double dominant_strain(const ElementStrain& s) {
   return (s.sigma_max - 1.0 >= 1.0 - s.sigma_min) ? s.sigma_max : s.sigma_min;
+}
+// The same for a woven triangle: the thread stretch (warp or weft) farthest from 1.
+inline double dominant_thread(const ElementStrain& s) {
+  return std::abs(s.warp - 1.0) >= std::abs(s.weft - 1.0) ? s.warp : s.weft;
 }
 
 }  // namespace taut

@@ -78,10 +78,11 @@ double row_truth(const LinearRow& r, const Points& x) {
   return along - 0.5 * singular_values(F).sum();
 }
 
-double update_frame_row(LinearRow& r, const Points& x) {
+namespace {
+
+// update_frame_row with F2 and its polar factor R given (the rows of one triangle share them)
+double update_frame_row(LinearRow& r, const Mat32& F, const Mat32& R) {
   FrameRow& f = *r.frame;
-  const Mat32 F = frame_row_F2(f, x);
-  const Mat32 R = polar_factor(F);
   const Vec2 d = f.d.head<2>();
   Mat32 M;
   if (f.kind == FrameRow::Kind::Stretch) {
@@ -100,6 +101,13 @@ double update_frame_row(LinearRow& r, const Points& x) {
   // <M, F2> = sum_a x_a . (M G2_a^T), G2_a the first two entries of G's row a
   for (int a = 0; a < 3; ++a) r.terms.push_back({f.v[a], M * f.G.block<1, 2>(a, 0).transpose()});
   return change;
+}
+
+}  // namespace
+
+double update_frame_row(LinearRow& r, const Points& x) {
+  const Mat32 F = frame_row_F2(*r.frame, x);
+  return update_frame_row(r, F, polar_factor(F));
 }
 
 ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
@@ -169,8 +177,18 @@ double update_frames(ProjectionProblem& p, const Points& x) {
     change = std::max(change, (R - e.frame).norm());
     e.frame = R;
   }
-  for (auto& r : p.rows)
-    if (r.frame) change = std::max(change, update_frame_row(r, x));
+  // a woven triangle's 18 rows come one after another and share its F2 and polar factor
+  const FrameRow* last = nullptr;
+  Mat32 F, R;
+  for (auto& r : p.rows) {
+    if (!r.frame) continue;
+    if (!last || last->v != r.frame->v || last->G != r.frame->G) {
+      F = frame_row_F2(*r.frame, x);
+      R = polar_factor(F);
+    }
+    change = std::max(change, update_frame_row(r, F, R));
+    last = &*r.frame;
+  }
   return change;
 }
 

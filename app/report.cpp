@@ -89,6 +89,7 @@ nlohmann::json step_json(const StepReport& r) {
                             {"rescued", r.limiting.rescued},
                             {"shifted_factorisations", r.limiting.numerics.shifted},
                             {"shortened_steps", r.limiting.numerics.shortened},
+                            {"relaxed_frames", r.limiting.numerics.relaxed_frames},
                             {"iterations", r.limiting.iterations},
                             {"rounds", r.limiting.rounds},
                             {"zones", r.limiting.zones},
@@ -115,6 +116,7 @@ nlohmann::json step_json(const StepReport& r) {
                        {"rescued", r.collisions.rescued},
                        {"shifted_factorisations", r.collisions.numerics.shifted},
                        {"shortened_steps", r.collisions.numerics.shortened},
+                       {"relaxed_frames", r.collisions.numerics.relaxed_frames},
                        {"sticking", r.collisions.sticking},
                        {"sliding", r.collisions.sliding},
                        {"message", r.collisions.message}};
@@ -187,8 +189,9 @@ nlohmann::json RunSummary::save() const {
           {"worst_violation", worst_violation_},
           {"rescued_strain", rescued_strain_},
           {"rescued_collisions", rescued_collisions_},
-          {"numerics_strain", {numerics_strain_.shifted, numerics_strain_.shortened}},
-          {"numerics_collisions", {numerics_collisions_.shifted, numerics_collisions_.shortened}}};
+          {"numerics_strain", {numerics_strain_.shifted, numerics_strain_.shortened, numerics_strain_.relaxed_frames}},
+          {"numerics_collisions",
+           {numerics_collisions_.shifted, numerics_collisions_.shortened, numerics_collisions_.relaxed_frames}}};
 }
 
 RunSummary RunSummary::restore(const nlohmann::json& j) {
@@ -222,6 +225,10 @@ RunSummary RunSummary::restore(const nlohmann::json& j) {
   j.at("numerics_strain").at(1).get_to(s.numerics_strain_.shortened);
   j.at("numerics_collisions").at(0).get_to(s.numerics_collisions_.shifted);
   j.at("numerics_collisions").at(1).get_to(s.numerics_collisions_.shortened);
+  // (checkpoints written before relaxed_frames was counted hold two figures)
+  if (j.at("numerics_strain").size() > 2) j.at("numerics_strain").at(2).get_to(s.numerics_strain_.relaxed_frames);
+  if (j.at("numerics_collisions").size() > 2)
+    j.at("numerics_collisions").at(2).get_to(s.numerics_collisions_.relaxed_frames);
   return s;
 }
 
@@ -249,12 +256,14 @@ void RunSummary::write(nlohmann::json& summary) const {
                          {"contacts_broken", contacts_broken_}, {"inversion_broken", inversion_broken_},
                          {"strain_broken", strain_broken_},     {"max_violation", number_or_null(worst_violation_)}};
   summary["rescued"] = {{"strain", rescued_strain_}, {"collisions", rescued_collisions_}};
-  summary["numerics"] = {
-      {"strain",
-       {{"shifted_factorisations", numerics_strain_.shifted}, {"shortened_steps", numerics_strain_.shortened}}},
-      {"collisions",
-       {{"shifted_factorisations", numerics_collisions_.shifted},
-        {"shortened_steps", numerics_collisions_.shortened}}}};
+  summary["numerics"] = {{"strain",
+                          {{"shifted_factorisations", numerics_strain_.shifted},
+                           {"shortened_steps", numerics_strain_.shortened},
+                           {"relaxed_frames", numerics_strain_.relaxed_frames}}},
+                         {"collisions",
+                          {{"shifted_factorisations", numerics_collisions_.shifted},
+                           {"shortened_steps", numerics_collisions_.shortened},
+                           {"relaxed_frames", numerics_collisions_.relaxed_frames}}}};
   summary["newton_iterations_mean"] = double(newton_total_) / n;
   summary["newton_capped_steps"] = capped_;
   if (limiting_)

@@ -62,11 +62,12 @@ std::string why_infeasible(const Model& model, const std::vector<Contact>& conta
   }
   const bool one = meshes.size() == 1;
   std::string msg = (one ? "mesh " : "meshes ") + names(meshes) + ": " + (one ? "its" : "their") +
-                    " strain limits (in the step's frames) and the " + std::to_string(contacts.size()) +
+                    " strain limits and the " + std::to_string(contacts.size()) +
                     " contact rows of this step admit no configuration";
   if (!obstacles.empty())
     msg += ": obstacle(s) " + names(obstacles) + " (infinite mass: they do not give way) press on it in " +
-           std::to_string(with_obstacles) + " of them" + (pins.empty() ? "" : " while pins " + names(pins) + " hold it");
+           std::to_string(with_obstacles) + " of them" +
+           (pins.empty() ? "" : " while pins " + names(pins) + " hold it");
   return msg + "; the projection's convex problem is certified infeasible (" + sr.message + ")";
 }
 
@@ -146,8 +147,10 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     r.numerics += sr.numerics;
     ok = accepted(sr.status) && rows_met(p, first_contact, xs, thickness_);
     // Without the determinants (a conservative subset) nothing but the limits and the contact rows
-    // is left: a certificate here says they cannot all hold, whatever the later levels find.
-    if (strain == StrainSet::Full && !det && sr.status == SolveStatus::Infeasible && r.infeasible.empty())
+    // is left: a certificate here, where it is proven (one against the upper limits and the rows
+    // alone, since the lower LMIs are frame-built: solver.cpp, project()), says they cannot all
+    // hold, whatever the later levels find.
+    if (strain == StrainSet::Full && !det && sr.status == SolveStatus::Infeasible && sr.proven && r.infeasible.empty())
       r.infeasible = why_infeasible(model, contacts, sr);
     if (ok) {
       if (level_ > 0) r.message = std::string(lv.note) + " from iteration " + std::to_string(r.iterations);

@@ -1073,9 +1073,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
           for (const auto& [zk, k] : w)
             if (zk >= kOffendingShare * zmax) rep.offending.push_back(k);
           certificate_forces(rep.certificate_force);
-          return finish(SolveStatus::Infeasible, "the constraints cannot all be met (certificate " +
-                                                     std::to_string(pcert) + "); " +
-                                                     std::to_string(rep.offending.size()) + " element(s) involved");
+          char residual[32];
+          std::snprintf(residual, sizeof residual, "%.2g", pcert);
+          return finish(SolveStatus::Infeasible,
+                        "the constraints cannot all be met (certified to a relative residual of " +
+                            std::string(residual) + "); " + std::to_string(rep.offending.size()) +
+                            " element(s) involved");
         }
       }
     }

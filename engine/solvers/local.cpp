@@ -252,6 +252,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) {
         for (int k : zr.offending) out.offending.push_back(z.elements[k].source);
         out.status = zr.status;
+        out.proven = zr.proven;
         out.message = "zone of " + std::to_string(elems.size()) + " elements: " + zr.message;
       }
       for (int i = 0; i < nzone; ++i)

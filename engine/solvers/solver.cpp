@@ -31,6 +31,56 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x) 
 
 namespace {
 constexpr double kGainPerFrameChange2 = 10.0;
+
+// What an earlier try of a solve spent, counted in the one that answers.
+void absorb(SolveReport& into, const SolveReport& earlier) {
+  into.iterations += earlier.iterations;
+  into.rescued += earlier.rescued;
+  into.numerics += earlier.numerics;
+  into.phases += earlier.phases;
+}
+
+// Whether the problem has constraints built about frames that update_frames moves: lower LMIs
+// (Kovalsky's convex subset of sigma_min >= s_min) and woven triangles' frame rows.
+bool has_moving_frames(const ProjectionProblem& p) {
+  for (const ProjElement& e : p.elements)
+    if (e.lower && !e.fixed_frame) return true;
+  for (const LinearRow& r : p.rows)
+    if (r.frame) return true;
+  return false;
+}
+
+// Whether any constraint is a convex subset built about frames (moving or fixed): then a
+// certificate of infeasibility covers that subset only.
+bool has_frame_built(const ProjectionProblem& p) {
+  for (const ProjElement& e : p.elements)
+    if (e.lower) return true;
+  for (const LinearRow& r : p.rows)
+    if (r.frame) return true;
+  return false;
+}
+
+// The problem without its frame-built constraints: the lower LMIs and the frame rows are convex
+// subsets of what they stand for, so dropping them only enlarges the feasible set, while the upper
+// LMIs (exact), the plain rows and the pins stay. `source[k]` is the element of p behind the
+// relaxation's element k (elements left with no LMI are dropped).
+ProjectionProblem upper_relaxation(const ProjectionProblem& p, std::vector<int>& source) {
+  ProjectionProblem q;
+  q.mass = p.mass;
+  q.target = p.target;
+  q.fixed = p.fixed;
+  q.metric = p.metric;
+  source.clear();
+  for (size_t k = 0; k < p.elements.size(); ++k) {
+    if (!p.elements[k].upper) continue;
+    q.elements.push_back(p.elements[k]);
+    q.elements.back().lower = false;
+    source.push_back(int(k));
+  }
+  for (const LinearRow& r : p.rows)
+    if (!r.frame) q.rows.push_back(r);
+  return q;
+}
 }  // namespace
 
 SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x) {
@@ -64,10 +114,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       const SolveReport first = r;
       xr = x;
       r = solver.solve(p, xr, false);
-      r.iterations += first.iterations;
-      r.rescued += first.rescued;
-      r.numerics += first.numerics;
-      r.phases += first.phases;
+      absorb(r, first);
     };
     // the last step's duals led nowhere: the cold start decides
     if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
@@ -77,6 +124,46 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       update_frames(p, p.fallback);
       again_cold();
     }
+    if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() && has_moving_frames(p)) {
+      // Every frame tried admits nothing, which proves nothing about the limits themselves (a
+      // sheet swept round a fast obstacle turns its elements further in a step than the frames
+      // allow). The relaxation decides: infeasible, it certifies that the problem is too;
+      // feasible, its solution's frames are tried last (issue 17).
+      std::vector<int> source;
+      const ProjectionProblem q = upper_relaxation(p, source);
+      Points xq = x;
+      const SolveReport rq = solver.solve(q, xq, false);
+      const SolveReport before = r;
+      if (rq.status == SolveStatus::Infeasible) {  // (the relaxation has no frame-built constraint)
+        r = rq;
+        r.proven = true;
+        for (int& k : r.offending) k = source[size_t(k)];
+        // (ipm's message begins "the constraints cannot all be met")
+        const std::string head = "the constraints ";
+        r.message = "even the upper limits, pins and rows alone " +
+                    (rq.message.rfind(head, 0) == 0 ? rq.message.substr(head.size()) : ": " + rq.message);
+        absorb(r, before);
+      } else if (rq.status == SolveStatus::Optimal || rq.status == SolveStatus::IterationLimit) {
+        update_frames(p, xq);
+        xr = x;
+        r = solver.solve(p, xr, false);
+        r.numerics.relaxed_frames += 1;
+        if (r.status == SolveStatus::Infeasible)
+          r.message =
+              "no frames tried (the targets', the step start's, and those of a solution of the upper "
+              "limits, pins and rows alone, which can all be met) make the lower limits' convex subset "
+              "feasible, so the limits themselves are not proven infeasible; for the last frames, " +
+              r.message;
+        absorb(r, before);
+        absorb(r, rq);
+      } else {
+        r.message += " (for the frames' convex subsets; not proven for the limits: the relaxation without them ended " +
+                     std::string(to_string(rq.status)) + ")";
+        absorb(r, rq);
+      }
+    }
+    // a certificate against no frame-built constraint is one against the problem itself
+    if (round == 0 && r.status == SolveStatus::Infeasible && !r.proven) r.proven = !has_frame_built(p);
     for (auto& tp : r.trace) {
       tp.wall_s += start;
       tp.round = round;
@@ -94,6 +181,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
         out.message = r.message;
         out.offending = r.offending;
         out.certificate_force = r.certificate_force;
+        out.proven = r.proven;
         out.objective = r.objective;
         out.max_violation = r.max_violation;
         out.flipped = r.flipped;

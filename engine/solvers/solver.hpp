@@ -27,9 +27,13 @@ struct TracePoint {
 struct SolveNumerics {
   int shifted = 0;    // ipm: factorisations that needed a diagonal shift to succeed
   int shortened = 0;  // ipm: steps halved because the next iterate's scaling failed
+  // projections whose frames came from a solution of the upper limits, pins and rows alone, after
+  // every other frame tried admitted nothing (project(), issue 17)
+  int relaxed_frames = 0;
   SolveNumerics& operator+=(const SolveNumerics& o) {
     shifted += o.shifted;
     shortened += o.shortened;
+    relaxed_frames += o.relaxed_frames;
     return *this;
   }
 };
@@ -78,6 +82,11 @@ struct SolveReport {
   // the certificate puts on a point. Freeing a point can help only where this is not ~0. Empty
   // when the solver does not say.
   std::vector<double> certificate_force;
+  // infeasible: whether the certificate holds for the limits themselves. A certificate against
+  // the lower LMIs, the determinant LMIs or the frame rows is one against convex subsets built
+  // about frames, and says nothing of what other frames admit (project() tries the relaxation
+  // without them to decide).
+  bool proven = false;
   std::string message;  // human-readable detail for a status other than optimal
   std::vector<TracePoint> trace;
 };

@@ -35,6 +35,11 @@ void collect(const Model& model, const std::vector<Element>& elements, const std
   }
 }
 
+// what a projection whose frames came from the relaxation did (solver.cpp, project())
+constexpr const char* relaxed_note =
+    " projection(s) took their frames from a solution of the upper limits, pins and rows alone (no other frames "
+    "admitted the lower limits)";
+
 }  // namespace
 
 StepVerdict check_step(const Model& model, const State& state, const StepReport& r) {
@@ -63,9 +68,13 @@ StepVerdict check_step(const Model& model, const State& state, const StepReport&
     if (v.collisions_fell_back) v.used.push_back("collisions: " + r.collisions.message);
     if (r.collisions.rescued > 0)
       v.used.push_back("collisions: " + std::to_string(r.collisions.rescued) + " zone solve(s) rescued by sdpa");
+    if (r.collisions.numerics.relaxed_frames > 0)
+      v.used.push_back("collisions: " + std::to_string(r.collisions.numerics.relaxed_frames) + relaxed_note);
   }
   if (r.limiting.rescued > 0)
     v.used.push_back("strain: " + std::to_string(r.limiting.rescued) + " solve(s) rescued by sdpa");
+  if (r.limiting.numerics.relaxed_frames > 0)
+    v.used.push_back("strain: " + std::to_string(r.limiting.numerics.relaxed_frames) + relaxed_note);
   return v;
 }
 

@@ -127,7 +127,7 @@ TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limi
     CHECK(e.stage == "collide");
     CHECK(e.step >= 1);
     CHECK(held == e.step);  // every step before it held
-    CHECK(msg.find("mesh 'sheet': its strain limits (in the step's frames) and the ") != std::string::npos);
+    CHECK(msg.find("mesh 'sheet': its strain limits and the ") != std::string::npos);
     CHECK(msg.find("obstacle(s) 'ball'") != std::string::npos);
     CHECK(msg.find("while pins 'corners' hold it") != std::string::npos);
     CHECK(msg.find("certified infeasible") != std::string::npos);
@@ -136,13 +136,13 @@ TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limi
 }
 
 TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]") {
-  // An edge of a 1 x 0.5 m sheet turned 0.3 pi in one step: infeasible whole, it holds in two
+  // An edge of a 1 x 0.5 m sheet turned 0.6 pi in one step: no frames admit it whole, it holds in two
   // substeps (verdict_test.cpp). With a budget already spent after the first try, the step fails
   // with the first try's error instead of retrying.
   SimDef d = twisted_sheet();
   PinTransform turn;
   turn.axis = Vec3::UnitX();
-  turn.angle = 0.3 * 3.141592653589793;
+  turn.angle = 0.6 * 3.141592653589793;
   for (double budget : {0.0, 1e-9}) {
     d.substeps.budget_s = budget;
     const Model m = build_model(d);

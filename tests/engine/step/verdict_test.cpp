@@ -187,11 +187,36 @@ TEST_CASE("infeasible: pins pulled past the limits are named with the distance a
   CHECK(stepper.step(model, ok).verdict.held());
 }
 
-TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
-  // The whole step's frames (from its start) admit no configuration; two substeps, the edge
-  // turned rigidly along its rotation, each meet every guarantee.
+TEST_CASE("strain: an edge turned 0.3 pi in one step holds whole with the frames of the upper-limit relaxation",
+          "[step][verdict]") {
+  // Neither the targets' frames nor the step start's admit the lower limits' convex subset for a
+  // turn this large; those of a solution of the upper limits and pins alone do (solver.cpp,
+  // project()). Before that retry, this step failed whole as "infeasible" and needed two substeps.
   SimDef def = twisted_sheet();
-  const double angle = 0.3 * 3.141592653589793;
+  def.substeps.enabled = false;
+  PinTransform turn;
+  turn.axis = Vec3::UnitX();
+  turn.angle = 0.3 * 3.141592653589793;
+  const Model model = build_model(def);
+  State s = initial_state(model);
+  set_pin_transform(model, s, 1, turn);
+  Stepper stepper(model);
+  const StepReport r = stepper.step(model, s);
+  INFO(r.verdict.broken());
+  CHECK(r.verdict.held());
+  CHECK(r.limiting.numerics.relaxed_frames > 0);
+  const bool named = std::any_of(r.verdict.used.begin(), r.verdict.used.end(), [](const std::string& u) {
+    return u.find("strain: ") == 0 && u.find("frames from a solution of the upper limits") != std::string::npos;
+  });
+  CHECK(named);
+}
+
+TEST_CASE("substeps: an edge turned 0.6 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
+  // No frames tried admit the whole step's lower limits (not a proof that none exist, and the
+  // message says so); two substeps, the edge turned rigidly along its rotation, each meet every
+  // guarantee.
+  SimDef def = twisted_sheet();
+  const double angle = 0.6 * 3.141592653589793;
   PinTransform turn;
   turn.axis = Vec3::UnitX();
   turn.angle = angle;
@@ -215,6 +240,7 @@ TEST_CASE("substeps: an edge turned 0.3 pi in one step fails whole and holds in 
   CHECK(r.verdict.held());
   REQUIRE_FALSE(r.verdict.used.empty());
   CHECK(r.verdict.used.back().find("substeps: 2 (the full step: mesh 'sheet': ipm infeasible") == 0);
+  CHECK(r.verdict.used.back().find("the limits themselves are not proven infeasible") != std::string::npos);
   CHECK(s.step == 1);
   CHECK(s.t == model.dt);
   // the edge ended where the script put it

@@ -217,6 +217,15 @@ std::vector<Case> all_cases(const BenchOptions& opt) {
 
 }  // namespace
 
+std::vector<std::string> strain_case_names(bool quick) {
+  BenchOptions all;
+  all.quick = quick;
+  std::vector<std::string> names;
+  for (const auto& c : all_cases(all)) names.push_back(c.name);
+  for (const auto& c : dynamic_cases(quick)) names.push_back(c.name);
+  return names;
+}
+
 std::string machine_description() {
   std::ifstream in("/proc/cpuinfo");
   std::string line, model;

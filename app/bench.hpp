@@ -64,4 +64,40 @@ int bench_stability(const BenchStabilityOptions& opt);
 // CPU model and thread counts, for bench.json.
 std::string machine_description();
 
+// The cases each bench runs (what --case and --scene accept), for `bench all --list`.
+std::vector<std::string> strain_case_names(bool quick);
+const std::vector<std::string>& collision_default_scenes();
+std::vector<std::string> stability_case_names(bool quick);
+
+struct BenchAllOptions {
+  std::string out;
+  bool quick = false;
+  bool list = false;  // print the cells' commands instead of running them
+  bool plots = true;
+  bool timing_rules = true;  // stability: false reports its time rules without failing cells on them
+  std::string data;          // the ccd-queries folder; empty: $TAUT_TEST_DATA/ccd-queries or ../shared/data/ccd-queries
+  std::string program;       // the taut the listed commands run; empty: this executable
+  std::string guard;         // figures a correctness regression is measured against (collect --guard)
+  int threads = 0;           // passed on to every cell (0: their default)
+};
+
+// `taut bench all`: every bench as independent cells (one command each: DIR/cells/NAME/), run
+// one after the other or listed for GNU parallel or a job array, then collected into
+// DIR/summary.md (docs/bench.md, "All benches"). Exit status: 0 every cell ran and the guard (if
+// any) held, 1 a cell failed or the guard found a regression, 2 bad input.
+int bench_all(const BenchAllOptions& opt);
+
+struct BenchCollectOptions {
+  std::vector<std::string> dirs;  // searched recursively for bench.json and stability.json
+  std::string out;
+  std::string guard;
+  bool plots = true;
+};
+
+// `taut bench collect`: merges bench outputs (of one machine or many) into OUT/summary.md,
+// OUT/summary.json and OUT/csv/BENCH.csv; times are only ever set beside times of the same machine.
+// With a guard file, checks every correctness figure against it. Exit status: 0 done (and the
+// guard held), 1 the guard found a regression (each on stderr) or writing failed, 2 bad input.
+int bench_collect(const BenchCollectOptions& opt);
+
 }  // namespace taut

@@ -12,8 +12,8 @@
 #include <stdexcept>
 
 #include "app/bench.hpp"
-#include "app/provenance.hpp"
 #include "app/plot_collision_script.hpp"
+#include "app/provenance.hpp"
 #include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "app/util.hpp"
@@ -309,5 +309,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
   if (sdp_failed) std::fprintf(stderr, "%s: an sdp run failed (see the table and bench.json's errors)\n", me);
   return sdp_failed ? 1 : 0;
 }
+
+const std::vector<std::string>& collision_default_scenes() { return kDefaultScenes; }
 
 }  // namespace taut

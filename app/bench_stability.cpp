@@ -610,4 +610,11 @@ int bench_stability(const BenchStabilityOptions& opt) {
   return all_pass ? 0 : 1;
 }
 
+std::vector<std::string> stability_case_names(bool quick) {
+  std::vector<std::string> names;
+  for (const Cell& c : cells(quick)) names.push_back(c.name);
+  names.push_back("convergence");
+  return names;
+}
+
 }  // namespace taut

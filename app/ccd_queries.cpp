@@ -11,6 +11,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "app/bench.hpp"
+#include "app/provenance.hpp"
+#include "app/report.hpp"
 #include "app/util.hpp"
 #include "engine/collision/ccd.hpp"
 
@@ -190,11 +193,25 @@ int ccd_queries_command(const CcdQueriesOptions& opt) {
   Tally total;
   for (auto& t : tally) total.add(t);
 
+  nlohmann::json j = {{"total", total.json()},
+                      {"by_kind", {{kinds[0], tally[0].json()}, {kinds[1], tally[1].json()}}},
+                      {"thickness", opt.thickness},
+                      {"tolerance", opt.tolerance}};
+  if (!opt.out.empty()) {  // a bench cell's output (taut bench all)
+    nlohmann::json b = j;
+    b["bench"] = "ccd";
+    b["data"] = opt.dir;
+    b["provenance"] = provenance();
+    b["machine"] = machine_description();
+    try {
+      std::filesystem::create_directories(opt.out);
+      write_json((std::filesystem::path(opt.out) / "bench.json").string(), b);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "taut ccd-queries: %s: %s\n", opt.out.c_str(), e.what());
+      return 2;
+    }
+  }
   if (opt.json) {
-    nlohmann::json j = {{"total", total.json()},
-                        {"by_kind", {{kinds[0], tally[0].json()}, {kinds[1], tally[1].json()}}},
-                        {"thickness", opt.thickness},
-                        {"tolerance", opt.tolerance}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("%-12s %8s %9s %6s %6s %8s %12s %12s\n", "kind", "queries", "positives", "FN", "FP", "FP rate",

@@ -13,6 +13,7 @@ struct CcdQueriesOptions {
   double thickness = 0;
   double tolerance = CcdOptions{}.tolerance;
   bool verbose = false;  // name every false positive on stderr too
+  std::string out;       // also write the figures to OUT/bench.json, with provenance (a bench cell)
 };
 
 // Reads one query file and runs the CCD on each of its queries: how many hit (the fuzz target's

@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
       "narain. Exit status: 0 after quit() or the end of input, 2 bad input. See docs/repl.md.");
   taut::BenchOptions bench;
   CLI::App* bench_cmd =
-      app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, stability, rendering");
+      app.add_subcommand("bench", "Benchmarks: strain limiting, collision handling, stability, rendering, all of them");
   bench_cmd->require_subcommand(1);
   CLI::App* bstrain = bench_cmd->add_subcommand(
       "strain",
@@ -230,6 +230,46 @@ int main(int argc, char** argv) {
       ->check(cli::integer_in(16, 8192))
       ->capture_default_str();
   brender_cmd->footer("Exit status: 0 done, 1 rendering failed, 2 bad input. See docs/snapshots.md.");
+  taut::BenchAllOptions ball;
+  CLI::App* ball_cmd = bench_cmd->add_subcommand(
+      "all",
+      "Every bench as independent cells (a command each: strain per case, collision per scene,\n"
+      "stability per cell, render, ccd-queries on the shared data when present), run one after the\n"
+      "other into OUT/cells/NAME, then collected into OUT/summary.md, OUT/summary.json and OUT/csv/");
+  ball_cmd->add_option("--out,-o", ball.out, "Output directory (created if missing)")->required();
+  ball_cmd->add_flag("--quick", ball.quick, "Every bench's reduced set (the pipeline in minutes, not the figures)");
+  ball_cmd->add_flag("--list", ball.list,
+                     "Print the cells' commands, one per line, instead of running them (for GNU parallel or a job\n"
+                     "array); then 'taut bench collect OUT/cells --out OUT' merges what they wrote");
+  ball_cmd->add_flag("!--no-plots", ball.plots, "Write no plots (no python3 needed)");
+  ball_cmd->add_flag("!--no-timing-rules", ball.timing_rules,
+                     "Stability cells report their time rules without failing on them (CI, shared machines)");
+  ball_cmd->add_option("--data", ball.data,
+                       "Labelled CCD queries (default: $TAUT_TEST_DATA/ccd-queries, else ../shared/data/ccd-queries;\n"
+                       "the ccd cell is skipped, and says so, where there are none)");
+  ball_cmd->add_option("--program", ball.program,
+                       "The taut the cells run (default: this executable's absolute path; 'taut' where it is on\n"
+                       "every machine's PATH)");
+  ball_cmd->add_option("--guard", ball.guard,
+                       "Fail (exit 1) when a correctness figure breaks a rule of this file, e.g. bench/guard.json");
+  ball_cmd->add_option("--threads", ball.threads, "OpenMP threads of every cell (default: all cores)")
+      ->check(cli::integer_at_least(1));
+  ball_cmd->footer(
+      "Exit status: 0 every cell exited 0 (and the guard held), 1 some cell failed or the guard found a\n"
+      "regression (each named on stderr and in summary.md), 2 bad input. See docs/bench.md, \"All benches\".");
+  taut::BenchCollectOptions bcollect;
+  CLI::App* bcollect_cmd = bench_cmd->add_subcommand(
+      "collect",
+      "Merge bench outputs (bench.json, stability.json; of one machine or many) into OUT/summary.md,\n"
+      "OUT/summary.json and OUT/csv/BENCH.csv, each row naming its machine");
+  bcollect_cmd->add_option("dirs", bcollect.dirs, "Folders searched for results (recursively)")->required();
+  bcollect_cmd->add_option("--out,-o", bcollect.out, "Output directory (created if missing)")->required();
+  bcollect_cmd->add_option("--guard", bcollect.guard,
+                           "Fail (exit 1) when a correctness figure breaks a rule of this file, e.g. bench/guard.json");
+  bcollect_cmd->add_flag("!--no-plots", bcollect.plots, "Write no plots (no python3 needed)");
+  bcollect_cmd->footer(
+      "Exit status: 0 done (and the guard held), 1 the guard found a regression (each on stderr) or\n"
+      "writing failed, 2 bad input (no results, unreadable files, a bad guard file).");
   taut::CcdQueriesOptions ccdq;
   CLI::App* ccd_cmd =
       app.add_subcommand("ccd-queries",
@@ -238,6 +278,8 @@ int main(int argc, char** argv) {
   ccd_cmd->add_option("dir", ccdq.dir, "Query folder, e.g. ../shared/data/ccd-queries")->required();
   ccd_cmd->add_flag("--json", ccdq.json, "Print the figures as JSON");
   ccd_cmd->add_flag("--verbose,-v", ccdq.verbose, "Also name every false positive on stderr");
+  ccd_cmd->add_option("--out,-o", ccdq.out,
+                      "Also write the figures, with provenance, to OUT/bench.json (a bench cell)");
   ccd_cmd->add_option("--repeat", ccdq.repeat, "Passes over the data (timings cover all passes)")
       ->check(cli::integer_at_least(1))
       ->capture_default_str();
@@ -288,6 +330,8 @@ int main(int argc, char** argv) {
     return taut::bench_stability(bstab);
   }
   if (brender_cmd->parsed()) return taut::bench_render(brender);
+  if (ball_cmd->parsed()) return taut::bench_all(ball);
+  if (bcollect_cmd->parsed()) return taut::bench_collect(bcollect);
   if (ccd_cmd->parsed()) return taut::ccd_queries_command(ccdq);
   return 2;
 }

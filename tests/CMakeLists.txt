@@ -55,14 +55,14 @@ set_tests_properties("taut faults" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIME
 # exports for ParaView and Blender, read back by independent readers (issue 22)
 add_test(NAME "taut export" COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/export_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
 set_tests_properties("taut export" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
-# the stiff and extreme cases (issue 17): the quick stability matrix must pass every cell on its
-# correctness rules (no NaN, every step's verdict or the expected clean stop, no energy growth
-# without driving input); its time rules are reported, not enforced (--no-timing-rules: beside
-# other tests a timing is noise). About a minute on 2 cores.
-add_test(NAME "stability matrix (quick)"
-         COMMAND taut bench stability --out ${CMAKE_CURRENT_BINARY_DIR}/stability_quick --quick --no-timing-rules
-                 --no-plots)
-set_tests_properties("stability matrix (quick)" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
+# every bench at once (issue 19's CI guard): `taut bench all --quick` held to bench/guard.json, whose
+# rules are correctness figures only (violation, flipped, contacts left, CCD misses, reference
+# gaps, every stability cell's verdicts and finite values: the quick stability matrix of issue 17
+# is part of it), never a time; then GNU parallel on two listed cells, a regression the guard must
+# catch, bad input. About 100 s on 2 cores.
+add_test(NAME "bench all (quick) and its guard"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/app/bench_all_test.sh $<TARGET_FILE:taut> ${PROJECT_SOURCE_DIR})
+set_tests_properties("bench all (quick) and its guard" PROPERTIES LABELS app TIMEOUT ${TAUT_CLI_TIMEOUT})
 
 # snapshot tests: fixed small scenes rendered by `taut snapshot` against stored reference frames.
 # Tolerance: at most 0.5% of a frame's pixels may differ by more than 8/255 in some channel, room

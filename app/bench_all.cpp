@@ -523,6 +523,11 @@ int bench_all(const BenchAllOptions& opt) {
       std::fprintf(stderr, "%s: no ccd cell: no %s (give --data or set TAUT_TEST_DATA)\n", me, data.c_str());
     return 0;
   }
+  // results left in DIR/cells by another run would be collected with this one's
+  if (fs::is_directory(cells_dir) && !fs::is_empty(cells_dir, ec)) {
+    std::fprintf(stderr, "%s: %s already holds results: give a new --out, or remove it\n", me, cells_dir.c_str());
+    return 2;
+  }
   fs::create_directories(out / "logs", ec);
   if (ec) {
     std::fprintf(stderr, "%s: %s: %s\n", me, out.c_str(), ec.message().c_str());

@@ -40,21 +40,12 @@ void absorb(SolveReport& into, const SolveReport& earlier) {
   into.phases += earlier.phases;
 }
 
-// Whether the problem has constraints built about frames that update_frames moves: lower LMIs
-// (Kovalsky's convex subset of sigma_min >= s_min) and woven triangles' frame rows.
-bool has_moving_frames(const ProjectionProblem& p) {
+// Whether the problem has constraints built about frames: lower LMIs (Kovalsky's convex subset of
+// sigma_min >= s_min) and woven triangles' frame rows. A certificate of infeasibility then covers
+// those subsets only. `moving`: only frames that update_frames moves (not fixed_frame ones).
+bool has_frame_built(const ProjectionProblem& p, bool moving) {
   for (const ProjElement& e : p.elements)
-    if (e.lower && !e.fixed_frame) return true;
-  for (const LinearRow& r : p.rows)
-    if (r.frame) return true;
-  return false;
-}
-
-// Whether any constraint is a convex subset built about frames (moving or fixed): then a
-// certificate of infeasibility covers that subset only.
-bool has_frame_built(const ProjectionProblem& p) {
-  for (const ProjElement& e : p.elements)
-    if (e.lower) return true;
+    if (e.lower && !(moving && e.fixed_frame)) return true;
   for (const LinearRow& r : p.rows)
     if (r.frame) return true;
   return false;
@@ -124,7 +115,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       update_frames(p, p.fallback);
       again_cold();
     }
-    if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() && has_moving_frames(p)) {
+    if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() && has_frame_built(p, true)) {
       // Every frame tried admits nothing, which proves nothing about the limits themselves (a
       // sheet swept round a fast obstacle turns its elements further in a step than the frames
       // allow). The relaxation decides: infeasible, it certifies that the problem is too;
@@ -163,7 +154,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       }
     }
     // a certificate against no frame-built constraint is one against the problem itself
-    if (round == 0 && r.status == SolveStatus::Infeasible && !r.proven) r.proven = !has_frame_built(p);
+    if (round == 0 && r.status == SolveStatus::Infeasible && !r.proven) r.proven = !has_frame_built(p, false);
     for (auto& tp : r.trace) {
       tp.wall_s += start;
       tp.round = round;

@@ -78,6 +78,9 @@ printf '{"rules": [{"id": "faster", "max": 1, "why": "w"}]}' >"$tmp/unknown.json
 "$taut" bench all --quick --out "$tmp/x" --guard "$tmp/unknown.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "an unknown guard rule exits 2 before any cell runs" status_is $rc 2
 check "... and ran nothing" test ! -e "$tmp/x/cells"
+"$taut" bench all --quick --out "$tmp/all" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "bench all into a folder that holds results exits 2" status_is $rc 2
+check "... saying so" contains "$tmp/err" "cells already holds results"
 mkdir -p "$tmp/empty"
 "$taut" bench collect "$tmp/empty" --out "$tmp/x" >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "collect with no results exits 2" status_is $rc 2

@@ -180,6 +180,10 @@ TEST_CASE("infeasible: pins pulled past the limits are named with the distance a
     CHECK(m.find("ipm infeasible: pin 'far' (vertex 24) and pin 'near' (vertex 0) are asked to be 2.828 m apart; "
                  "the strain limits allow at most 1.485 m (s_max 1.05 times their 1.414 m along the rest mesh)") !=
           std::string::npos);
+    // proven: the relaxation without the frame-built lower LMIs is infeasible too (solver.cpp)
+    CHECK(
+        m.find("even the upper limits, pins and rows alone cannot all be met (certified to a relative residual of ") !=
+        std::string::npos);
   }
   // pulled apart within the limits: a feasible step, no explanation needed
   State ok = initial_state(model);

@@ -149,10 +149,16 @@ std::string num(const nlohmann::json& v, const char* fmt = "%.3g") {
   return buf;
 }
 
-std::string cell_text(std::string s) {  // one Markdown or CSV cell: no bars, no line breaks
+std::string cell_text(std::string s) {  // one Markdown cell: no bars, no line breaks
   for (char& c : s)
-    if (c == '|' || c == '\n' || c == ',') c = c == ',' ? ';' : ' ';
+    if (c == '|' || c == '\n') c = ' ';
   return s.size() > 160 ? s.substr(0, 157) + "..." : s;
+}
+
+std::string csv_field(const std::string& s) {  // RFC 4180: quoted, inner quotes doubled
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
 }
 
 struct Table {
@@ -182,11 +188,11 @@ std::string markdown(const Table& t, const std::map<std::string, int>& machine_i
 
 std::string csv(const Table& t) {
   std::string s;
-  for (const auto& c : t.columns) s += c + ",";
-  s += "machine\n";
+  for (const auto& c : t.columns) s += csv_field(c) + ",";
+  s += "\"machine\"\n";
   for (size_t r = 0; r < t.rows.size(); ++r) {
-    for (const auto& v : t.rows[r]) s += cell_text(v) + ",";
-    s += cell_text(t.row_machines[r]) + "\n";
+    for (const auto& v : t.rows[r]) s += csv_field(v) + ",";
+    s += csv_field(t.row_machines[r]) + "\n";
   }
   return s;
 }
@@ -200,10 +206,12 @@ struct Guard {
   std::map<std::string, double> max;  // rule id -> largest value allowed
   bool has(const std::string& id) const { return max.count(id) > 0; }
   std::vector<Broken> broken;
-  void check(const std::string& id, const std::string& where, double value) {
+  // `floor`: a coarser limit the figure cannot be measured below (a reference's own accuracy)
+  void check(const std::string& id, const std::string& where, double value, double floor = 0) {
     if (!has(id)) return;
-    if (!(value <= max.at(id)))  // NaN breaks it too
-      broken.push_back({id, where, num(value) + " > " + num(max.at(id))});
+    const double limit = std::max(max.at(id), floor);
+    if (!(value <= limit))  // NaN breaks it too
+      broken.push_back({id, where, num(value) + " > " + num(limit)});
   }
   void require(const std::string& id, const std::string& where, bool ok, const std::string& what) {
     if (has(id) && !ok) broken.push_back({id, where, what});
@@ -239,8 +247,6 @@ Guard read_guard(const std::string& path) {
   }
   return g;
 }
-
-constexpr double kAccuracy = 1e-6;  // the strain bench's accuracy target (bench.cpp)
 
 }  // namespace
 
@@ -336,7 +342,7 @@ int bench_collect(const BenchCollectOptions& opt) {
             if ((label == "ipm" || label == "sdpa") && !r.value("rel_gap", nlohmann::json()).is_null()) {
               // the gap can be measured no finer than the reference's own certified accuracy
               const double floor = r.contains("rel_gap_floor") ? dbl(r["rel_gap_floor"]) : 0.0;
-              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]) - std::max(0.0, floor - kAccuracy));
+              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor);
             }
           }
         }

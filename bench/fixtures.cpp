@@ -87,6 +87,13 @@ ProjectionProblem pinned_apart(const Model& model, double offset) {
   return p;
 }
 
+PinTransform edge_turn(double half_turns) {
+  PinTransform turn;
+  turn.axis = Vec3::UnitX();
+  turn.angle = half_turns * 3.141592653589793;
+  return turn;
+}
+
 SimDef twisted_sheet() {
   SheetSpec spec;
   spec.cells = {20, 10};

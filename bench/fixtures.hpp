@@ -7,6 +7,7 @@
 
 #include "engine/projection/problem.hpp"
 #include "engine/step/model.hpp"
+#include "engine/step/state.hpp"
 
 namespace taut {
 
@@ -35,6 +36,8 @@ PinDef border_pin(const Model& model, int m);
 // A 1 x 0.5 m sheet of 20 x 10 cells, limits [0.9, 1.1], local mode, no gravity, its left edge
 // held (pin group 0, "left") and its right edge free to be turned (pin group 1, "right").
 SimDef twisted_sheet();
+// The turn of twisted_sheet's right edge by `half_turns` of pi about the x axis through the origin.
+PinTransform edge_turn(double half_turns);
 
 // Positions X scaled by (sx, sy) along x and y about their centre.
 Points scaled(const Points& X, double sx, double sy);

@@ -23,7 +23,7 @@ check "... whose guard section is clean" contains "$tmp/all/summary.md" "Every c
 for t in strain strain_dynamic collision stability render; do
   check "... and csv/$t.csv" test -s "$tmp/all/csv/$t.csv"
 done
-check "... naming the machine of every row" contains "$tmp/all/summary.md" "^- M1: "
+check "... naming its machine" contains "$tmp/all/summary.md" "^- M1: "
 "$taut" bench all --quick --no-plots --no-timing-rules --out "$tmp/all" --list >"$tmp/list" 2>/dev/null
 ran=$(/usr/bin/python3 -c "import json,sys; print(len(json.load(open(sys.argv[1]))['cells']))" "$tmp/all/cells/cells.json")
 check "--list prints one command per cell that bench all ran ($ran)" status_is "$(wc -l <"$tmp/list")" "$ran"

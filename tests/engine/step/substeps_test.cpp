@@ -140,9 +140,7 @@ TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]"
   // substeps (verdict_test.cpp). With a budget already spent after the first try, the step fails
   // with the first try's error instead of retrying.
   SimDef d = twisted_sheet();
-  PinTransform turn;
-  turn.axis = Vec3::UnitX();
-  turn.angle = 0.6 * 3.141592653589793;
+  const PinTransform turn = edge_turn(0.6);
   for (double budget : {0.0, 1e-9}) {
     d.substeps.budget_s = budget;
     const Model m = build_model(d);

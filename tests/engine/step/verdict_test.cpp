@@ -198,9 +198,7 @@ TEST_CASE("strain: an edge turned 0.3 pi in one step holds whole with the frames
   // project()). Before that retry, this step failed whole as "infeasible" and needed two substeps.
   SimDef def = twisted_sheet();
   def.substeps.enabled = false;
-  PinTransform turn;
-  turn.axis = Vec3::UnitX();
-  turn.angle = 0.3 * 3.141592653589793;
+  const PinTransform turn = edge_turn(0.3);
   const Model model = build_model(def);
   State s = initial_state(model);
   set_pin_transform(model, s, 1, turn);
@@ -220,11 +218,7 @@ TEST_CASE("substeps: an edge turned 0.6 pi in one step fails whole and holds in 
   // message says so); two substeps, the edge turned rigidly along its rotation, each meet every
   // guarantee.
   SimDef def = twisted_sheet();
-  const double angle = 0.6 * 3.141592653589793;
-  PinTransform turn;
-  turn.axis = Vec3::UnitX();
-  turn.angle = angle;
-  turn.center = Vec3::Zero();
+  const PinTransform turn = edge_turn(0.6);
   {
     def.substeps.enabled = false;
     const Model model = build_model(def);

@@ -33,18 +33,19 @@ int bench_render(const BenchRenderOptions& opt);
 
 struct BenchCollisionOptions {
   std::string out;
-  std::vector<std::string> scenes;  // names under scenes_dir, or paths to .lua files; empty: the default five
-  std::string scenes_dir;           // empty: ./assets/scenes if it exists, else the source tree's
-  std::optional<int> steps;         // overrides every scene's step count (and --quick)
-  bool quick = false;               // at most the first 10 steps of each scene
+  std::vector<std::string> scenes;     // names under scenes_dir, or paths to .lua files; empty: the default five
+  std::string scenes_dir;              // empty: ./assets/scenes if it exists, else the source tree's
+  std::optional<int> steps;            // overrides every scene's step count (and --quick)
+  bool quick = false;                  // at most the first 10 steps of each scene
+  std::vector<std::string> responses;  // empty: sdp, iiz and iiz+sl
   bool plots = true;
   std::string command;  // the command line, for bench.json
 };
 
 // `taut bench collision`: the paper's Table 1, collision handling with sdp (ours) against iiz
-// (Harmon et al.) on the same scenes and detection. Writes DIR/bench.json, DIR/traces/SCENE_RESPONSE.csv
-// and DIR/plots/SCENE.png (docs/bench.md). Exit status: 0 done, 1 an sdp run failed (or writing
-// failed), 2 bad input (a missing scene, a scene without collisions).
+// (Harmon et al.) and iiz+sl (iiz alternated with the strain stage) on the same scenes and detection. Writes
+// DIR/bench.json, DIR/traces/SCENE_RESPONSE.csv and DIR/plots/SCENE.png (docs/bench.md). Exit status: 0 done, 1 an sdp
+// run failed (or writing failed), 2 bad input (a missing scene, a scene without collisions).
 int bench_collision(const BenchCollisionOptions& opt);
 
 struct BenchStabilityOptions {

@@ -292,9 +292,10 @@ int bench_collect(const BenchCollectOptions& opt) {
                 {"case", "mode", "steps", "strain stage median (s)", "ipm iterations median", "max violation",
                  "flipped", "stopped"}};
   Table scaling{"ipm's scaling (`bench strain`, scale cases)", {"elements", "wall (s)", "exponent"}};
-  Table collision{"Collision handling (`bench collision`)",
-                  {"scene", "response", "completed", "steps", "collision s/step (median)", "contacts left (max)",
-                   "strain violation (max)", "flipped (max)", "fail-safe steps", "iiz/sdp time"}};
+  Table collision{
+      "Collision handling (`bench collision`)",
+      {"scene", "response", "completed", "steps", "collision s/step (median)", "contacts left (max)",
+       "strain violation (max)", "flipped (max)", "fail-safe steps", "steps held", "iiz/sdp time", "iiz+sl/sdp time"}};
   Table stability{"Stability matrix (`bench stability`)",
                   {"case", "pass", "steps", "non-finite", "max violation", "flipped", "contacts left",
                    "energy growth (J)", "substeps (max)", "degraded steps", "wall (s)", "message"}};
@@ -365,18 +366,23 @@ int bench_collect(const BenchCollectOptions& opt) {
           }
         }
       } else if (bench == "collision") {
-        std::map<std::string, double> speedup;
-        for (const auto& c : j.value("comparison", nlohmann::json::array()))
+        std::map<std::string, double> speedup, speedup_sl;
+        for (const auto& c : j.value("comparison", nlohmann::json::array())) {
           if (c.contains("speedup") && c["speedup"].is_number()) speedup[c.at("scene")] = c["speedup"].get<double>();
+          if (c.contains("iiz_sl") && c["iiz_sl"]["speedup"].is_number())
+            speedup_sl[c.at("scene")] = c["iiz_sl"]["speedup"].get<double>();
+        }
         for (const auto& r : j.at("runs")) {
           const std::string scene = r.at("scene"), response = r.at("response");
-          collision.rows.push_back({scene, response, num(r.at("completed")), num(r.at("steps"), "%.0f"),
-                                    num(r.value("collision_s_per_step_median", nlohmann::json())),
-                                    num(r.at("remaining_max"), "%.0f"), num(r.at("max_strain_violation")),
-                                    num(r.at("max_flipped"), "%.0f"), num(r.at("failsafe_steps"), "%.0f"),
-                                    response == "sdp" && speedup.count(scene) ? num(speedup[scene], "%.2f") : "-"});
+          collision.rows.push_back(
+              {scene, response, num(r.at("completed")), num(r.at("steps"), "%.0f"),
+               num(r.value("collision_s_per_step_median", nlohmann::json())), num(r.at("remaining_max"), "%.0f"),
+               num(r.at("max_strain_violation")), num(r.at("max_flipped"), "%.0f"), num(r.at("failsafe_steps"), "%.0f"),
+               num(r.value("steps_held", nlohmann::json()), "%.0f"),
+               response == "sdp" && speedup.count(scene) ? num(speedup[scene], "%.2f") : "-",
+               response == "sdp" && speedup_sl.count(scene) ? num(speedup_sl[scene], "%.2f") : "-"});
           collision.row_machines.push_back(machine);
-          if (response != "sdp") continue;  // iiz is the baseline: its failures are recorded, not guarded
+          if (response != "sdp") continue;  // iiz and iiz+sl are baselines: their failures are recorded, not guarded
           const std::string at = where + ": " + scene + " sdp";
           guard.require("collision_completed", at, r.at("completed").get<bool>(),
                         "did not complete: " + text(r, "error"));

@@ -1,4 +1,5 @@
-// `taut bench collision`: sdp against iiz on the same scenes, detection and stepping as `taut run`.
+// `taut bench collision`: sdp against iiz and iiz+sl on the same scenes, detection and stepping as
+// `taut run`.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +18,7 @@
 #include "app/report.hpp"
 #include "app/simulation.hpp"
 #include "app/util.hpp"
+#include "engine/registry.hpp"
 #include "engine/step/step.hpp"
 #include "scripting/scene.hpp"
 
@@ -27,7 +29,8 @@ namespace {
 
 const std::vector<std::string> kDefaultScenes = {"ball_hits_cloth", "ball_three_layers", "twisting_cloth", "funnel",
                                                  "mannequin"};
-const std::vector<std::string> kResponses = {"sdp", "iiz"};
+// sdp first: the baselines' ratios are taken against it
+const std::vector<std::string> kResponses = {"sdp", "iiz", "iiz+sl"};
 constexpr int kQuickSteps = 10;
 
 // A mean or median over no steps is no number: null rather than a misleading 0.
@@ -44,6 +47,8 @@ struct Row {
   double ccd_s = 0, response_s = 0;
   int flipped = 0;
   std::optional<double> violation;
+  bool held = false;  // the step's verdict: every guarantee held
+  int alternations = 0;
 };
 
 struct RunResult {
@@ -100,7 +105,8 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
       if (c.active && c.solver != response)
         throw std::runtime_error("the collision stage ran response '" + c.solver + "', not '" + response + "'");
       res.rows.push_back({r.step, c.detected, c.iterations, c.remaining, c.zones, c.failsafe, c.solver_iterations,
-                          c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation});
+                          c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation, r.verdict.held(),
+                          c.alternations});
       progress->update(r.step + 1, clock.seconds());
     });
     res.completed = true;
@@ -122,7 +128,8 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
   std::vector<double> coll, coll_contacts, ccd, resp, its_contacts, solver_its;
   double time_contacts = 0;
   long iterations = 0;
-  int remaining_total = 0, remaining_max = 0, failsafe_steps = 0, max_flipped = 0, with_contacts = 0;
+  int remaining_total = 0, remaining_max = 0, failsafe_steps = 0, max_flipped = 0, with_contacts = 0, held = 0;
+  long alternations = 0;
   std::optional<double> max_violation;
   for (const Row& s : r.rows) {
     const double t = s.ccd_s + s.response_s;
@@ -141,6 +148,8 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
     remaining_max = std::max(remaining_max, s.remaining);
     failsafe_steps += s.failsafe;
     max_flipped = std::max(max_flipped, s.flipped);
+    held += s.held;
+    alternations += s.alternations;
     if (s.violation) max_violation = std::max(max_violation.value_or(0.0), *s.violation);
   }
   return {{"scene", r.scene},
@@ -167,17 +176,25 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
           {"max_flipped", max_flipped},
           {"max_strain_violation", max_violation ? number_or_null(*max_violation) : nullptr},
           {"solver_iterations_per_step", stat_or_null(solver_its, false)},
+          // the guarantees reached: steps whose verdict held every one (no contact left, nothing
+          // turned over, every limit met), and whether every planned step ran and held
+          {"steps_held", held},
+          {"all_held", r.completed && held == int(r.rows.size())},
+          {"alternations_per_step",
+           r.rows.empty() ? nlohmann::json(nullptr) : number_or_null(double(alternations) / double(r.rows.size()))},
           {"wall_s", r.wall_s},
           {"trace_csv", csv}};
 }
 
 bool write_trace(const fs::path& path, const RunResult& r) {
   std::ostringstream f;
-  f << "step,detected,iterations,remaining,zones,failsafe,solver_iterations,ccd_s,response_s,flipped\n";
+  f << "step,detected,iterations,remaining,zones,failsafe,solver_iterations,ccd_s,response_s,flipped,held,"
+       "alternations\n";
   char buf[256];
   for (const Row& s : r.rows) {
-    std::snprintf(buf, sizeof buf, "%d,%d,%d,%d,%d,%d,%d,%.6e,%.6e,%d\n", s.step, s.detected, s.iterations, s.remaining,
-                  s.zones, int(s.failsafe), s.solver_iterations, s.ccd_s, s.response_s, s.flipped);
+    std::snprintf(buf, sizeof buf, "%d,%d,%d,%d,%d,%d,%d,%.6e,%.6e,%d,%d,%d\n", s.step, s.detected, s.iterations,
+                  s.remaining, s.zones, int(s.failsafe), s.solver_iterations, s.ccd_s, s.response_s, s.flipped,
+                  int(s.held), s.alternations);
     f << buf;
   }
   try {
@@ -187,6 +204,12 @@ bool write_trace(const fs::path& path, const RunResult& r) {
     std::fprintf(stderr, "taut bench collision: %s\n", e.what());
     return false;
   }
+}
+
+// A response's name in a file name ("iiz+sl" as "iiz_sl").
+std::string file_name(std::string r) {
+  std::replace(r.begin(), r.end(), '+', '_');
+  return r;
 }
 
 // a / b where both are numbers and b is not 0
@@ -210,6 +233,16 @@ int bench_collision(const BenchCollisionOptions& opt) {
   const char* me = "taut bench collision";
   const fs::path dir = opt.scenes_dir.empty() ? default_scenes_dir() : fs::path(opt.scenes_dir);
   const std::vector<std::string>& names = opt.scenes.empty() ? kDefaultScenes : opt.scenes;
+  std::vector<std::string> responses;  // in kResponses' order, whatever order --response gave
+  for (const std::string& r : kResponses)
+    if (opt.responses.empty() || std::find(opt.responses.begin(), opt.responses.end(), r) != opt.responses.end())
+      responses.push_back(r);
+  for (const std::string& r : opt.responses)
+    if (std::find(kResponses.begin(), kResponses.end(), r) == kResponses.end()) {
+      std::fprintf(stderr, "%s: --response must be one of %s, got '%s'\n", me, quoted_names(kResponses).c_str(),
+                   r.c_str());
+      return 2;
+    }
   // bad input is found before the first (long) run: every scene exists and handles collisions
   std::vector<fs::path> files;
   for (const std::string& n : names) {
@@ -252,7 +285,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
                       {"quick", opt.quick},
                       {"substeps", false},  // both responses run one pass per step (run_one)
                       {"steps_override", opt.steps ? nlohmann::json(*opt.steps) : nlohmann::json(nullptr)},
-                      {"responses", kResponses}};
+                      {"responses", responses}};
   j["runs"] = nlohmann::json::array();
   j["comparison"] = nlohmann::json::array();
   bool sdp_failed = false;
@@ -260,10 +293,10 @@ int bench_collision(const BenchCollisionOptions& opt) {
     // a path given as --scene is named by its stem in the results
     const std::string name = files[k].stem().string();
     std::map<std::string, nlohmann::json> by;
-    for (const std::string& response : kResponses) {
+    for (const std::string& response : responses) {
       const RunResult r = run_one(name, files[k], response, opt);
       if (response == "sdp" && !r.completed) sdp_failed = true;
-      const std::string csv = "traces/" + name + "_" + response + ".csv";
+      const std::string csv = "traces/" + name + "_" + file_name(response) + ".csv";
       if (!write_trace(out / csv, r)) {
         std::fprintf(stderr, "%s: cannot write %s\n", me, (out / csv).string().c_str());
         return 1;
@@ -271,16 +304,32 @@ int bench_collision(const BenchCollisionOptions& opt) {
       by[response] = run_json(r, csv);
       j["runs"].push_back(by[response]);
     }
+    if (!by.count("sdp")) continue;  // the ratios are the baselines' against sdp
     const auto& s = by["sdp"];
-    const auto& i = by["iiz"];
-    const bool both = s["completed"].get<bool>() && i["completed"].get<bool>();
-    j["comparison"].push_back(
-        {{"scene", name},
-         {"both_completed", both},
-         {"iterations_ratio", both ? ratio(i["iterations_per_step"], s["iterations_per_step"]) : nullptr},
-         {"speedup", both ? ratio(i["collision_s_per_step"], s["collision_s_per_step"]) : nullptr},
-         {"speedup_with_contacts",
-          both ? ratio(i["collision_s_per_step_with_contacts"], s["collision_s_per_step_with_contacts"]) : nullptr}});
+    nlohmann::json c = {{"scene", name}};
+    // iiz: the paper's Table 1 comparison (the same iterations of detection, whatever the limits)
+    if (by.count("iiz")) {
+      const auto& i = by["iiz"];
+      const bool both = s["completed"].get<bool>() && i["completed"].get<bool>();
+      c["both_completed"] = both;
+      c["iterations_ratio"] = both ? ratio(i["iterations_per_step"], s["iterations_per_step"]) : nullptr;
+      c["speedup"] = both ? ratio(i["collision_s_per_step"], s["collision_s_per_step"]) : nullptr;
+      c["speedup_with_contacts"] =
+          both ? ratio(i["collision_s_per_step_with_contacts"], s["collision_s_per_step_with_contacts"]) : nullptr;
+    }
+    // iiz+sl: the pipeline a user would otherwise pick; its time against sdp's means most where
+    // both reached every guarantee in every step
+    if (by.count("iiz+sl")) {
+      const auto& b = by["iiz+sl"];
+      const bool both = s["completed"].get<bool>() && b["completed"].get<bool>();
+      c["iiz_sl"] = {
+          {"both_completed", both},
+          {"same_guarantees", s["all_held"].get<bool>() && b["all_held"].get<bool>()},
+          {"speedup", both ? ratio(b["collision_s_per_step"], s["collision_s_per_step"]) : nullptr},
+          {"speedup_with_contacts",
+           both ? ratio(b["collision_s_per_step_with_contacts"], s["collision_s_per_step_with_contacts"]) : nullptr}};
+    }
+    j["comparison"].push_back(c);
   }
   const fs::path json_path = out / "bench.json";
   try {
@@ -290,19 +339,27 @@ int bench_collision(const BenchCollisionOptions& opt) {
     return 1;
   }
 
-  std::printf("%-18s %-4s %7s %6s %8s %8s %10s %10s %9s %8s %8s  %s\n", "scene", "resp", "steps", "tris", "contact",
-              "it/step", "s/it", "coll s/st", "remain", "failsafe", "flipped", "status");
+  std::printf("%-18s %-6s %7s %6s %8s %8s %10s %10s %7s %9s %8s %8s  %s\n", "scene", "resp", "steps", "tris", "contact",
+              "it/step", "s/it", "coll s/st", "held", "remain", "failsafe", "flipped", "status");
   for (const auto& r : j["runs"])
-    std::printf("%-18s %-4s %7d %6d %8d %8s %10s %10s %9d %8d %8d  %s\n", r["scene"].get<std::string>().c_str(),
+    std::printf("%-18s %-6s %7d %6d %8d %8s %10s %10s %7d %9d %8d %8d  %s\n", r["scene"].get<std::string>().c_str(),
                 r["response"].get<std::string>().c_str(), r["steps"].get<int>(), r["triangles"].get<int>(),
                 r["steps_with_contacts"].get<int>(), fmt(r["iterations_per_step"], "%.2f").c_str(),
                 fmt(r["time_per_iteration_s"], "%.3g").c_str(), fmt(r["collision_s_per_step"], "%.3g").c_str(),
-                r["remaining_total"].get<int>(), r["failsafe_steps"].get<int>(), r["max_flipped"].get<int>(),
+                r["steps_held"].get<int>(), r["remaining_total"].get<int>(), r["failsafe_steps"].get<int>(),
+                r["max_flipped"].get<int>(),
                 r["completed"].get<bool>() ? "completed" : ("failed at step " + r["failed_step"].dump()).c_str());
-  for (const auto& c : j["comparison"])
-    std::printf("%s: iiz/sdp iterations per step %s, collision time per step %s\n",
-                c["scene"].get<std::string>().c_str(), fmt(c["iterations_ratio"], "%.2fx").c_str(),
-                fmt(c["speedup"], "%.2fx").c_str());
+  for (const auto& c : j["comparison"]) {
+    if (c.contains("speedup"))
+      std::printf("%s: iiz/sdp iterations per step %s, collision time per step %s\n",
+                  c["scene"].get<std::string>().c_str(), fmt(c["iterations_ratio"], "%.2fx").c_str(),
+                  fmt(c["speedup"], "%.2fx").c_str());
+    if (c.contains("iiz_sl"))
+      std::printf("%s: iiz+sl/sdp collision time per step %s (%s)\n", c["scene"].get<std::string>().c_str(),
+                  fmt(c["iiz_sl"]["speedup"], "%.2fx").c_str(),
+                  c["iiz_sl"]["same_guarantees"].get<bool>() ? "both held every guarantee in every step"
+                                                             : "not both held every guarantee in every step");
+  }
 
   if (opt.plots && run_plot_script(me, opt.out, "plot_collision.py", kPlotCollisionScript) != 0) return 1;
   std::printf("%s\n", json_path.c_str());

@@ -169,8 +169,9 @@ int main(int argc, char** argv) {
   int bcoll_steps = 0;
   CLI::App* bcoll_cmd = bench_cmd->add_subcommand(
       "collision",
-      "Collision handling: the paper's Table 1, sdp (ours) against iiz (Harmon et al.) on the same\n"
-      "scenes and detection, stepped as 'run' does without frames. Writes OUT/bench.json,\n"
+      "Collision handling: the paper's Table 1, sdp (ours) against iiz (Harmon et al.) and iiz+sl\n"
+      "(iiz alternated with the strain stage, ARCSim's order) on the same scenes and detection,\n"
+      "stepped as 'run' does without frames, with the guarantees each reached. Writes OUT/bench.json,\n"
       "OUT/traces/SCENE_RESPONSE.csv and OUT/plots/SCENE.png");
   bcoll_cmd->add_option("--out,-o", bcoll.out, "Output directory (created if missing)")->required();
   bcoll_cmd->add_option("--scene", bcoll.scenes,
@@ -183,12 +184,14 @@ int main(int argc, char** argv) {
                                                   "Steps per scene (overrides the "
                                                   "scene's 'steps' and --quick)")
                                      ->check(cli::integer_at_least(0));
+  bcoll_cmd->add_option("--response", bcoll.responses, "Run only these responses (default: sdp, iiz, iiz+sl)");
   bcoll_cmd->add_flag("--quick", bcoll.quick, "The first 10 steps of each scene: checks the pipeline, not the table");
   bcoll_cmd->add_flag("!--no-plots", bcoll.plots, "Write no plots (no python3 needed)");
   bcoll_cmd->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(cli::integer_at_least(1));
   bcoll_cmd->footer(
-      "Exit status: 0 done (iiz failures are recorded, not fatal: it is the baseline), 1 an sdp run\n"
-      "failed (or writing failed), 2 bad input (a missing scene file, a scene without collisions).\n"
+      "Exit status: 0 done (iiz and iiz+sl failures are recorded, not fatal: they are the baselines),\n"
+      "1 an sdp run failed (or writing failed), 2 bad input (a missing scene file, a scene without\n"
+      "collisions, an unknown --response).\n"
       "See docs/bench.md for the figures and bench.json.");
   taut::BenchStabilityOptions bstab;
   CLI::App* bstab_cmd = bench_cmd->add_subcommand(

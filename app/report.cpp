@@ -119,6 +119,8 @@ nlohmann::json step_json(const StepReport& r) {
                        {"relaxed_frames", r.collisions.numerics.relaxed_frames},
                        {"sticking", r.collisions.sticking},
                        {"sliding", r.collisions.sliding},
+                       {"alternations", r.collisions.alternations},
+                       {"alternation_strain_s", r.collisions.strain_s},
                        {"message", r.collisions.message}};
   return j;
 }

@@ -62,10 +62,14 @@ def main(d):
             a.grid(True, which="both", alpha=0.3)
             a.legend(fontsize=7)
         comp = [c for c in bench["comparison"] if c["scene"] == scene]
-        if comp and comp[0]["speedup"] is not None:
+        if comp and comp[0].get("speedup") is not None:
             c = comp[0]
             title += ": iiz/sdp iterations %s, time %.2fx" % (
                 "-" if c["iterations_ratio"] is None else "%.2fx" % c["iterations_ratio"], c["speedup"])
+        if comp and comp[0].get("iiz_sl", {}).get("speedup") is not None:
+            c = comp[0]["iiz_sl"]
+            title += "; iiz+sl/sdp time %.2fx%s" % (c["speedup"], "" if c["same_guarantees"] else
+                                                   " (not both held every guarantee)")
         fig.suptitle(title, fontsize=10)
         fig.tight_layout()
         save(fig, os.path.join(d, "plots", scene + ".png"))

@@ -42,8 +42,13 @@ constexpr StrainSolverEntry kStrainSolvers[] = {
 
 constexpr ResponseEntry kResponses[] = {
     {"sdp", "contact rows and determinant LMIs projected with the strain constraints (the paper's 4.2)",
-     make_sdp_response, true},
-    {"iiz", "Harmon et al.'s inelastic impact zones: contact rows alone (the baseline)", make_iiz_response, false},
+     make_sdp_response, true, false},
+    {"iiz", "Harmon et al.'s inelastic impact zones: contact rows alone (the baseline)", make_iiz_response, false,
+     false},
+    {"iiz+sl",
+     "iiz, then the strain stage, then detection again, alternated until no contact is left and the limits hold "
+     "(ARCSim's order: the pipeline a user would otherwise pick)",
+     make_iiz_response, false, true},
 };
 
 constexpr StrainModeEntry kModes[] = {

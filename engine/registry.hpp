@@ -40,6 +40,9 @@ struct ResponseEntry {
   std::string_view name, description;
   std::unique_ptr<ContactResponse> (*make)(const CollisionDef&);
   bool keeps_strain_limits;  // the response projects with the strain constraints (else the next step restores them)
+  // the collision stage alternates the strain stage and this response until no contact is left
+  // and the limits hold, or collisions.alternations (stage_collide.cpp)
+  bool alternates_with_strain = false;
 };
 std::span<const ResponseEntry> collision_responses();
 const ResponseEntry* find_response(std::string_view name);

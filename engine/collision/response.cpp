@@ -51,6 +51,30 @@ double obstacle_friction(const Model& model, int k) {
 
 }  // namespace
 
+void accumulate(CollisionReport& c, const CollisionReport& r) {
+  c.active = c.active || r.active;
+  if (c.solver.empty()) c.solver = r.solver;
+  c.detected += r.detected;
+  c.iterations += r.iterations;
+  c.remaining = r.remaining;
+  c.zones += r.zones;
+  c.failsafe = c.failsafe || r.failsafe;
+  c.failsafe_zones = std::max(c.failsafe_zones, r.failsafe_zones);
+  c.solver_iterations += r.solver_iterations;
+  c.rescued += r.rescued;
+  c.numerics += r.numerics;
+  c.contact_vertices = r.contact_vertices;  // the end state's
+  c.sticking += r.sticking;
+  c.sliding += r.sliding;
+  c.ccd_s += r.ccd_s;
+  c.response_s += r.response_s;
+  c.alternations += r.alternations;
+  c.strain_s += r.strain_s;
+  if (!r.error.empty()) c.error = r.error;
+  if (!r.message.empty()) c.message = r.message;
+  if (!r.infeasible.empty()) c.infeasible = r.infeasible;
+}
+
 bool has_friction(const Model& model) {
   for (int k = 0; k < int(model.obstacles.size()); ++k)
     if (obstacle_friction(model, k) > 0) return true;

@@ -19,7 +19,7 @@ namespace taut {
 // What the collision stage did in one step (report.json "collisions").
 struct CollisionReport {
   bool active = false;
-  std::string solver;                 // the response: sdp or iiz
+  std::string solver;                 // the response: sdp, iiz or iiz+sl
   int detected = 0;                   // contacts found, over all iterations
   int iterations = 0;                 // detect/project iterations that found contacts (0: nothing to do)
   int remaining = 0;                  // contacts an independent pass over the whole step finds afterwards
@@ -32,13 +32,22 @@ struct CollisionReport {
   int sticking = 0, sliding = 0;      // friction: obstacle-contact vertices held in place, slowed
   std::vector<int> contact_vertices;  // the simulated vertices of the step's contacts (frames), sorted
   double ccd_s = 0;                   // s: detection (including the final pass)
-  double response_s = 0;              // s: projection and fail-safe
-  std::string error;                  // set when the step cannot go on (the stepper raises it)
-  std::string message;                // detail (fail-safe, solver status)
+  double response_s = 0;              // s: projection and fail-safe (iiz+sl: and its strain passes)
+  // iiz+sl: strain-stage passes run within this collision stage, each followed by detection and
+  // iiz again (stage_collide.cpp), and their time (a part of response_s)
+  int alternations = 0;
+  double strain_s = 0;
+  std::string error;    // set when the step cannot go on (the stepper raises it)
+  std::string message;  // detail (fail-safe, solver status)
   // set when the strain limits and the contact rows were certified infeasible together (sdp with
   // strain constraints): what conflicts, in words; the step then fails where finer substeps cannot help
   std::string infeasible;
 };
+
+// Adds `more`, a later pass over the same step, to `total`: counts and times add up; what the end
+// state says (contacts remaining, the error, the message, the infeasibility) is the later pass's
+// where it says anything.
+void accumulate(CollisionReport& total, const CollisionReport& more);
 
 // A response: how the detected contacts are projected away (one per registry entry).
 class ContactResponse {

@@ -140,6 +140,7 @@ void add_obstacles(Model& model, const SimDef& def) {
     check(find_response(c.response) != nullptr, "collisions: response must be " + quoted_names(response_names()));
     check(c.thickness > 0 && std::isfinite(c.thickness), "collisions: thickness must be > 0");
     check(c.max_iterations >= 1, "collisions: max_iterations must be >= 1");
+    check(c.alternations >= 1, "collisions: alternations must be >= 1");
     check(c.friction >= 0 && std::isfinite(c.friction), "collisions: friction must be >= 0");
     model.collisions = c;
   } else if (!def.obstacles.empty()) {

@@ -157,7 +157,9 @@ struct ObstacleDef {
 // Collision handling (DESIGN.md section 3, the paper's 4.2). Present when the scene has a
 // `collisions` table or any obstacle.
 struct CollisionDef {
-  std::string response = "sdp";  // sdp (rows and determinant LMIs with the strain constraints) or iiz (Harmon et al.)
+  // sdp (rows and determinant LMIs with the strain constraints), iiz (Harmon et al.) or iiz+sl
+  // (iiz, then the strain stage, then detection again, alternated: ARCSim's order)
+  std::string response = "sdp";
   double thickness = 1e-3;       // m: separation the response enforces; contacts are pairs closer than half of it
   bool self = true;              // cloth-cloth pairs (within and between meshes); obstacles are always tested
   int max_iterations = 30;       // detect/project iterations before the rigid-impact-zone fail-safe
@@ -166,6 +168,9 @@ struct CollisionDef {
   // sdp: project with the strain constraints too (the paper's one projection); false leaves them
   // to the strain stage and projects contacts with their determinants only
   bool with_strain = true;
+  // iiz+sl: at most this many strain-stage passes within one collision stage, each followed by
+  // detection and iiz again; the limits may stay broken after the last (the verdict says so)
+  int alternations = 10;
   // Coulomb friction of cloth against obstacles that set none (0: frictionless, and no friction
   // pass at all where no obstacle sets one either)
   double friction = 0;

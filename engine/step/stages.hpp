@@ -63,16 +63,19 @@ class StrainStage {
 };
 
 // Continuous collision detection and response (collision/response.hpp); its detection time is
-// reported as the sub-stage "ccd".
+// reported as the sub-stage "ccd". With a response that alternates with the strain stage (iiz+sl,
+// registry.hpp), a collision-free result that breaks the limits is strain-limited by `strain` and
+// detected and responded to again, until both hold or collisions.alternations.
 class CollideStage {
  public:
   static bool needed(const Model& model) { return bool(model.collisions); }
-  explicit CollideStage(const Model& model) : handler_(model) {}
+  CollideStage(const Model& model, StrainStage* strain);
   void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
 
  private:
   CollisionHandler handler_;
-  Points before_;  // the candidate before the response (kept only for its buffer)
+  StrainStage* strain_;  // null: no alternation (not asked for, or no mesh is strain-limited)
+  Points before_;        // the candidate before the response (kept only for its buffer)
 };
 
 // Takes the candidate as the new state: velocities from the positions, obstacles at their targets.

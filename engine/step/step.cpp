@@ -14,7 +14,7 @@ namespace taut {
 
 Stepper::Stepper(const Model& model) : integrate_(model) {
   if (StrainStage::needed(model)) strain_.emplace(model);
-  if (CollideStage::needed(model)) collide_.emplace(model);
+  if (CollideStage::needed(model)) collide_.emplace(model, strain_ ? &*strain_ : nullptr);
   // the stages, in the order they run
   stages_.push_back({"integrate", [this](auto&... a) { integrate_.run(a...); }});
   if (strain_) stages_.push_back({"strain", [this](auto&... a) { strain_->run(a...); }});
@@ -112,23 +112,10 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   l.objective += r.limiting.objective;
   l.energy_change += r.limiting.energy_change;
   if (!r.limiting.trace.empty()) l.trace = r.limiting.trace;
-  CollisionReport& c = total.collisions;
-  c.detected += r.collisions.detected;
-  c.iterations += r.collisions.iterations;
-  c.remaining += r.collisions.remaining;
-  c.zones += r.collisions.zones;
-  c.failsafe = c.failsafe || r.collisions.failsafe;
-  c.failsafe_zones = std::max(c.failsafe_zones, r.collisions.failsafe_zones);
-  c.solver_iterations += r.collisions.solver_iterations;
-  c.rescued += r.collisions.rescued;
-  c.numerics += r.collisions.numerics;
-  c.contact_vertices = r.collisions.contact_vertices;  // the end state's
-  c.sticking += r.collisions.sticking;
-  c.sliding += r.collisions.sliding;
-  c.ccd_s += r.collisions.ccd_s;
-  c.response_s += r.collisions.response_s;
-  if (!r.collisions.message.empty()) c.message = r.collisions.message;
-  if (!r.collisions.infeasible.empty()) c.infeasible = r.collisions.infeasible;
+  // each substep's contacts remaining at its end count
+  const int remaining = total.collisions.remaining + r.collisions.remaining;
+  accumulate(total.collisions, r.collisions);
+  total.collisions.remaining = remaining;
   const int flipped = std::max(total.strain.flipped, r.strain.flipped);
   total.strain = r.strain;
   total.strain.flipped = flipped;

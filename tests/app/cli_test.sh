@@ -361,9 +361,10 @@ keys = ("scene", "response", "steps", "triangles", "completed", "error", "failed
         "iterations_per_step", "time_per_iteration_s", "collision_s_per_step", "collision_s_per_step_median",
         "collision_s_per_step_with_contacts", "collision_s_per_step_with_contacts_median", "ccd_s_per_step",
         "response_s_per_step", "remaining_total", "remaining_max", "failsafe_steps", "max_flipped",
-        "max_strain_violation", "solver_iterations_per_step", "wall_s", "trace_csv")
+        "max_strain_violation", "solver_iterations_per_step", "steps_held", "all_held", "alternations_per_step",
+        "wall_s", "trace_csv")
 runs = {(r["scene"], r["response"]): r for r in b["runs"]}
-assert sorted(runs) == [(s, p) for s in ("ball_hits_cloth", "drop") for p in ("iiz", "sdp")], sorted(runs)
+assert sorted(runs) == [(s, p) for s in ("ball_hits_cloth", "drop") for p in ("iiz", "iiz+sl", "sdp")], sorted(runs)
 for r in b["runs"]:
     for k in keys:
         assert k in r, k
@@ -371,14 +372,22 @@ for r in b["runs"]:
     assert r["collision_s_per_step"] > 0 and r["wall_s"] > 0, r
     rows = list(csv.DictReader(open(os.path.join(d, r["trace_csv"]))))
     assert len(rows) == 3 and list(rows[0]) == ["step", "detected", "iterations", "remaining", "zones", "failsafe",
-                                                "solver_iterations", "ccd_s", "response_s", "flipped"], rows
+                                                "solver_iterations", "ccd_s", "response_s", "flipped", "held",
+                                                "alternations"], rows
     assert r["steps_with_contacts"] == sum(int(x["detected"]) > 0 for x in rows), r
+    assert r["steps_held"] == sum(int(x["held"]) for x in rows), r
+    assert r["all_held"] == (r["steps_held"] == 3), r
+    assert r["response"] == "iiz+sl" or all(int(x["alternations"]) == 0 for x in rows), r
 assert runs[("ball_hits_cloth", "sdp")]["triangles"] == 8192
 drop = runs[("drop", "sdp")]
 assert drop["steps_with_contacts"] > 0 and drop["iterations_per_step"] >= 1 and drop["time_per_iteration_s"] > 0, drop
 assert [c["scene"] for c in b["comparison"]] == ["ball_hits_cloth", "drop"], b["comparison"]
+assert os.path.basename(runs[("drop", "iiz+sl")]["trace_csv"]) == "drop_iiz_sl.csv", runs[("drop", "iiz+sl")]
 for c in b["comparison"]:
     assert c["both_completed"] and c["speedup"] > 0, c
+    sl = c["iiz_sl"]
+    assert sl["both_completed"] and sl["speedup"] > 0, c
+    assert sl["same_guarantees"] == (runs[(c["scene"], "sdp")]["all_held"] and runs[(c["scene"], "iiz+sl")]["all_held"]), c
 assert b["comparison"][1]["iterations_ratio"] > 0, b["comparison"]
 for s in ("ball_hits_cloth", "drop"):
     assert os.path.getsize(os.path.join(d, "plots", s + ".png")) > 0, s
@@ -392,12 +401,19 @@ check "bench collision with a failing sdp run exits 1" status_is $rc 1
 python3 - "$tmp/bcf/bench.json" <<'PY' && r=0 || r=1
 import json, sys
 b = json.load(open(sys.argv[1]))
-assert [r["response"] for r in b["runs"]] == ["sdp", "iiz"], b["runs"]
+assert [r["response"] for r in b["runs"]] == ["sdp", "iiz", "iiz+sl"], b["runs"]
 for r in b["runs"]:
     assert not r["completed"] and "boom" in r["error"] and r["failed_step"] == 2 and r["steps"] == 2, r
 assert b["comparison"][0]["both_completed"] is False and b["comparison"][0]["speedup"] is None, b["comparison"]
 PY
-check "... recording both runs' error and step" status_is $r 0
+check "... recording every run's error and step" status_is $r 0
+"$taut" bench collision --out "$tmp/bcr" --scene "$tmp/drop.lua" --steps 2 --no-plots --response iiz+sl --response sdp >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "bench collision --response runs only those responses" status_is $rc 0
+python3 -c 'import json,sys; b=json.load(open(sys.argv[1])); assert [r["response"] for r in b["runs"]] == ["sdp", "iiz+sl"] and b["responses"] == ["sdp", "iiz+sl"], b["runs"]; assert "speedup" not in b["comparison"][0] and "iiz_sl" in b["comparison"][0], b["comparison"]' "$tmp/bcr/bench.json" && r=0 || r=1
+check "... in the fixed order, with the iiz+sl comparison alone" status_is $r 0
+"$taut" bench collision --out "$tmp/bcx" --scene "$tmp/drop.lua" --response lcp >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "bench collision --response lcp exits 2" status_is $rc 2
+check "... naming what it takes" contains "$tmp/err" "--response must be one of \"sdp\", \"iiz\" or \"iiz+sl\", got 'lcp'"
 
 # taut snapshot: references written by --update match, a changed one fails with a diff
 "$taut" snapshot --help >"$tmp/snaphelp" 2>&1; rc=$?

@@ -121,6 +121,7 @@ TEST_CASE("every obstacle shape loads with its parameters", "[scene][obstacles]"
   CHECK(c.max_iterations == 5);
   CHECK_FALSE(c.failsafe);
   CHECK(c.allow_remaining);
+  CHECK(c.alternations == CollisionDef{}.alternations);
 
   const Model model = build_model(s.scene.sim);
   REQUIRE(model.obstacles.size() == 5);
@@ -252,9 +253,11 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   // collisions
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
              StartsWith(at + "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
-                             "max_iterations, failsafe, allow_remaining, with_strain, friction)"));
+                             "max_iterations, failsafe, allow_remaining, with_strain, alternations, friction)"));
   CHECK_THAT(error_in(d, edited("response = \"iiz\"", "response = \"lcp\"")),
-             StartsWith(at + "16: collisions.response: expected \"sdp\" or \"iiz\", got 'lcp'"));
+             StartsWith(at + "16: collisions.response: expected \"sdp\", \"iiz\" or \"iiz+sl\", got 'lcp'"));
+  CHECK_THAT(error_in(d, edited("max_iterations = 5", "max_iterations = 5, alternations = 0")),
+             StartsWith(at + "16: collisions.alternations: expected an integer >= 1 (iiz+sl), got 0"));
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thickness = 0")),
              StartsWith(at + "16: collisions.thickness: expected a number > 0 (m), got 0"));
   CHECK_THAT(error_in(d, edited("max_iterations = 5", "max_iterations = 0.5")),

@@ -1,5 +1,6 @@
 // Half-space obstacles (a floor, a tilted plane): the exact vertex test, the floor never crossed
-// under sdp and iiz, and a frictionless slide down a tilted plane against its analytic answer.
+// under every response (sdp, iiz, iiz+sl), and a frictionless slide down a tilted plane against
+// its analytic answer.
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 
@@ -91,7 +92,7 @@ TEST_CASE("half-space: a vertex is a contact exactly when it ends within the gap
   }
 }
 
-TEST_CASE("half-space: a sheet dropped on the floor never crosses it (sdp and iiz)", "[collision]") {
+TEST_CASE("half-space: a sheet dropped on the floor never crosses it (every response)", "[collision]") {
   for (const std::string& response : response_names()) {
     SimDef def = sheet_over_floor(0.1);
     def.collisions->response = response;

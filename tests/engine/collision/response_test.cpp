@@ -1,5 +1,5 @@
-// Collision response end to end: cloth on obstacles and on itself, sdp and iiz, the threshold
-// rule for pairs that start close, and sdp's levels.
+// Collision response end to end: cloth on obstacles and on itself, sdp, iiz and iiz+sl, the
+// threshold rule for pairs that start close, sdp's levels and iiz+sl's alternations.
 #include <catch2/catch.hpp>
 
 #include "bench/fixtures.hpp"
@@ -64,7 +64,7 @@ RunResult run(const SimDef& def, int steps) {
 
 }  // namespace
 
-TEST_CASE("cloth falling on a sphere stays outside it (sdp and iiz)", "[collision]") {
+TEST_CASE("cloth falling on a sphere stays outside it (every response)", "[collision]") {
   for (const std::string& response : response_names()) {
     SimDef def = falling_cloth(16, 0.35);
     def.collisions->response = response;
@@ -316,4 +316,73 @@ TEST_CASE("friction: a sheet dropped off-centre on a ball stays draped with mu =
   CHECK(smooth.sticking == 0);
   CHECK(rough.y > 0.05);   // still on top of the ball (its centre is at 0, its top at 0.25 m)
   CHECK(smooth.y < -0.2);  // slid off and fell past the ball's middle
+}
+
+TEST_CASE("iiz+sl: the strain stage and iiz alternate until the limits hold, and a cap that runs out says so",
+          "[collision]") {
+  // issue 20's first scene: a 16 x 16 sheet held by two corners falls onto a ball of radius 0.2 m;
+  // once it drapes, iiz's pushes stretch it past [0.95, 1.05] in most steps
+  auto scene = [](const std::string& response, int alternations) {
+    SheetSpec spec;
+    spec.cells = {16, 16};
+    spec.plane = Plane::XZ;
+    spec.center = {0, 0.5, 0};
+    spec.limits = std::array<double, 2>{0.95, 1.05};
+    SimDef def = sheet_def(spec);
+    def.dt = 0.01;
+    def.materials[0].cloth.stretch = 500;
+    def.materials[0].damping.mass = 0.05;
+    def.materials[0].limiting.mode = StrainMode::Local;
+    def.pins.push_back(far_corners_pin(spec));
+    CollisionDef c;
+    c.thickness = 2e-3;
+    c.response = response;
+    c.alternations = alternations;
+    def.collisions = c;
+    def.substeps.enabled = false;  // one pass per step: what each response reaches by itself
+    ObstacleDef ball = ball_obstacle(0.2);
+    ball.position = {0, 0.2, 0};
+    def.obstacles.push_back(ball);
+    return def;
+  };
+  struct Outcome {
+    int held = 0, alternations = 0, capped = 0, remaining = 0, broken_without_cap_message = 0;
+    double worst = 0;
+  };
+  auto run_steps = [](const SimDef& def) {
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    Outcome o;
+    for (int i = 0; i < 30; ++i) {
+      const StepReport r = stepper.step(model, s);
+      o.held += r.verdict.held();
+      o.alternations += r.collisions.alternations;
+      o.remaining += r.collisions.remaining;
+      o.worst = std::max(o.worst, r.verdict.max_violation);
+      const bool capped = r.collisions.message.find("still broken after") != std::string::npos;
+      o.capped += capped;
+      if (def.collisions->response == "iiz+sl" && !r.verdict.strain && !capped) ++o.broken_without_cap_message;
+      if (r.collisions.alternations > 0) CHECK(r.collisions.strain_s > 0);
+      if (r.collisions.alternations == 0) CHECK(r.collisions.strain_s == 0);
+    }
+    return o;
+  };
+  const Outcome iiz = run_steps(scene("iiz", 10));
+  const Outcome alternated = run_steps(scene("iiz+sl", 10));
+  const Outcome once = run_steps(scene("iiz+sl", 1));
+  INFO("held: iiz " << iiz.held << ", iiz+sl " << alternated.held << ", iiz+sl capped at 1 " << once.held);
+  // the last pass of every step is iiz's, so no contact is left whatever the limits
+  CHECK(iiz.remaining == 0);
+  CHECK(alternated.remaining == 0);
+  CHECK(once.remaining == 0);
+  CHECK(iiz.alternations == 0);  // plain iiz never alternates
+  CHECK(iiz.held < 30);          // the case is one where iiz alone breaks the limits
+  CHECK(alternated.alternations > 0);
+  CHECK(alternated.held > iiz.held);  // alternating restores them in some of those steps...
+  CHECK(once.capped > 0);             // ...where a single alternation runs out and says so
+  CHECK(once.alternations <= 30);
+  // a step whose limits stay broken always names the cap (the verdict measures the same elements)
+  CHECK(alternated.broken_without_cap_message == 0);
+  CHECK(once.broken_without_cap_message == 0);
 }

@@ -49,6 +49,7 @@ struct Row {
   std::optional<double> violation;
   bool held = false;  // the step's verdict: every guarantee held
   int alternations = 0;
+  std::vector<CollisionPass> passes;  // every detection pass (collisions.trace)
 };
 
 struct RunResult {
@@ -94,6 +95,8 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
     // one pass per step for both responses, as the paper's Table 1 compares them (iiz breaks the
     // strain limits in most steps and would otherwise be retried in substeps)
     loaded.scene.sim.substeps.enabled = false;
+    // every detection pass with its time, contacts and strain: error against time within a step
+    loaded.scene.sim.collisions->trace = true;
     loaded.scene.sim.steps = planned_steps(loaded.scene, opt);
     res.steps_planned = loaded.scene.sim.steps;
     progress.emplace(name + " " + response, res.steps_planned, true, true);
@@ -106,7 +109,7 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
         throw std::runtime_error("the collision stage ran response '" + c.solver + "', not '" + response + "'");
       res.rows.push_back({r.step, c.detected, c.iterations, c.remaining, c.zones, c.failsafe, c.solver_iterations,
                           c.ccd_s, c.response_s, r.strain.flipped, r.strain.max_violation, r.verdict.held(),
-                          c.alternations});
+                          c.alternations, c.passes});
       progress->update(r.step + 1, clock.seconds());
     });
     res.completed = true;
@@ -123,6 +126,9 @@ RunResult run_one(const std::string& name, const fs::path& file, const std::stri
     progress->finish(int(res.rows.size()), res.wall_s, res.completed ? "completed" : "failed: " + res.error);
   return res;
 }
+
+// traces/SCENE_RESPONSE.csv's detection passes: traces/SCENE_RESPONSE_passes.csv
+std::string passes_csv_name(const std::string& csv) { return csv.substr(0, csv.size() - 4) + "_passes.csv"; }
 
 nlohmann::json run_json(const RunResult& r, const std::string& csv) {
   std::vector<double> coll, coll_contacts, ccd, resp, its_contacts, solver_its;
@@ -183,7 +189,28 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
           {"alternations_per_step",
            r.rows.empty() ? nlohmann::json(nullptr) : number_or_null(double(alternations) / double(r.rows.size()))},
           {"wall_s", r.wall_s},
-          {"trace_csv", csv}};
+          {"trace_csv", csv},
+          {"passes_csv", passes_csv_name(csv)}};
+}
+
+bool write_passes(const fs::path& path, const RunResult& r) {
+  std::ostringstream f;
+  f << "step,pass,t_s,contacts,violation,flipped,check\n";
+  char buf[256];
+  for (const Row& s : r.rows)
+    for (size_t k = 0; k < s.passes.size(); ++k) {
+      const CollisionPass& p = s.passes[k];
+      std::snprintf(buf, sizeof buf, "%d,%zu,%.6e,%d,%.6e,%d,%d\n", s.step, k, p.t_s, p.contacts, p.violation,
+                    p.flipped, int(p.check));
+      f << buf;
+    }
+  try {
+    write_file_atomically(path.string(), f.str());
+    return true;
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "taut bench collision: %s\n", e.what());
+    return false;
+  }
 }
 
 bool write_trace(const fs::path& path, const RunResult& r) {
@@ -297,7 +324,7 @@ int bench_collision(const BenchCollisionOptions& opt) {
       const RunResult r = run_one(name, files[k], response, opt);
       if (response == "sdp" && !r.completed) sdp_failed = true;
       const std::string csv = "traces/" + name + "_" + file_name(response) + ".csv";
-      if (!write_trace(out / csv, r)) {
+      if (!write_trace(out / csv, r) || !write_passes(out / passes_csv_name(csv), r)) {
         std::fprintf(stderr, "%s: cannot write %s\n", me, (out / csv).string().c_str());
         return 1;
       }

@@ -122,6 +122,17 @@ nlohmann::json step_json(const StepReport& r) {
                        {"alternations", r.collisions.alternations},
                        {"alternation_strain_s", r.collisions.strain_s},
                        {"message", r.collisions.message}};
+  if (r.collisions.active && !r.collisions.passes.empty()) {
+    nlohmann::json passes = nlohmann::json::array();
+    for (const CollisionPass& p : r.collisions.passes)
+      passes.push_back({{"t_s", p.t_s},
+                        {"contacts", p.contacts},
+                        {"violation", p.violation},
+                        {"flipped", p.flipped},
+                        {"check", p.check}});
+    j["collisions"]["passes"] = passes;
+    j["collisions"]["trace_s"] = r.collisions.trace_s;
+  }
   return j;
 }
 

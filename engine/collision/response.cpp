@@ -5,6 +5,7 @@
 #include <map>
 
 #include "engine/collision/failsafe.hpp"
+#include "engine/measure/strain.hpp"
 #include "engine/registry.hpp"
 #include "engine/timer.hpp"
 
@@ -52,6 +53,11 @@ double obstacle_friction(const Model& model, int k) {
 }  // namespace
 
 void accumulate(CollisionReport& c, const CollisionReport& r) {
+  const double before = c.ccd_s + c.response_s;
+  for (CollisionPass p : r.passes) {
+    p.t_s += before;
+    c.passes.push_back(p);
+  }
   c.active = c.active || r.active;
   if (c.solver.empty()) c.solver = r.solver;
   c.detected += r.detected;
@@ -70,6 +76,7 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   c.response_s += r.response_s;
   c.alternations += r.alternations;
   c.strain_s += r.strain_s;
+  c.trace_s += r.trace_s;
   if (!r.error.empty()) c.error = r.error;
   if (!r.message.empty()) c.message = r.message;
   if (!r.infeasible.empty()) c.infeasible = r.infeasible;
@@ -136,6 +143,24 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const DetectOptions det{def_.thickness / 2, def_.thickness, def_.self};
   std::vector<Contact> all;
   ContactIndex seen;
+  // collisions.trace: one point per detection pass, its strain measured on the positions it saw
+  Points ref_normals;
+  if (def_.trace) ref_normals = triangle_normals(model, x0);
+  auto record = [&](int contacts, bool check) {
+    if (!def_.trace) return;
+    CollisionPass pass;
+    pass.t_s = total.seconds() - r.trace_s;  // the stage's own time: the measuring is in no figure
+    const Stopwatch measuring;
+    pass.contacts = contacts;
+    pass.check = check;
+    std::vector<ElementStrain> tris, tets;
+    StrainStats stats;
+    measure_strain(model, x, ref_normals, tris, tets, stats);
+    pass.violation = stats.max_violation.value_or(0.0);
+    pass.flipped = stats.flipped;
+    r.passes.push_back(pass);
+    r.trace_s += measuring.seconds();
+  };
   // detect and project from `target` until detection finds nothing (or the fail-safe)
   auto resolve = [&](const Points& target) {
     std::vector<Contact> pending;
@@ -145,6 +170,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
       Stopwatch clock;
       std::vector<Contact> found = detect_contacts(model, geom_, x0, x, p0, p1, det);
       r.ccd_s += clock.seconds();
+      record(int(found.size()), false);
       if (found.empty()) break;
       if (it == def_.max_iterations) {
         why = std::to_string(found.size()) + " contacts left after " + std::to_string(def_.max_iterations) +
@@ -161,6 +187,7 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
         clock.restart();
         pending = detect_contacts(model, geom_, x0, x, p0, p1, det);
         r.ccd_s += clock.seconds();
+        record(int(pending.size()), false);
         break;
       }
     }
@@ -195,10 +222,11 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   const DetectOptions check{0.0, 0.0, def_.self, true};
   r.remaining = int(detect_contacts(model, geom_, x0, x, p0, p1, check).size());
   r.ccd_s += clock.seconds();
+  record(r.remaining, true);
   if (r.remaining > 0 && !def_.allow_remaining && r.error.empty())
     r.error = std::to_string(r.remaining) + " contacts remain after the response" +
               (r.message.empty() ? "" : " (" + r.message + ")");
-  r.response_s = total.seconds() - r.ccd_s;
+  r.response_s = total.seconds() - r.ccd_s - r.trace_s;
   contacts_ = std::move(all);
 }
 

@@ -16,6 +16,16 @@
 
 namespace taut {
 
+// One detection pass of a step's collision stage, with collisions.trace (report.json's
+// collisions.passes): error against time for the response.
+struct CollisionPass {
+  double t_s = 0;        // s since the stage began, at the end of this pass's detection
+  int contacts = 0;      // contacts it found: what the response so far left
+  double violation = 0;  // largest strain-limit violation of the positions it examined
+  int flipped = 0;       // their elements turned over (against the start of the step)
+  bool check = false;    // the independent final pass (its contacts are `remaining`)
+};
+
 // What the collision stage did in one step (report.json "collisions").
 struct CollisionReport {
   bool active = false;
@@ -37,16 +47,19 @@ struct CollisionReport {
   // iiz again (stage_collide.cpp), and their time (a part of response_s)
   int alternations = 0;
   double strain_s = 0;
-  std::string error;    // set when the step cannot go on (the stepper raises it)
-  std::string message;  // detail (fail-safe, solver status)
+  std::vector<CollisionPass> passes;  // with collisions.trace: every detection pass, in order
+  double trace_s = 0;                 // s spent measuring strain for `passes` (in no other time)
+  std::string error;                  // set when the step cannot go on (the stepper raises it)
+  std::string message;                // detail (fail-safe, solver status)
   // set when the strain limits and the contact rows were certified infeasible together (sdp with
   // strain constraints): what conflicts, in words; the step then fails where finer substeps cannot help
   std::string infeasible;
 };
 
-// Adds `more`, a later pass over the same step, to `total`: counts and times add up; what the end
-// state says (contacts remaining, the error, the message, the infeasibility) is the later pass's
-// where it says anything.
+// Adds `more`, a later pass over the same step, to `total`: counts and times add up, its detection
+// passes follow total's (their times shifted by total's time so far); what the end state says
+// (contacts remaining, the error, the message, the infeasibility) is the later pass's where it
+// says anything.
 void accumulate(CollisionReport& total, const CollisionReport& more);
 
 // A response: how the detected contacts are projected away (one per registry entry).

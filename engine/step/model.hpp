@@ -171,6 +171,10 @@ struct CollisionDef {
   // iiz+sl: at most this many strain-stage passes within one collision stage, each followed by
   // detection and iiz again; the limits may stay broken after the last (the verdict says so)
   int alternations = 10;
+  // record every detection pass of the step (report.json's collisions.passes): its time, the
+  // contacts it found and the strain of the positions it examined; measuring that strain costs
+  // one SVD per element per pass, so it is off unless asked for (taut bench collision sets it)
+  bool trace = false;
   // Coulomb friction of cloth against obstacles that set none (0: frictionless, and no friction
   // pass at all where no obstacle sets one either)
   double friction = 0;

@@ -82,8 +82,9 @@ void CollideStage::run(const Model& model, State& state, StepContext& ctx, StepR
       CollisionReport pass;
       handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, pass);
       pass.alternations = 1;
-      pass.strain_s = clock.seconds() - pass.ccd_s - pass.response_s;
+      pass.strain_s = clock.seconds() - pass.ccd_s - pass.response_s - pass.trace_s;
       pass.response_s += pass.strain_s;
+      for (CollisionPass& d : pass.passes) d.t_s += pass.strain_s;  // the strain pass came first
       accumulate(c, pass);
       if (!c.error.empty()) throw StepError(state.step, "collide", c.error);
       contacts.insert(contacts.end(), handler_.contacts().begin(), handler_.contacts().end());

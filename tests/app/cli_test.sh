@@ -362,7 +362,7 @@ keys = ("scene", "response", "steps", "triangles", "completed", "error", "failed
         "collision_s_per_step_with_contacts", "collision_s_per_step_with_contacts_median", "ccd_s_per_step",
         "response_s_per_step", "remaining_total", "remaining_max", "failsafe_steps", "max_flipped",
         "max_strain_violation", "solver_iterations_per_step", "steps_held", "all_held", "alternations_per_step",
-        "wall_s", "trace_csv")
+        "wall_s", "trace_csv", "passes_csv")
 runs = {(r["scene"], r["response"]): r for r in b["runs"]}
 assert sorted(runs) == [(s, p) for s in ("ball_hits_cloth", "drop") for p in ("iiz", "iiz+sl", "sdp")], sorted(runs)
 for r in b["runs"]:
@@ -378,6 +378,11 @@ for r in b["runs"]:
     assert r["steps_held"] == sum(int(x["held"]) for x in rows), r
     assert r["all_held"] == (r["steps_held"] == 3), r
     assert r["response"] == "iiz+sl" or all(int(x["alternations"]) == 0 for x in rows), r
+    passes = list(csv.DictReader(open(os.path.join(d, r["passes_csv"]))))
+    assert passes and list(passes[0]) == ["step", "pass", "t_s", "contacts", "violation", "flipped", "check"], passes
+    for x in rows:  # each step's passes end with the independent check, which found what remained
+        mine = [p for p in passes if p["step"] == x["step"]]
+        assert mine and mine[-1]["check"] == "1" and mine[-1]["contacts"] == x["remaining"], (x, mine)
 assert runs[("ball_hits_cloth", "sdp")]["triangles"] == 8192
 drop = runs[("drop", "sdp")]
 assert drop["steps_with_contacts"] > 0 and drop["iterations_per_step"] >= 1 and drop["time_per_iteration_s"] > 0, drop
@@ -391,6 +396,7 @@ for c in b["comparison"]:
 assert b["comparison"][1]["iterations_ratio"] > 0, b["comparison"]
 for s in ("ball_hits_cloth", "drop"):
     assert os.path.getsize(os.path.join(d, "plots", s + ".png")) > 0, s
+    assert os.path.getsize(os.path.join(d, "plots", s + "_passes.png")) > 0, s
 PY
 check "... and bench.json, traces and plots of the documented form" status_is $r 0
 

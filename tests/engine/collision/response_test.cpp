@@ -386,3 +386,43 @@ TEST_CASE("iiz+sl: the strain stage and iiz alternate until the limits hold, and
   CHECK(alternated.broken_without_cap_message == 0);
   CHECK(once.broken_without_cap_message == 0);
 }
+
+TEST_CASE("collisions.trace: one pass per detection, in time order, the last the independent check", "[collision]") {
+  for (const std::string& response : {std::string("sdp"), std::string("iiz+sl")}) {
+    SimDef def = falling_cloth(12, 0.33);
+    def.collisions->response = response;
+    def.collisions->trace = true;
+    def.substeps.enabled = false;
+    def.obstacles.push_back(ball_obstacle(0.3));
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    int with_contacts = 0;
+    for (int i = 0; i < 20; ++i) {
+      const StepReport r = stepper.step(model, s);
+      const CollisionReport& c = r.collisions;
+      INFO(response << " step " << i);
+      // every detect/project iteration's detection, the one that found nothing (or the fail-safe's
+      // start), and the final check; iiz+sl adds that much again per alternation
+      REQUIRE(!c.passes.empty());
+      CHECK(int(c.passes.size()) == c.iterations + 2 * (1 + c.alternations));
+      CHECK(c.passes.back().check);
+      CHECK(c.passes.back().contacts == c.remaining);
+      int checks = 0;
+      for (size_t k = 0; k < c.passes.size(); ++k) {
+        checks += c.passes[k].check;
+        if (k > 0) CHECK(c.passes[k].t_s >= c.passes[k - 1].t_s);
+        CHECK(c.passes[k].violation >= 0);
+      }
+      CHECK(checks == 1 + c.alternations);
+      // the times are the stage's own: within its detection plus response time
+      CHECK(c.passes.back().t_s <= c.ccd_s + c.response_s + 1e-9);
+      CHECK(c.trace_s > 0);
+      // the first pass sees the strain-limited candidate; the final one the end state the step measured
+      CHECK(c.passes.back().violation == Approx(r.strain.max_violation.value_or(0.0)).margin(1e-12));
+      with_contacts += c.detected > 0;
+      if (c.detected > 0) CHECK(c.passes.front().contacts > 0);
+    }
+    CHECK(with_contacts > 0);
+  }
+}

@@ -193,6 +193,17 @@ nlohmann::json run_json(const RunResult& r, const std::string& csv) {
           {"passes_csv", passes_csv_name(csv)}};
 }
 
+// A whole file or none (a message on stderr when it cannot be written).
+bool write_text(const fs::path& path, const std::string& text) {
+  try {
+    write_file_atomically(path.string(), text);
+    return true;
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "taut bench collision: %s\n", e.what());
+    return false;
+  }
+}
+
 bool write_passes(const fs::path& path, const RunResult& r) {
   std::ostringstream f;
   f << "step,pass,t_s,contacts,violation,flipped,check\n";
@@ -204,13 +215,7 @@ bool write_passes(const fs::path& path, const RunResult& r) {
                     p.flipped, int(p.check));
       f << buf;
     }
-  try {
-    write_file_atomically(path.string(), f.str());
-    return true;
-  } catch (const std::runtime_error& e) {
-    std::fprintf(stderr, "taut bench collision: %s\n", e.what());
-    return false;
-  }
+  return write_text(path, f.str());
 }
 
 bool write_trace(const fs::path& path, const RunResult& r) {
@@ -224,13 +229,7 @@ bool write_trace(const fs::path& path, const RunResult& r) {
                   int(s.held), s.alternations);
     f << buf;
   }
-  try {
-    write_file_atomically(path.string(), f.str());
-    return true;
-  } catch (const std::runtime_error& e) {
-    std::fprintf(stderr, "taut bench collision: %s\n", e.what());
-    return false;
-  }
+  return write_text(path, f.str());
 }
 
 // A response's name in a file name ("iiz+sl" as "iiz_sl").

@@ -9,7 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -302,18 +304,22 @@ int bench_strain(const BenchOptions& opt) {
     struct Done {
       SolverRun run;
       SolveReport rep;
+      std::optional<ProjectionProblem> kept;  // the defaults' last convex problem (own_problem below)
     };
     std::vector<Done> done;
     for (const SolverRun& r : c.runs) {
       ProjectionProblem p = base;
       auto solver = make_solver(r.solver, r.settings);
       Points x;
-      SolveReport rep = project(p, *solver, r.settings, x);
+      // the default ipm and sdpa runs keep the problem of their kept round
+      std::optional<ProjectionProblem> kept;
+      if (r.label == r.solver && r.solver != "narain") kept.emplace();
+      SolveReport rep = project(p, *solver, r.settings, x, kept ? &*kept : nullptr);
       std::fprintf(stderr, "  %-14s %-17s %8.3f s  %5d it  %2d rounds  violation %.2e  flipped %d  objective %.9g\n",
                    r.label.c_str(), to_string(rep.status), rep.wall_s, rep.iterations, rep.rounds, rep.max_violation,
                    rep.flipped, rep.objective);
       if (r.solver != "narain" && rep.status != SolveStatus::Optimal) failed = true;
-      done.push_back({r, std::move(rep)});
+      done.push_back({r, std::move(rep), std::move(kept)});
     }
     // Independent references (issue 19): the same problem solved tighter by ipm and, up to
     // kSdpaReferenceElements, by SDPA, with the rounds of the case's ipm run. Each result's gap is
@@ -376,6 +382,38 @@ int bench_strain(const BenchOptions& opt) {
     nlohmann::json agreement = nullptr;
     if (refs.size() == 2 && refs[0].usable && refs[1].usable && refs[1].rep.objective > 0)
       agreement = std::abs(refs[0].rep.objective - refs[1].rep.objective) / refs[1].rep.objective;
+    // Each default's own last convex problem (the frames of its kept round), solved again as it is
+    // by the other solver: the gap to that is the solver's accuracy alone, apart from the path its
+    // rounds took (on a target that must buckle, different paths end at different stationary
+    // points; BENCHMARKS.md, Fig. 2). SDPA only up to kSdpaReferenceElements, else ipm itself at
+    // its reference tolerance, and the result says so.
+    std::map<std::string, nlohmann::json> own_problem;
+    for (const auto& d : done) {
+      if (!d.kept || d.rep.status != SolveStatus::Optimal) continue;
+      const bool sdpa_fits = base.elements.size() <= kSdpaReferenceElements;
+      const std::string other = d.run.solver == "sdpa" || !sdpa_fits ? "ipm" : "sdpa";
+      SolverSettings st;
+      st.tolerance = other == "ipm" ? kIpmReferenceTolerance : 1e-8;
+      st.max_iterations = 300;
+      st.max_rounds = 1;
+      auto sv = make_solver(other, st);
+      ProjectionProblem q = *d.kept;
+      Points xq = q.target;
+      const SolveReport rr = sv->solve(q, xq, false);
+      const double certified = rr.trace.empty() ? 1.0 : std::max(rr.trace.back().gap, 1e-16);
+      const bool usable = rr.status == SolveStatus::Optimal && rr.objective > 0;
+      const double gap = usable ? std::max(std::abs(d.rep.objective - rr.objective) / rr.objective, certified)
+                                : std::numeric_limits<double>::quiet_NaN();
+      std::fprintf(stderr, "  %-14s its own last problem by %-5s %-10s %8.3f s  objective %.12g  gap %.1e\n",
+                   d.run.label.c_str(), other.c_str(), to_string(rr.status), rr.wall_s, rr.objective, gap);
+      own_problem[d.run.label] = {{"reference", other},
+                                  {"reference_is_own_solver", other == d.run.solver},
+                                  {"status", to_string(rr.status)},
+                                  {"objective", number_or_null(rr.objective)},
+                                  {"certified_gap", number_or_null(certified)},
+                                  {"rel_gap", number_or_null(gap)},
+                                  {"wall_s", rr.wall_s}};
+    }
     nlohmann::json jc = {{"case", c.name},
                          {"description", c.description},
                          {"elements", base.elements.size()},
@@ -438,6 +476,7 @@ int bench_strain(const BenchOptions& opt) {
            {"time_to_target", {{"max_violation", tgt}, {"wall_s", time_to(d.rep.trace, tgt)}}},
            {"time_to_accuracy",
             {{"max_violation", kAccuracy}, {"rel_gap", kAccuracy}, {"wall_s", time_to_accuracy(d.rep.trace, rel_gap)}}},
+           {"own_problem", own_problem.count(d.run.label) ? own_problem[d.run.label] : nlohmann::json(nullptr)},
            {"trace_csv", csv}});
     }
     // SDPA has no per-iteration callback: its curve is one run per iteration cap, until a capped

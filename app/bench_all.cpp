@@ -149,6 +149,13 @@ std::string num(const nlohmann::json& v, const char* fmt = "%.3g") {
   return buf;
 }
 
+// A strain result's gap on its own last convex problem, and who solved it again ("-" if not).
+std::string own_gap(const nlohmann::json& r) {
+  const nlohmann::json own = r.value("own_problem", nlohmann::json());
+  if (!own.is_object()) return "-";
+  return num(own.value("rel_gap", nlohmann::json())) + " (" + own.value("reference", std::string("?")) + ")";
+}
+
 std::string cell_text(std::string s) {  // one Markdown cell: no bars, no line breaks
   for (char& c : s)
     if (c == '|' || c == '\n') c = ' ';
@@ -231,10 +238,11 @@ Guard read_guard(const std::string& path) {
     throw std::runtime_error(path + ": not JSON (" + std::string(e.what()) + ")");
   }
   if (!j.contains("rules") || !j["rules"].is_array()) throw std::runtime_error(path + ": expected {\"rules\": [...]}");
-  static const std::set<std::string> known = {
-      "strain_violation",    "strain_flipped",      "strain_reference_gap", "strain_optimal",      "dynamic_violation",
-      "dynamic_flipped",     "collision_completed", "collision_remaining",  "collision_violation", "collision_flipped",
-      "ccd_false_negatives", "stability_pass",      "stability_nonfinite",  "cells_exit"};
+  static const std::set<std::string> known = {"strain_violation",    "strain_flipped",      "strain_reference_gap",
+                                              "strain_optimal",      "dynamic_violation",   "dynamic_flipped",
+                                              "collision_completed", "collision_remaining", "collision_violation",
+                                              "collision_flipped",   "ccd_false_negatives", "stability_pass",
+                                              "stability_nonfinite", "cells_exit",          "strain_own_problem_gap"};
   for (size_t k = 0; k < j["rules"].size(); ++k) {
     const auto& r = j["rules"][k];
     const std::string where = path + ": rules[" + std::to_string(k) + "]";
@@ -287,7 +295,7 @@ int bench_collect(const BenchCollectOptions& opt) {
   const fs::path merged_stability = fs::path(opt.out) / "stability" / "stability.json";
   Table strain{"Strain limiting: static cases (`bench strain`)",
                {"case", "elements", "solver", "status", "max violation", "flipped", "gap to reference", "reference",
-                "to 1e-6 (s)", "wall (s)"}};
+                "gap on its own last problem", "to 1e-6 (s)", "wall (s)"}};
   Table dynamic{"Strain limiting: simulations (`bench strain`, dynamic cases)",
                 {"case", "mode", "steps", "strain stage median (s)", "ipm iterations median", "max violation",
                  "flipped", "stopped"}};
@@ -328,6 +336,7 @@ int bench_collect(const BenchCollectOptions& opt) {
             strain.rows.push_back(
                 {name, num(c.at("elements"), "%.0f"), label, r.at("status"), num(r.at("max_violation")),
                  num(r.at("flipped"), "%.0f"), num(r.value("rel_gap", nlohmann::json())), text(r, "reference"),
+                 own_gap(r),
                  num(r.contains("time_to_accuracy") ? r["time_to_accuracy"].value("wall_s", nlohmann::json())
                                                     : nlohmann::json()),
                  num(r.at("wall_s"))});
@@ -344,6 +353,13 @@ int bench_collect(const BenchCollectOptions& opt) {
               // the gap can be measured no finer than the reference's own certified accuracy
               const double floor = r.contains("rel_gap_floor") ? dbl(r["rel_gap_floor"]) : 0.0;
               guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor);
+            }
+            if (const auto& own = r.value("own_problem", nlohmann::json()); own.is_object()) {
+              guard.require("strain_own_problem_gap", at, own.at("status") == "optimal",
+                            "its own last problem, solved again by " + own.at("reference").get<std::string>() +
+                                ", ended " + own.at("status").get<std::string>());
+              if (own.at("rel_gap").is_number())
+                guard.check("strain_own_problem_gap", at, dbl(own["rel_gap"]), dbl(own.at("certified_gap")));
             }
           }
         }

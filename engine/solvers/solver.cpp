@@ -74,10 +74,12 @@ ProjectionProblem upper_relaxation(const ProjectionProblem& p, std::vector<int>&
 }
 }  // namespace
 
-SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x) {
+SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x,
+                    ProjectionProblem* kept) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
   if (solver.uses_frames()) update_frames(p, p.target);
+  if (kept) *kept = p;
   SolveReport out;
   out.solver = solver.name();
   out.rounds = 0;
@@ -167,6 +169,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     out.rounds = round + 1;
     if (r.status != SolveStatus::Optimal) {
       if (round == 0) {
+        if (kept) *kept = p;
         x = xr;
         out.status = r.status;
         out.message = r.message;
@@ -189,6 +192,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     const bool improved = round == 0 || (r.objective < out.objective && r.flipped <= out.flipped);
     const bool small = round > 0 && out.objective - r.objective <= s.round_tolerance * out.objective;
     if (improved) {
+      if (kept) *kept = p;
       x = xr;
       out.status = r.status;
       out.objective = r.objective;

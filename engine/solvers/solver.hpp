@@ -130,6 +130,12 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 
 // Kovalsky rounds around a solver: frames from the targets, solve, frames from the solution,
 // solve again, until the objective stops falling (or max_rounds). The trace spans all rounds.
-SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x);
+// `kept`, when given, receives the convex problem x was solved in: p with the frames of the round
+// whose answer was kept (p itself may by then hold the next round's frames). Solved again as it
+// is (ProjectionSolver::solve, no rounds), it measures a solver's accuracy apart from the path its
+// rounds took, which on a non-convex target (a sheet that must buckle) decides which answer they
+// reach (taut bench strain).
+SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x,
+                    ProjectionProblem* kept = nullptr);
 
 }  // namespace taut

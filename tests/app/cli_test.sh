@@ -259,6 +259,15 @@ for c in b["cases"]:
         assert res["rel_gap"] >= res["rel_gap_floor"] > 0, res
         if res["label"] == "ipm":  # at its default 1e-8 ipm meets the limits and SDPA's objective
             assert res["rel_gap"] <= max(1e-6, res["rel_gap_floor"]), res
+        # the defaults' own last convex problem, solved again by the other solver: the solver's
+        # accuracy apart from its rounds' path, certified by that solve
+        own = res["own_problem"]
+        if res["label"] in ("ipm", "sdpa"):
+            assert own["reference"] == ("ipm" if res["solver"] == "sdpa" else "sdpa"), res
+            assert own["status"] == "optimal" and not own["reference_is_own_solver"], res
+            assert own["certified_gap"] <= own["rel_gap"] <= 1e-6, res
+        else:
+            assert own is None, res
     # the settings sweep and its Pareto front (issue 19); the scale_ cases run ipm alone
     labels = [r["label"] for r in c["results"]]
     if not c["case"].startswith("scale_"):

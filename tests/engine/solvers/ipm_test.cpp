@@ -194,6 +194,37 @@ TEST_CASE("projection: frame rounds stop within round_tolerance of the objective
   CHECK(r.objective >= ra.objective * (1 - 1e-6));  // the converged rounds are the lower bound here
 }
 
+TEST_CASE("projection: 'kept' is the convex problem the answer was solved in, whichever round it was", "[projection]") {
+  // Several rounds, the last frames updated past the kept answer (solver.cpp): solving `kept` again
+  // as it is, with no rounds, must give the kept answer's objective, where the problem left in p
+  // (the next round's frames, or the last round's) need not.
+  Model model = limited_sheet(16, 8, 0.95, 1.05, 1.0, 0.5);
+  const Points cand = scaled(model.X, 1.3, 0.8);
+  SolverSettings s;
+  s.max_rounds = 2;
+  s.round_tolerance = 0;  // no stopping rule: the second round's answer is kept, then p's frames move on
+  auto ipm = make_ipm_solver(s);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  ProjectionProblem kept;
+  Points x;
+  const SolveReport r = project(p, *ipm, s, x, &kept);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  REQUIRE(r.rounds > 1);  // the case has rounds to keep one of
+  REQUIRE(kept.elements.size() == p.elements.size());
+  Points y = kept.target;
+  const SolveReport again = ipm->solve(kept, y, false);
+  REQUIRE(again.status == SolveStatus::Optimal);
+  INFO("rounds " << r.rounds << ", objective " << r.objective << ", again " << again.objective);
+  // both solves end within ipm's tolerance (1e-8 relative gap) of the same convex optimum
+  CHECK(again.objective == Approx(r.objective).epsilon(1e-6));
+  CHECK((y - x).cwiseAbs().maxCoeff() < 1e-4);
+  // the problem left in p is the next round's: solved, it ends elsewhere (so p would not do)
+  Points z = p.target;
+  const SolveReport next = ipm->solve(p, z, false);
+  REQUIRE(next.status == SolveStatus::Optimal);
+  CHECK(next.objective < r.objective * (1 - 1e-7));
+}
+
 TEST_CASE("projection: a first round warm-started from the last solve's duals gives the cold start's answer",
           "[projection]") {
   // Two problems of the same structure, as two steps of a simulation: the second, started from the

@@ -1,4 +1,5 @@
 #include "engine/step/explain.hpp"
+#include "engine/step/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -33,12 +34,6 @@ std::vector<double> edge_distances(const std::vector<std::vector<std::pair<int, 
       }
   }
   return d;
-}
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
 }
 
 }  // namespace
@@ -104,9 +99,10 @@ std::string explain_pins(const Model& model, int mesh, const ProjectionProblem& 
            std::to_string(v) + ")";
   };
   const bool beyond = best > 1;
-  return name(ba) + " and " + name(bb) + " are asked to be " + fmt(best_asked) + " m apart; the strain limits allow at most " +
-         fmt(s_max * best_path) + " m (s_max " + fmt(s_max) + " times their " + fmt(best_path) +
-         " m along the rest mesh)" + (beyond ? "" : ": at the limit, where nothing but the straight line is left");
+  return name(ba) + " and " + name(bb) + " are asked to be " + format_g(best_asked, 4) +
+         " m apart; the strain limits allow at most " + format_g(s_max * best_path, 4) + " m (s_max " +
+         format_g(s_max, 4) + " times their " + format_g(best_path, 4) + " m along the rest mesh)" +
+         (beyond ? "" : ": at the limit, where nothing but the straight line is left");
 }
 
 }  // namespace taut

@@ -2,6 +2,7 @@
 
 #include "engine/measure/strain.hpp"
 #include "engine/registry.hpp"
+#include "engine/step/format.hpp"
 #include "engine/step/stages.hpp"
 #include "engine/step/verdict.hpp"
 #include "engine/timer.hpp"
@@ -10,39 +11,13 @@ namespace taut {
 
 namespace {
 
-// How far the candidate is outside the enforced limits, measured as the verdict measures them
-// (verdict.cpp), so that an alternation stops exactly where the step would hold.
-struct Breach {
-  double violation = 0;
-  int flipped = 0;
-  bool held() const { return violation <= kStrainHeld && flipped == 0; }
-};
-
-template <class Element>
-void add_breach(const Model& model, const std::vector<Element>& elements, const std::vector<ElementStrain>& strain,
-                Breach& b) {
-  for (size_t e = 0; e < elements.size() && e < strain.size(); ++e) {
-    const MaterialDef& mat = model.materials[elements[e].material];
-    if (!mat.strain_limits || !mat.limiting.enabled) continue;
-    b.violation = std::max(b.violation, limit_violation(mat, strain[e]));
-    b.flipped += strain[e].flipped;
-  }
-}
-
-Breach strain_breach(const Model& model, const StepContext& ctx) {
+// The candidate's strain and inversion as the verdict measures them (verdict.hpp), so that an
+// alternation stops exactly where the step would hold.
+StepVerdict strain_verdict(const Model& model, const StepContext& ctx) {
   std::vector<ElementStrain> tris, tets;
   StrainStats stats;
   measure_strain(model, ctx.candidate, ctx.ref_normals, tris, tets, stats);
-  Breach b;
-  add_breach(model, model.tris, tris, b);
-  add_breach(model, model.tets, tets, b);
-  return b;
-}
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
+  return check_strain(model, tris, tets);
 }
 
 }  // namespace
@@ -62,12 +37,12 @@ void CollideStage::run(const Model& model, State& state, StepContext& ctx, StepR
   // wherever it can clear them; the limits may stay broken (the verdict measures and says so).
   if (strain_) {
     for (;;) {
-      const Breach b = strain_breach(model, ctx);
-      if (b.held()) break;
+      const StepVerdict v = strain_verdict(model, ctx);
+      if (v.strain && v.inversion) break;
       if (c.alternations >= model.collisions->alternations) {
         c.message = "iiz+sl: the strain limits still broken after " + std::to_string(c.alternations) +
-                    " alternation(s) (collisions.alternations; max violation " + fmt(b.violation) + ", " +
-                    std::to_string(b.flipped) + " element(s) turned over)";
+                    " alternation(s) (collisions.alternations; max violation " + format_g(v.max_violation) + ", " +
+                    std::to_string(v.flipped) + " element(s) turned over)";
         break;
       }
       const Stopwatch clock;

@@ -1,4 +1,5 @@
 #include "engine/step/substeps.hpp"
+#include "engine/step/format.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -17,12 +18,6 @@ namespace {
 double travel(const ObstacleInfo& o, const Pose& p0, const Pose& p1) {
   const double c = std::clamp(((p0.R.transpose() * p1.R).trace() - 1) / 2, -1.0, 1.0);
   return (p1.t - p0.t).norm() + 2 * std::sin(std::acos(c) / 2) * o.bound_radius;
-}
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
 }
 
 }  // namespace
@@ -64,8 +59,9 @@ SubstepPlan plan_substeps(const Model& model, const State& state) {
     const int n = need >= 1024 ? 1024 : std::max(1, int(need));
     if (n > plan.n) {
       plan.n = n;
-      plan.why = "obstacle '" + o.name + "' moves " + fmt(moved) + " m in the step; the elements it may touch have edges of " +
-                 fmt(shortest) + " m (substeps.obstacle_travel = " + fmt(model.substeps.obstacle_travel) + ")";
+      plan.why = "obstacle '" + o.name + "' moves " + format_g(moved) +
+                 " m in the step; the elements it may touch have edges of " + format_g(shortest) +
+                 " m (substeps.obstacle_travel = " + format_g(model.substeps.obstacle_travel) + ")";
     }
   }
   return plan;

@@ -1,19 +1,14 @@
 #include "engine/step/verdict.hpp"
 
 #include <algorithm>
-#include <cstdio>
+
+#include "engine/step/format.hpp"
 
 namespace taut {
 
 namespace {
 
 bool enforced(const MaterialDef& m) { return m.strain_limits && m.limiting.enabled; }
-
-std::string fmt(double v, int digits = 3) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
 
 // Each element's breach, if any, with its index within its own mesh.
 template <class Element>
@@ -42,11 +37,12 @@ constexpr const char* relaxed_note =
 
 }  // namespace
 
-StepVerdict check_step(const Model& model, const State& state, const StepReport& r) {
+StepVerdict check_strain(const Model& model, const std::vector<ElementStrain>& tris,
+                         const std::vector<ElementStrain>& tets) {
   StepVerdict v;
   std::vector<ElementBreach> breaches;
-  collect(model, model.tris, state.tri_strain, true, v, breaches);
-  collect(model, model.tets, state.tet_strain, false, v, breaches);
+  collect(model, model.tris, tris, true, v, breaches);
+  collect(model, model.tets, tets, false, v, breaches);
   v.strain = v.max_violation <= kStrainHeld;
   v.inversion = v.flipped == 0;
   // the worst elements by violation, then the first turned over ones, kWorstElements of each
@@ -61,6 +57,11 @@ StepVerdict check_step(const Model& model, const State& state, const StepReport&
     flipped += by_flip;
     v.worst.push_back(b);
   }
+  return v;
+}
+
+StepVerdict check_step(const Model& model, const State& state, const StepReport& r) {
+  StepVerdict v = check_strain(model, state.tri_strain, state.tet_strain);
   if (r.collisions.active) {
     v.remaining = r.collisions.remaining;
     v.contacts = v.remaining == 0;
@@ -85,12 +86,12 @@ std::string StepVerdict::broken() const {
     for (const ElementBreach& b : worst)
       if (want_flipped ? b.flipped : b.violation > kStrainHeld)
         return " (mesh '" + b.mesh + "' " + (b.triangle ? "triangle " : "tetrahedron ") + std::to_string(b.element) +
-               ", sigma " + fmt(b.sigma_min, 7) + ".." + fmt(b.sigma_max, 7) + ")";
+               ", sigma " + format_g(b.sigma_min, 7) + ".." + format_g(b.sigma_max, 7) + ")";
     return "";
   };
   if (!contacts) add("contacts: " + std::to_string(remaining) + " left after the response");
   if (!inversion) add("inversion: " + std::to_string(flipped) + " element(s) turned over" + first(true));
-  if (!strain) add("strain limits: max violation " + fmt(max_violation) + first(false));
+  if (!strain) add("strain limits: max violation " + format_g(max_violation) + first(false));
   return out;
 }
 

@@ -22,6 +22,11 @@ constexpr double kStrainHeld = 1e-6;
 // The verdict names at most this many elements that break a guarantee, the worst first.
 constexpr int kWorstElements = 5;
 
+// The strain and inversion parts of a verdict (contacts held, nothing used), from element strains
+// measured against the step's start normals; check_step adds the rest. The collide stage's iiz+sl
+// alternation stops where this holds, so that it stops exactly where the step would.
+StepVerdict check_strain(const Model& model, const std::vector<ElementStrain>& tris,
+                         const std::vector<ElementStrain>& tets);
 // The verdict of the step `r` that left `state` (its element strains measured against the step's
 // start normals, as the measure stage does).
 StepVerdict check_step(const Model& model, const State& state, const StepReport& r);

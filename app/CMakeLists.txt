@@ -25,7 +25,7 @@ add_custom_target(taut_version
           -DPROJECT_VERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
   BYPRODUCTS ${TAUT_VERSION_CPP}
   COMMENT "taut version (git describe)")
-add_library(taut_app STATIC ${TAUT_VERSION_CPP} provenance.cpp cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp bench_all.cpp snapshot.cpp repl.cpp ccd_queries.cpp)
+add_library(taut_app STATIC ${TAUT_VERSION_CPP} provenance.cpp cli.cpp checkpoint.cpp run.cpp simulation.cpp util.cpp report.cpp frame.cpp bench.cpp bench_dynamic.cpp bench_collision.cpp bench_stability.cpp bench_render.cpp bench_all.cpp snapshot.cpp repl.cpp ccd_queries.cpp presets.cpp)
 target_include_directories(taut_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 add_dependencies(taut_app taut_version)
 target_link_libraries(taut_app PUBLIC taut_engine taut_fixtures taut_scripting taut_render CLI11::CLI11 nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)

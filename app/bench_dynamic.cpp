@@ -26,7 +26,7 @@ std::string hanging_scene(const DynamicCase& c, const std::string& mode) {
     << "return {\n  name = \"" << c.name << "_" << mode << "\",\n  dt = 1 / 100, steps = " << c.steps
     << ",\n  gravity = {0, -9.81, 0},\n"
     << "  materials = { cotton = { kind = \"cloth\", density = " << bench_number(c.density)
-    << ", stretch = 500, shear = 50, bend = 1e-5,\n"
+    << ", stretch = 500, shear = 50, bend = 3e-5,\n"
     << "    damping = { mass = 0.05 }, strain_limits = {" << bench_number(c.lo) << ", " << bench_number(c.hi) << "},\n"
     << "    strain_limiting = { solver = \"ipm\", mode = \"" << mode << "\" } } },\n"
     << "  meshes = { { name = \"sheet\", material = \"cotton\",\n"

@@ -8,6 +8,7 @@
 #include "app/bench.hpp"
 #include "app/ccd_queries.hpp"
 #include "app/cli.hpp"
+#include "app/presets.hpp"
 #include "app/provenance.hpp"
 #include "app/repl.hpp"
 #include "app/run.hpp"
@@ -296,6 +297,12 @@ int main(int argc, char** argv) {
   ccd_cmd->footer(
       "Exit status: 0 no false negative, 1 some false negative (each is named on stderr),\n"
       "2 bad input (a malformed file, named with its line). Method and figures: docs/collisions.md.");
+  bool presets_json = false;
+  CLI::App* presets_cmd = app.add_subcommand(
+      "presets",
+      "List the material presets (measured fabrics of Wang et al. 2011): each specimen, the linear cloth\n"
+      "fitted to it (materials = { m = { preset = NAME } }) and how well it fits; see docs/scenes.md");
+  presets_cmd->add_flag("--json", presets_json, "Print the list as JSON");
   app.footer("Run 'taut run --help' for the options of a command.");
 
   cli::name_types(app);
@@ -336,5 +343,6 @@ int main(int argc, char** argv) {
   if (ball_cmd->parsed()) return taut::bench_all(ball);
   if (bcollect_cmd->parsed()) return taut::bench_collect(bcollect);
   if (ccd_cmd->parsed()) return taut::ccd_queries_command(ccdq);
+  if (presets_cmd->parsed()) return taut::presets_command(presets_json);
   return 2;
 }

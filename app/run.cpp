@@ -30,6 +30,29 @@ namespace taut {
 
 namespace {
 
+// What each material is made of, with the preset it started from: a user reading the report sees
+// the numbers a preset gave.
+nlohmann::json materials_json(const Model& model) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const MaterialDef& m : model.materials) {
+    nlohmann::json j = {{"name", m.name}, {"kind", m.kind == MaterialKind::Cloth ? "cloth" : "solid"}};
+    if (!m.preset.empty()) j["preset"] = m.preset;
+    if (m.kind == MaterialKind::Cloth)
+      j.update({{"density", m.cloth.density},
+                {"stretch", m.cloth.stretch},
+                {"shear", m.cloth.shear},
+                {"bend", m.cloth.bend}});
+    else
+      j.update({{"density", m.solid.density}, {"young", m.solid.young}, {"poisson", m.solid.poisson}});
+    out.push_back(j);
+  }
+  return out;
+}
+
+}  // namespace
+
+namespace {
+
 // The contact sheet holds at most this many tiles, each about this many pixels wide.
 constexpr int kSheetTiles = 64;
 constexpr int kTileWidth = 320;
@@ -493,6 +516,7 @@ int run_command(const RunOptions& opt) {
                              {"obstacle_travel", model.substeps.obstacle_travel},
                              {"budget_s", model.substeps.budget_s}}},
                            {"strict", model.strict},
+                           {"materials", materials_json(model)},
                            {"notes", model.notes}};
   for (const std::string& n : model.notes) std::fprintf(stderr, "taut: note: %s\n", n.c_str());
   if (!resumes.empty()) report["resumed"] = resumes;

@@ -1,5 +1,6 @@
 add_library(taut_engine STATIC
   step/model.cpp
+  step/fabrics.cpp
   blas.cpp
   mesh/generators.cpp
   mesh/import.cpp

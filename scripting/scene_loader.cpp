@@ -9,6 +9,7 @@
 
 #include "engine/mesh/import.hpp"
 #include "engine/registry.hpp"
+#include "engine/step/fabrics.hpp"
 #include "scripting/scene.hpp"
 #include "scripting/source_map.hpp"
 
@@ -187,10 +188,25 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a material table", -1);
   r.keys(-1, path,
-         {"kind", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits",
+         {"kind", "preset", "density", "stretch", "shear", "bend", "young", "poisson", "damping", "strain_limits",
           "strain_limiting"});
-  std::string kind;
-  if (!r.string(-1, "kind", path, kind)) r.fail(path, "missing key 'kind' (expected \"cloth\" or \"solid\")");
+  // a preset gives a cloth's density, stretch, shear and bend; the table's own keys override them
+  if (r.string(-1, "preset", path, m.preset)) {
+    const MeasuredFabric* f = find_fabric(m.preset);
+    if (!f) {
+      rawfield(L, -1, "preset");
+      r.expected(Reader::join(path, "preset"), "one of " + fabric_names(), -1);
+    }
+    m.kind = MaterialKind::Cloth;
+    m.cloth = fit_fabric(*f).cloth;
+  }
+  std::string kind = m.preset.empty() ? "" : "cloth";
+  if (!r.string(-1, "kind", path, kind) && kind.empty())
+    r.fail(path, "missing key 'kind' (expected \"cloth\" or \"solid\", or a cloth 'preset')");
+  if (!m.preset.empty() && kind != "cloth") {
+    rawfield(L, -1, "kind");
+    r.expected(Reader::join(path, "kind"), "\"cloth\" (a preset is a cloth)", -1);
+  }
   if (kind == "cloth")
     m.kind = MaterialKind::Cloth;
   else if (kind == "solid")
@@ -339,8 +355,7 @@ void read_file_mesh(const Reader& r, const std::string& path, const std::filesys
 }
 
 // Every key of a mesh table (grid, box or file, and its placement), checked as it is read.
-void read_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, const SimDef& sim,
-               MeshDef& m) {
+void read_mesh(const Reader& r, const std::string& path, const std::filesystem::path& dir, SimDef& sim, MeshDef& m) {
   lua_State* L = r.L;
   if (!lua_istable(L, -1)) r.expected(path, "a mesh table", -1);
   r.keys(-1, path, {"name", "grid", "box", "file", "scale", "translate", "material"});
@@ -350,8 +365,19 @@ void read_mesh(const Reader& r, const std::string& path, const std::filesystem::
   auto it =
       std::find_if(sim.materials.begin(), sim.materials.end(), [&](const MaterialDef& d) { return d.name == mat; });
   if (it == sim.materials.end()) {
-    rawfield(L, -1, "material");
-    r.expected(Reader::join(path, "material"), "the name of a material in 'materials'", -1);
+    // not the scene's own: a preset named directly, used as it is
+    if (const MeasuredFabric* f = find_fabric(mat)) {
+      MaterialDef d;
+      d.name = mat;
+      d.preset = mat;
+      d.cloth = fit_fabric(*f).cloth;
+      sim.materials.push_back(d);
+      it = sim.materials.end() - 1;
+    } else {
+      rawfield(L, -1, "material");
+      r.expected(Reader::join(path, "material"),
+                 "the name of a material in 'materials' or of a preset (" + fabric_names() + ")", -1);
+    }
   }
   m.material = int(it - sim.materials.begin());
   const bool grid = r.field(-1, "grid");
@@ -738,7 +764,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   }
 
   // materials: a map from name to definition, in name order
-  if (!r.field(top, "materials")) r.fail("materials", "missing (expected a table of named materials)");
+  // optional: meshes may name presets directly
+  if (!r.field(top, "materials")) lua_newtable(L);
   if (!lua_istable(L, -1)) r.expected("materials", "a table of named materials", -1);
   {
     std::vector<std::string> names;

@@ -26,7 +26,7 @@ taut_test(test_engine
   engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/halfspace_test.cpp
   engine/collision/response_test.cpp
   engine/step/step_test.cpp engine/step/verdict_test.cpp
-  engine/step/substeps_test.cpp)
+  engine/step/substeps_test.cpp engine/step/fabrics_test.cpp)
 
 set(TAUT_TEST_LIBS taut_scripting)
 set(TAUT_TEST_LABEL scripting)

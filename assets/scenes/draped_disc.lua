@@ -11,7 +11,7 @@ return {
       density = 0.1,      -- kg/m^2
       stretch = 500,      -- N/m
       shear = 50,         -- N/m
-      bend = 1e-5,        -- N m
+      bend = 3e-5,        -- N m
       damping = { mass = 0.1 },      -- 1/s
       strain_limits = {0.95, 1.05},
       strain_limiting = { solver = "ipm", mode = "local" },

@@ -12,7 +12,7 @@ return {
       density = 0.1,      -- kg/m^2
       stretch = 500,      -- N/m
       shear = 50,         -- N/m
-      bend = 1e-5,        -- N m
+      bend = 3e-5,        -- N m
       damping = { mass = 0.05 },     -- 1/s
       strain_limits = {0.95, 1.05},  -- enforced every step (and the heatmap's range)
       -- local SL zones (the paper's 5.1, for small steps): only the stretched region near the pins

@@ -13,7 +13,7 @@ return {
       density = 0.15,     -- kg/m^2
       stretch = 500,      -- N/m
       shear = 5,          -- N/m: a loose weave
-      bend = 1e-5,        -- N m
+      bend = 3e-5,        -- N m
       damping = { mass = 0.1 },   -- 1/s
       -- warp and weft within 1%; their shear |a^T S b| up to 0.3 (about 35 degrees between threads)
       strain_limits = { warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = 0.3, warp_direction = {1, 0, 1} },

@@ -212,7 +212,9 @@ bool make_hinge(const Vec3& X0, const Vec3& X1, const Vec3& X2, const Vec3& X3, 
   n /= n[2] * h2;
   h.K = n;
   const double A0 = 0.5 * len * h2, A1 = 0.5 * len * h3;
-  h.weight = bend * 3.0 * len * len / (A0 + A1);
+  // |e|^2 / (A0 + A1) summed over a flat mesh bent to curvature k gives the integral of k^2 (to
+  // the mesh's accuracy), so `bend` is the plate's flexural rigidity B: energy density B k^2 / 2.
+  h.weight = bend * len * len / (A0 + A1);
   return true;
 }
 

@@ -71,8 +71,12 @@ double tet_energy(const Vec3 x[4], const TetRest& r, const NeoHookeanParams& p, 
 // Bending: the quadratic model of Bergou et al. 2006 for a hinge (edge x0-x1, opposite x2, x3):
 //   energy = weight / 2 |sum_i K_i x_i|^2,
 // where K annihilates affine maps of the flattened rest hinge and is scaled so that |sum K_i x_i|
-// is the dihedral angle for small bends, and weight = bend * 3 |e|^2 / (A0 + A1) (discrete shells).
-// Exact for isometric bending from a flat rest state; the Hessian is constant.
+// is the dihedral angle for small bends, and weight = bend * |e|^2 / (A0 + A1). Exact for isometric
+// bending from a flat rest state; the Hessian is constant. With this weight `bend` is the flexural
+// rigidity B of the continuum plate (energy density B k^2 / 2 at curvature k): on an equilateral
+// mesh a cylinder's hinges sum to B k^2 / 2 per area; on the grid's alternating right triangles
+// to 0.97 B k^2 / 2 bent about a grid axis and 1.47 B k^2 / 2 about a diagonal (docs/scenes.md).
+// (Discrete shells' weight 3 |e|^2 / (A0 + A1) is three times that B; Taut used it until issue 22.)
 struct Hinge {
   std::array<int, 4> v;
   Eigen::Vector4d K;

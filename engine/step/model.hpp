@@ -19,7 +19,7 @@ struct ClothParams {
   double density = 0.1;    // kg/m^2 (cotton is about 0.1 to 0.3)
   double stretch = 500.0;  // N/m, Green-strain modulus along the two material axes
   double shear = 50.0;     // N/m
-  double bend = 1e-5;      // N m
+  double bend = 3e-5;      // N m, flexural rigidity (was 1e-5 at three times the weight: issue 22)
 };
 
 struct SolidParams {
@@ -68,6 +68,7 @@ std::array<double, 2> anisotropic_envelope(const AnisotropicLimits& a);
 struct MaterialDef {
   std::string name;
   MaterialKind kind = MaterialKind::Cloth;
+  std::string preset;  // the measured fabric its cloth parameters start from (fabrics.hpp), or empty
   ClothParams cloth;
   SolidParams solid;
   DampingParams damping;

@@ -556,5 +556,22 @@ check "... whose failure is one error line, then the session goes on" test "$(re
 "$taut" repl "$tmp/missing.lua" --out "$tmp/repl3" </dev/null >"$tmp/out" 2>&1; rc=$?
 check "taut repl of a missing scene exits 2" status_is $rc 2
 
+# material presets: the list, and a scene whose mesh names one directly (no materials table)
+"$taut" presets >"$tmp/presets.md"; rc=$?
+check "taut presets exits 0" status_is $rc 0
+check "... a Markdown row per measured fabric" test "$(grep -c '^| [a-z0-9-]* | ' "$tmp/presets.md")" = 11
+check "... the same table as docs/scenes.md's" diff "$tmp/presets.md" <(grep -A11 '^| preset | specimen' "$src/docs/scenes.md")
+/usr/bin/python3 -c 'import json, sys; p = json.load(sys.stdin); assert len(p) == 10 and all(x["bend"] > 0 and x["density"] > 0 for x in p), p' < <("$taut" presets --json); r=$?
+check "... and as JSON" status_is $r 0
+cat >"$tmp/preset.lua" <<'LUA'
+return { dt = 0.01, steps = 2,
+  meshes = { { name = "s", material = "11oz-black-denim", grid = { size = {0.2, 0.2}, resolution = {4, 4} } } },
+  pins = { { name = "p", mesh = "s", vertices = {0, 4} } }, render = false }
+LUA
+"$taut" run "$tmp/preset.lua" --out "$tmp/preset" --quiet >/dev/null 2>&1; rc=$?
+check "a scene whose mesh names a preset runs" status_is $rc 0
+/usr/bin/python3 -c 'import json, sys; m = json.load(open(sys.argv[1]))["materials"]; assert len(m) == 1 and m[0]["preset"] == "11oz-black-denim" and m[0]["density"] == 0.324, m' "$tmp/preset/report.json"; r=$?
+check "... and its report names the preset and the numbers it gave" status_is $r 0
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -24,7 +24,7 @@ flag_case() {  # flag_case EXPECTED_MESSAGE ARGS...
   check "... saying it" contains "$tmp/err" "$want"
 }
 flag_case "taut run: unknown option --stpes; did you mean --steps?" run --stpes 5 "$scene" --out "$tmp/x"
-flag_case "taut: unknown command 'frobnicate' (commands: run, snapshot, repl, bench, ccd-queries)" frobnicate
+flag_case "taut: unknown command 'frobnicate' (commands: run, snapshot, repl, bench, ccd-queries, presets)" frobnicate
 flag_case "taut: unknown command 'rnu'; did you mean run?" rnu "$scene"
 flag_case "taut bench: unknown benchmark 'strian'; did you mean strain?" bench strian --out "$tmp/x"
 flag_case "taut bench: a benchmark is required: strain, collision, stability, render" bench
@@ -45,7 +45,7 @@ flag_case "taut: --out $tmp/file/x: cannot create directory" run "$scene" --out 
 flag_case "taut: --out /dev/full: cannot create directory" run "$scene" --out /dev/full --steps 0 --no-frames
 
 # every flag of every command's --help is in the README's usage
-for cmd in "run" "snapshot" "repl" "bench strain" "bench collision" "bench stability" "bench render" "ccd-queries"; do
+for cmd in "run" "snapshot" "repl" "bench strain" "bench collision" "bench stability" "bench render" "ccd-queries" "presets"; do
   # shellcheck disable=SC2086
   "$taut" $cmd --help | grep -o -- '--[a-z][a-z0-9-]*' | sort -u | grep -v -- '--help' >"$tmp/flags"
   while read -r f; do

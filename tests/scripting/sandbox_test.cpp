@@ -117,10 +117,11 @@ TEST_CASE("a scene's load and its pin selectors share one budget", "[sandbox]") 
 }
 
 TEST_CASE("scene tables are read raw: metamethods never run in the host", "[sandbox]") {
-  // an __index that errors (or loops) would run unprotected if the loader used lua_getfield
+  // an __index that errors (or loops) would run unprotected if the loader used lua_getfield; read raw,
+  // the table has no keys, so the first required one (meshes; materials may be left out) is missing
   const std::string scene = "return setmetatable({}, { __index = function() error('trap') end, "
                             "__len = function() while true do end end })";
-  CHECK_THROWS_WITH(load_scene_source(scene, "meta.lua"), Contains("meta.lua:1: materials: missing"));
+  CHECK_THROWS_WITH(load_scene_source(scene, "meta.lua"), Contains("meta.lua:1: meshes: missing"));
 }
 
 TEST_CASE("a script that fills its memory still gets a clear error from the loader", "[sandbox]") {

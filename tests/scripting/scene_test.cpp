@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "engine/step/fabrics.hpp"
 #include "scripting/scene.hpp"
 
 using namespace taut;
@@ -103,7 +104,9 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
   CHECK_THAT(error_of(edit("steps = 5", "stepz = 5")), StartsWith("scene.lua:4: stepz: unknown key (expected one of:"));
   CHECK_THAT(
       error_of(edit("material = \"cotton\"", "material = \"silk\"")),
-      StartsWith("scene.lua:10: meshes[1].material: expected the name of a material in 'materials', got 'silk'"));
+      StartsWith("scene.lua:10: meshes[1].material: expected the name of a material in 'materials' or of a preset "
+                 "(ivory-rib-knit, ") &&
+          Contains("royal-target), got 'silk'"));
   CHECK_THAT(
       error_of(edit("vertices = {0, 1}", "vertices = {0, 12}")),
       StartsWith("scene.lua:14: pins[1].vertices[2]: expected a vertex index in [0, 11] of mesh 'sheet', got 12"));
@@ -331,4 +334,40 @@ TEST_CASE("anisotropic strain_limits: warp, weft, shear and the warp direction, 
                            "strain_limits = { warp = {0.99, 1.01}, weft = {0.99, 1.01}, shear = "
                            "0.1, warp_direction = {0, 0, 1} }")),
              Contains("strain_limits.warp_direction is normal to triangle 1 of the mesh"));
+}
+
+TEST_CASE("material presets: a preset's fit, overridden key by key, or named directly by a mesh", "[scene]") {
+  const ClothParams denim = fit_fabric(*find_fabric("11oz-black-denim")).cloth;
+  {
+    // the preset's density, stretch, shear and bend; the table's own keys win; kind may be left out
+    const LoadedScene s = load_scene_source(
+        edit("kind = \"cloth\", density = 0.2, stretch = 100", "preset = \"11oz-black-denim\", bend = 2e-5"),
+        "scene.lua");
+    const MaterialDef& m = s.scene.sim.materials[0];
+    CHECK(m.preset == "11oz-black-denim");
+    CHECK(m.kind == MaterialKind::Cloth);
+    CHECK(m.cloth.density == denim.density);
+    CHECK(m.cloth.stretch == denim.stretch);
+    CHECK(m.cloth.shear == denim.shear);
+    CHECK(m.cloth.bend == 2e-5);
+  }
+  {
+    // a mesh may name a preset that the scene does not define: it is used as it is
+    const LoadedScene s =
+        load_scene_source(edit("material = \"cotton\"", "material = \"gray-interlock\""), "scene.lua");
+    const auto& mats = s.scene.sim.materials;
+    const MaterialDef& m = mats[s.scene.sim.meshes[0].material];
+    CHECK(m.name == "gray-interlock");
+    CHECK(m.preset == "gray-interlock");
+    CHECK(m.cloth.bend == fit_fabric(*find_fabric("gray-interlock")).cloth.bend);
+    CHECK_FALSE(m.strain_limits);
+  }
+  CHECK_THAT(
+      error_of(edit("kind = \"cloth\", density = 0.2", "preset = \"denim\", density = 0.2")),
+      StartsWith("scene.lua:6: materials.cotton.preset: expected one of ivory-rib-knit, ") && Contains("got 'denim'"));
+  CHECK_THAT(
+      error_of(edit("kind = \"solid\", young = 1e5", "preset = \"royal-target\", kind = \"solid\", young = 1e5")),
+      StartsWith("scene.lua:7: materials.rubber.kind: expected \"cloth\" (a preset is a cloth), got 'solid'"));
+  CHECK_THAT(error_of(edit("kind = \"cloth\", density = 0.2", "density = 0.2")),
+             StartsWith("scene.lua:6: materials.cotton: missing key 'kind'"));
 }

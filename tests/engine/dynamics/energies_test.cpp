@@ -1,5 +1,6 @@
 // Finite-difference checks of every energy's analytic gradient and Hessian.
 #include <catch2/catch.hpp>
+#include <map>
 #include <random>
 
 #include "engine/dynamics/energies.hpp"
@@ -197,7 +198,7 @@ TEST_CASE("bending: gradient and Hessian match finite differences: zero for rigi
   CHECK(hinge_energy(h, y, nullptr, nullptr) == Approx(0).margin(1e-18));
 }
 
-TEST_CASE("bending: a small fold by theta costs bend * 3 |e|^2 / (A0 + A1) * theta^2 / 2", "[energy]") {
+TEST_CASE("bending: a small fold by theta costs bend * |e|^2 / (A0 + A1) * theta^2 / 2", "[energy]") {
   const Vec3 X[4] = {{0, 0, 0}, {1, 0, 0}, {0.5, 0.5, 0}, {0.5, -0.5, 0}};
   Hinge h;
   const double bend = 2e-3;
@@ -206,7 +207,75 @@ TEST_CASE("bending: a small fold by theta costs bend * 3 |e|^2 / (A0 + A1) * the
   Vec3 y[4] = {X[0], X[1], Eigen::AngleAxisd(theta, Vec3::UnitX()) * X[2], X[3]};
   const double areas = 0.25 + 0.25;
   // first-order in theta: the model linearises the angle
-  CHECK(hinge_energy(h, y, nullptr, nullptr) == Approx(0.5 * bend * 3 * 1.0 / areas * theta * theta).epsilon(1e-3));
+  CHECK(hinge_energy(h, y, nullptr, nullptr) == Approx(0.5 * bend * 1.0 / areas * theta * theta).epsilon(1e-3));
+}
+
+namespace {
+
+// The hinges of a flat mesh (rest positions X in the z = 0 plane, triangles F) wrapped onto a
+// cylinder of curvature k whose axis lies at `angle` to x: their energy per area, over B k^2 / 2.
+// The area is each hinge's share, a third of its two triangles, so that the border (where
+// triangles have fewer hinges) does not count.
+double cylinder_energy_ratio(const std::vector<Vec3>& X, const std::vector<std::array<int, 3>>& F, double k,
+                             double angle, double bend) {
+  std::map<std::pair<int, int>, std::vector<int>> edge_faces;
+  for (int f = 0; f < int(F.size()); ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = F[f][e], b = F[f][(e + 1) % 3];
+      edge_faces[{std::min(a, b), std::max(a, b)}].push_back(f);
+    }
+  const Vec3 u(std::cos(angle), std::sin(angle), 0), w(-std::sin(angle), std::cos(angle), 0);
+  auto wrap = [&](const Vec3& p) {
+    const double s = p.dot(u);
+    return Vec3(std::sin(k * s) / k, p.dot(w), (1 - std::cos(k * s)) / k);
+  };
+  auto opposite = [&](int f, int a, int b) {
+    for (int v : F[f])
+      if (v != a && v != b) return v;
+    return -1;
+  };
+  auto area = [&](int f) { return 0.5 * (X[F[f][1]] - X[F[f][0]]).cross(X[F[f][2]] - X[F[f][0]]).norm(); };
+  double energy = 0, share = 0;
+  for (const auto& [e, faces] : edge_faces) {
+    if (faces.size() != 2) continue;
+    const int v[4] = {e.first, e.second, opposite(faces[0], e.first, e.second), opposite(faces[1], e.first, e.second)};
+    Hinge h;
+    REQUIRE(make_hinge(X[v[0]], X[v[1]], X[v[2]], X[v[3]], bend, h));
+    Vec3 y[4];
+    for (int i = 0; i < 4; ++i) y[i] = wrap(X[v[i]]);
+    energy += hinge_energy(h, y, nullptr, nullptr);
+    share += (area(faces[0]) + area(faces[1])) / 3;
+  }
+  return energy / (share * bend * k * k / 2);
+}
+
+}  // namespace
+
+TEST_CASE("bending: bend is the flexural rigidity, B k^2 / 2 per area on a cylinder", "[energy]") {
+  // An equilateral mesh of 20 x 20 vertices, 5 cm edges, bent to a radius of 1 m (hinge angles of
+  // about 0.03 rad, where the model's linearised angle is exact to 1e-4). The hinge sum is a
+  // discretisation of the integral of k^2 / 2: measured 0.98 to 1.01 of it at any axis. 2% is
+  // that error; a wrong weight (discrete shells' 3 |e|^2 / (A0 + A1)) is off by 200%.
+  const int n = 20;
+  const double e = 0.05, bend = 1e-4;
+  std::vector<Vec3> X;
+  std::vector<std::array<int, 3>> F;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) X.emplace_back(e * (i + (j % 2 ? 0.5 : 0.0)), e * j * std::sqrt(3.0) / 2, 0.0);
+  auto id = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+      if (j % 2 == 0) {
+        F.push_back({id(i, j), id(i + 1, j), id(i, j + 1)});
+        F.push_back({id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)});
+      } else {
+        F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+        F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      }
+  for (double angle : {0.0, 0.3, M_PI / 4, M_PI / 2}) {
+    INFO("axis at " << angle << " rad");
+    CHECK(cylinder_energy_ratio(X, F, 1.0, angle, bend) == Approx(1.0).epsilon(0.02));
+  }
 }
 
 TEST_CASE("project_psd clamps negative eigenvalues and keeps the rest", "[energy]") {

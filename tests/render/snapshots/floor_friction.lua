@@ -7,7 +7,7 @@ return {
   dt = 1 / 100,
   steps = 30,
   materials = {
-    cotton = { kind = "cloth", density = 0.1, stretch = 500, shear = 50, bend = 1e-5,
+    cotton = { kind = "cloth", density = 0.1, stretch = 500, shear = 50, bend = 3e-5,
                damping = { mass = 0.05 }, strain_limits = {0.95, 1.05},
                strain_limiting = { mode = "local" } },
   },

@@ -9,7 +9,7 @@ return {
   steps = 8,
   gravity = {0, -9.81, 0},
   materials = {
-    cotton = { kind = "cloth", density = 0.1, stretch = 500, shear = 50, bend = 1e-5,
+    cotton = { kind = "cloth", density = 0.1, stretch = 500, shear = 50, bend = 3e-5,
                damping = { mass = 0.05 } },
   },
   meshes = {

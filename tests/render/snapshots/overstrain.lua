@@ -8,7 +8,7 @@ return {
   steps = 12,
   gravity = {0, -9.81, 0},
   materials = {
-    rubber = { kind = "cloth", density = 0.2, stretch = 20, shear = 5, bend = 1e-5,
+    rubber = { kind = "cloth", density = 0.2, stretch = 20, shear = 5, bend = 3e-5,
                damping = { mass = 0.05 },
                strain_limits = {0.98, 1.02}, strain_limiting = false },
   },

@@ -7,7 +7,7 @@ return {
   dt = 1 / 100,
   steps = 12,
   materials = {
-    rubber = { kind = "cloth", density = 0.2, stretch = 20, shear = 5, bend = 1e-5,
+    rubber = { kind = "cloth", density = 0.2, stretch = 20, shear = 5, bend = 3e-5,
                damping = { mass = 0.05 },
                strain_limits = {0.9, 1.1}, strain_limiting = false },
   },

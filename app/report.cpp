@@ -107,6 +107,7 @@ nlohmann::json step_json(const StepReport& r) {
   if (r.collisions.active)
     j["collisions"] = {{"solver", r.collisions.solver},
                        {"detected", r.collisions.detected},
+                       {"resting", r.collisions.resting},
                        {"iterations", r.collisions.iterations},
                        {"remaining", r.collisions.remaining},
                        {"zones", r.collisions.zones},

@@ -605,7 +605,7 @@ void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) 
   if (!lua_istable(L, -1)) r.expected(path, "a table {response, thickness, self, ...}", -1);
   r.keys(-1, path,
          {"response", "thickness", "self", "max_iterations", "failsafe", "allow_remaining", "with_strain",
-          "alternations", "friction", "trace"});
+          "alternations", "friction", "trace", "resting"});
   if (r.string(-1, "response", path, c.response) && !find_response(c.response)) {
     rawfield(L, -1, "response");
     r.expected(Reader::join(path, "response"), quoted_names(response_names()), -1);
@@ -621,6 +621,7 @@ void read_collisions(const Reader& r, const std::string& path, CollisionDef& c) 
   r.integer(
       -1, "alternations", path, c.alternations, [](int v) { return v >= 1; }, "an integer >= 1 (iiz+sl)");
   r.boolean(-1, "trace", path, c.trace);
+  r.boolean(-1, "resting", path, c.resting);
   r.number(
       -1, "friction", path, c.friction, [](double v) { return v >= 0; }, "a number >= 0 (Coulomb coefficient)");
 }

@@ -346,4 +346,41 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
   }
   return d.take();
 }
+
+// A resting pair's direction is at most 10 degrees from its face's normal: the vertex lies over
+// the face. Side-on pairs (a layer's edge beside a vertex of the other, neighbours in one sheet)
+// are left to detection; as rows held from the start they would stop a sliding layer.
+constexpr double kRestingCos = 0.985;
+
+std::vector<Contact> resting_contacts(const CollisionGeometry& g, const Points& x0, double within, double gap) {
+  const SweptMesh still{x0, x0, g.tris, g.edges};
+  const Candidates c = self_candidates(still, within);
+  // per vertex, its nearest face (candidates come sorted, so ties go to the first)
+  std::vector<std::pair<double, Contact>> best(size_t(x0.rows()), {within, Contact{}});
+  std::vector<char> found(size_t(x0.rows()), 0);
+  for (const VfPair& p : c.vf) {
+    const int v = p.vertex, a = g.tris(p.face, 0), b = g.tris(p.face, 1), d = g.tris(p.face, 2);
+    if (g.pinned[v] && g.pinned[a] && g.pinned[b] && g.pinned[d]) continue;
+    const Vec3 X = x0.row(v).transpose(), A = x0.row(a).transpose(), B = x0.row(b).transpose(),
+               D = x0.row(d).transpose();
+    const Closest q = point_triangle_closest(X, A, B, D);
+    if (!(q.distance > 0) || q.distance >= best[size_t(v)].first) continue;
+    const Vec3 n = (X - (q.w[0] * A + q.w[1] * B + q.w[2] * D)) / q.distance;
+    const Vec3 face = (B - A).cross(D - A);
+    if (!(face.norm() > 0) || std::abs(n.dot(face.normalized())) < kRestingCos) continue;
+    Contact k;
+    k.kind = Contact::Kind::VertexFace;
+    k.p = {sim_point(v), sim_point(a), sim_point(b), sim_point(d)};
+    k.w = {1, -q.w[0], -q.w[1], -q.w[2]};
+    k.normal = n;
+    k.gap = gap;
+    best[size_t(v)] = {q.distance, k};
+    found[size_t(v)] = 1;
+  }
+  std::vector<Contact> out;
+  for (size_t v = 0; v < found.size(); ++v)
+    if (found[v]) out.push_back(best[v].second);
+  return out;
+}
+
 }  // namespace taut

@@ -49,4 +49,15 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
                                      const std::vector<Pose>& p0, const std::vector<Pose>& p1,
                                      const DetectOptions& opt);
 
+// Resting pairs of cloth layers: each movable vertex's nearest cloth face (not its own) closer
+// than `within` at x0, where the vertex lies over the face (the direction between their nearest
+// points within 10 degrees of the face's normal, so that neither neighbours in one sheet nor a
+// layer's edge beside the other layer are held side-on), as a vertex-face contact at t = 0 with
+// that direction, the nearest points' weights and the separation `gap`. The collision stage
+// projects them before its first detection. Without them a layer resting on another sinks into
+// the thickness along the step's straight paths, meets the lower layer's edges and vertices
+// side-on, and those contacts' rows push it back: a sheet sliding on a held sheet lost up to 40%
+// of its travel (docs/collisions.md).
+std::vector<Contact> resting_contacts(const CollisionGeometry& g, const Points& x0, double within, double gap);
+
 }  // namespace taut

@@ -61,6 +61,7 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   c.active = c.active || r.active;
   if (c.solver.empty()) c.solver = r.solver;
   c.detected += r.detected;
+  c.resting += r.resting;
   c.iterations += r.iterations;
   c.remaining = r.remaining;
   c.zones += r.zones;
@@ -82,25 +83,52 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   if (!r.infeasible.empty()) c.infeasible = r.infeasible;
 }
 
+// Cloth against cloth: the scene's collisions.friction, where self pairs are tested.
+double cloth_friction(const Model& model) {
+  return model.collisions && model.collisions->self ? model.collisions->friction : 0.0;
+}
+
 bool has_friction(const Model& model) {
   for (int k = 0; k < int(model.obstacles.size()); ++k)
     if (obstacle_friction(model, k) > 0) return true;
-  return false;
+  return cloth_friction(model) > 0;
 }
 
 FrictionCounts apply_friction(const Model& model, const Points& x0, const Points& before,
                               const std::vector<Contact>& contacts, const std::vector<Pose>& p0,
                               const std::vector<Pose>& p1, Points& x) {
-  // per vertex, the obstacle contact that pushed it furthest: its normal, push and obstacle motion
+  // per vertex, the contact that pushed it furthest (relative to what it touches): its normal,
+  // push and the motion of the point it touches; for a cloth face, also the face's corners
   struct Touch {
     Vec3 normal = Vec3::Zero();
     double push = 0, mu = 0;
-    Vec3 carried = Vec3::Zero();  // how far the obstacle moved the point the vertex touches
+    Vec3 carried = Vec3::Zero();  // how far the obstacle (or the face) moved the point the vertex touches
+    std::array<int, 3> face{-1, -1, -1};
+    std::array<double, 3> w{0, 0, 0};
   };
   std::map<int, Touch> touch;
+  const double mu_cloth = cloth_friction(model);
   for (const Contact& c : contacts) {
     const int v = c.p[0].vertex;
-    if (c.obstacle < 0 || v < 0 || model.pinned[size_t(v)]) continue;
+    if (v < 0 || model.pinned[size_t(v)]) continue;
+    if (c.obstacle < 0) {
+      // a cloth vertex on a cloth face: Bridson et al. 2002's rule on the pair's relative motion
+      if (c.kind != Contact::Kind::VertexFace || !(mu_cloth > 0)) continue;
+      Touch t;
+      t.normal = c.normal;
+      t.mu = mu_cloth;
+      double push = c.normal.dot((x.row(v) - before.row(v)).transpose());
+      for (int k = 1; k < 4; ++k) {
+        const int f = c.p[size_t(k)].vertex;
+        t.face[size_t(k - 1)] = f;
+        t.w[size_t(k - 1)] = -c.w[size_t(k)];
+        push -= t.w[size_t(k - 1)] * c.normal.dot((x.row(f) - before.row(f)).transpose());
+        t.carried += t.w[size_t(k - 1)] * (x.row(f) - x0.row(f)).transpose();
+      }
+      t.push = push;
+      if (push > 0 && push > touch[v].push) touch[v] = t;
+      continue;
+    }
     Vec3 carried = Vec3::Zero();
     if (c.kind == Contact::Kind::Plane) {
       const Pose &a = p0[size_t(c.obstacle)], &b = p1[size_t(c.obstacle)];
@@ -119,15 +147,33 @@ FrictionCounts apply_friction(const Model& model, const Points& x0, const Points
   }
   FrictionCounts out;
   for (const auto& [v, t] : touch) {
-    const Vec3 d = (x.row(v) - x0.row(v)).transpose() - t.carried;  // motion relative to the obstacle
+    if (!(t.push > 0)) continue;
+    Vec3 carried = t.carried;  // a cloth face: where its point is now (earlier vertices may have moved it)
+    if (t.face[0] >= 0) {
+      carried.setZero();
+      for (int k = 0; k < 3; ++k)
+        carried += t.w[size_t(k)] * (x.row(t.face[size_t(k)]) - x0.row(t.face[size_t(k)])).transpose();
+    }
+    const Vec3 d = (x.row(v) - x0.row(v)).transpose() - carried;  // motion relative to what it touches
     const Vec3 tangential = d - t.normal.dot(d) * t.normal;
     const double len = tangential.norm(), budget = t.mu * t.push;
-    if (len <= budget) {
-      x.row(v) -= tangential.transpose();
-      ++out.sticking;
-    } else {
-      x.row(v) -= (budget / len) * tangential.transpose();
-      ++out.sliding;
+    const Vec3 take = len <= budget ? tangential : Vec3((budget / len) * tangential);
+    ++(len <= budget ? out.sticking : out.sliding);
+    if (t.face[0] < 0) {
+      x.row(v) -= take.transpose();
+      continue;
+    }
+    // shared as an impulse between the vertex and the face's corners (pinned corners take none),
+    // so that the pair's relative motion changes by `take` and its momentum is kept
+    double inv = 1.0 / model.mass[v];
+    for (int k = 0; k < 3; ++k) {
+      const int f = t.face[size_t(k)];
+      if (!model.pinned[size_t(f)]) inv += t.w[size_t(k)] * t.w[size_t(k)] / model.mass[f];
+    }
+    x.row(v) -= (1.0 / model.mass[v] / inv) * take.transpose();
+    for (int k = 0; k < 3; ++k) {
+      const int f = t.face[size_t(k)];
+      if (!model.pinned[size_t(f)]) x.row(f) += (t.w[size_t(k)] / model.mass[f] / inv) * take.transpose();
     }
   }
   return out;
@@ -202,6 +248,20 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     }
   };
   const Points target = x;
+  // layers resting on each other get their rows first, so that the first detection already sees
+  // the upper one held over the lower one (resting_contacts in detect.hpp says why)
+  if (def_.self && def_.resting) {
+    const Stopwatch clock;
+    // within 1.5 thicknesses: a layer the last step left at the gap is caught too (at exactly the
+    // gap it would otherwise sag freely every other step, and slip there under friction)
+    std::vector<Contact> rest = resting_contacts(geom_, x0, 1.5 * def_.thickness, def_.thickness);
+    r.ccd_s += clock.seconds();
+    r.resting = int(rest.size());
+    if (!rest.empty()) {
+      add_new(all, rest, seen);
+      response_->project(model, x0, target, all, x, r);  // if it fails, detection goes on from x as it was
+    }
+  }
   resolve(target);
   // Friction moves vertices along their contacts after the projection that met every limit and
   // row; a sticking vertex whose neighbours slide would strain them, so the frictional positions

@@ -31,6 +31,7 @@ struct CollisionReport {
   bool active = false;
   std::string solver;                 // the response: sdp, iiz or iiz+sl
   int detected = 0;                   // contacts found, over all iterations
+  int resting = 0;                    // resting pairs projected before the first detection (detect.hpp)
   int iterations = 0;                 // detect/project iterations that found contacts (0: nothing to do)
   int remaining = 0;                  // contacts an independent pass over the whole step finds afterwards
   int zones = 0;                      // impact zones projected, over all iterations
@@ -39,7 +40,7 @@ struct CollisionReport {
   int solver_iterations = 0;          // projection solver iterations, over all zones and iterations
   int rescued = 0;                    // zone solves SDPA answered after ipm failed numerically
   SolveNumerics numerics;             // trouble the zone solves got past (solvers/solver.hpp)
-  int sticking = 0, sliding = 0;      // friction: obstacle-contact vertices held in place, slowed
+  int sticking = 0, sliding = 0;      // friction: contact vertices held in place, slowed
   std::vector<int> contact_vertices;  // the simulated vertices of the step's contacts (frames), sorted
   double ccd_s = 0;                   // s: detection (including the final pass)
   double response_s = 0;              // s: projection and fail-safe (iiz+sl: and its strain passes)
@@ -75,13 +76,16 @@ class ContactResponse {
                        Points& x, CollisionReport& r) = 0;
 };
 
-// Coulomb friction between cloth vertices and the obstacles they touch (Bridson et al. 2002's
-// rule, applied to positions): the response pushed vertex v out by dn along its contact normal;
-// its friction may take up to mu * dn off its tangential motion relative to the obstacle over the
-// step. Motion within that bound is removed (static friction: it sticks), longer motion is
-// shortened by it (kinetic friction). `before` are the positions before the response; x is
-// changed in place. Contacts: plane rows and vertices against obstacle faces; cloth-cloth pairs
-// and edges have none.
+// Coulomb friction between cloth vertices and what they touch (Bridson et al. 2002's rule,
+// applied to positions): the response pushed vertex v out by dn along its contact normal,
+// relative to the point it touches; its friction may take up to mu * dn off its tangential motion
+// relative to that point over the step. Motion within that bound is removed (static friction: it
+// sticks), longer motion is shortened by it (kinetic friction). Each vertex takes its contact that
+// pushed it furthest, so that several pairs never count one push twice. Contacts: plane rows and
+// vertices against obstacle faces (the obstacle's coefficient), and vertices against cloth faces
+// (collisions.friction), whose correction is shared with the face's corners by their masses, as
+// an impulse; edge-edge pairs have none. `before` are the positions before the response; x is
+// changed in place.
 struct FrictionCounts {
   int sticking = 0, sliding = 0;
 };

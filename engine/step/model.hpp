@@ -179,6 +179,10 @@ struct CollisionDef {
   // Coulomb friction of cloth against obstacles that set none (0: frictionless, and no friction
   // pass at all where no obstacle sets one either)
   double friction = 0;
+  // cloth layers resting on each other: each vertex's nearest face within 1.5 thicknesses at the
+  // start of the step, when the vertex lies over it, is a contact row before the first detection
+  // (detect.hpp, resting_contacts); false: only what detection finds along the step's paths
+  bool resting = true;
 };
 
 struct NewtonSettings {

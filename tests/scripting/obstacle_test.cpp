@@ -253,7 +253,7 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   // collisions
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
              StartsWith(at + "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
-                             "max_iterations, failsafe, allow_remaining, with_strain, alternations, friction, trace)"));
+                             "max_iterations, failsafe, allow_remaining, with_strain, alternations, friction, trace, resting)"));
   CHECK_THAT(error_in(d, edited("response = \"iiz\"", "response = \"lcp\"")),
              StartsWith(at + "16: collisions.response: expected \"sdp\", \"iiz\" or \"iiz+sl\", got 'lcp'"));
   CHECK_THAT(error_in(d, edited("max_iterations = 5", "max_iterations = 5, alternations = 0")),

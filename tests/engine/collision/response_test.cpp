@@ -1,6 +1,7 @@
 // Collision response end to end: cloth on obstacles and on itself, sdp, iiz and iiz+sl, the
 // threshold rule for pairs that start close, sdp's levels and iiz+sl's alternations.
 #include <catch2/catch.hpp>
+#include <cmath>
 
 #include "bench/fixtures.hpp"
 #include "engine/collision/detect.hpp"
@@ -424,5 +425,72 @@ TEST_CASE("collisions.trace: one pass per detection, in time order, the last the
       if (c.detected > 0) CHECK(c.passes.front().contacts > 0);
     }
     CHECK(with_contacts > 0);
+  }
+}
+
+TEST_CASE("layers: a sheet slides on a held sheet as far as it would slide alone (resting pairs)", "[collision]") {
+  // A 0.2 m sheet of 8 x 8 cells on a held 1.2 x 0.4 m sheet of 24 x 8 cells, with gravity tilted
+  // to tan(theta) = 0.5 along x (the sheets stay horizontal), no friction, no damping, 100 steps
+  // at dt 1/200 s. Backward Euler slides a free body by a dt^2 N (N + 1) / 2. 2% is the issue's
+  // tolerance for the analytic friction tests; before the resting pairs the sheet slid 22% short
+  // (the pairs' rows met the held sheet's edges side-on; collisions.md), and still does with them off.
+  const double th = std::atan(0.5), a = 9.81 * std::sin(th), dt = 1.0 / 200;
+  const int steps = 100;
+  const double exact = a * dt * dt * steps * (steps + 1) / 2;
+  auto slide = [&](const std::string& response, bool resting, double mu = 0) {
+    SimDef d;
+    MaterialDef m;
+    m.name = "cloth";
+    m.strain_limits = std::array<double, 2>{0.95, 1.05};  // so that the verdict checks limits too
+    d.materials.push_back(m);
+    MeshDef floor;
+    floor.name = "floor";
+    floor.grid.size = {1.2, 0.4};
+    floor.grid.resolution = {24, 8};
+    floor.grid.center = {0.3, 0, 0};
+    floor.grid.plane = Plane::XZ;
+    MeshDef top = floor;
+    top.name = "top";
+    top.grid.size = {0.2, 0.2};
+    top.grid.resolution = {8, 8};
+    top.grid.center = {0, 0.0015, 0};
+    d.meshes = {floor, top};
+    PinDef held;
+    held.name = "held";
+    for (int v = 0; v < 25 * 9; ++v) held.vertices.push_back(v);
+    d.pins.push_back(held);
+    d.gravity = {a, -9.81 * std::cos(th), 0};
+    d.dt = dt;
+    CollisionDef c;
+    c.response = response;
+    c.thickness = 1e-3;
+    c.resting = resting;
+    c.friction = mu;
+    d.collisions = c;
+    const Model model = build_model(d);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    const int first = model.meshes[1].first_vertex, n = model.meshes[1].num_vertices;
+    const double x_start = s.x.middleRows(first, n).col(0).mean();
+    for (int k = 0; k < steps; ++k) {
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.verdict.held());  // friction broke no guarantee: no contact left, limits, nothing turned over
+      REQUIRE_FALSE(r.collisions.failsafe);
+    }
+    return s.x.middleRows(first, n).col(0).mean() - x_start;
+  };
+  for (const char* response : {"sdp", "iiz"}) {
+    INFO(response);
+    CHECK(slide(response, true) == Approx(exact).epsilon(0.02));
+  }
+  CHECK(slide("sdp", false) < 0.9 * exact);
+  // Coulomb friction between the sheets: with mu = 0.2 the sheet slides at g (sin - mu cos), within
+  // the same 2%; with mu = 0.8 (above tan(theta) = 0.5) it stays where it lands: it is let go 0.5 mm
+  // above the held sheet and slides freely until it touches, about 0.7 mm in its first three steps
+  const double kinetic = 9.81 * (std::sin(th) - 0.2 * std::cos(th)) * dt * dt * steps * (steps + 1) / 2;
+  for (const char* response : {"sdp", "iiz"}) {
+    INFO(response);
+    CHECK(slide(response, true, 0.2) == Approx(kinetic).epsilon(0.02));
+    CHECK(std::abs(slide(response, true, 0.8)) < 1e-3);
   }
 }

@@ -122,6 +122,7 @@ TEST_CASE("every obstacle shape loads with its parameters", "[scene][obstacles]"
   CHECK_FALSE(c.failsafe);
   CHECK(c.allow_remaining);
   CHECK(c.alternations == CollisionDef{}.alternations);
+  CHECK(c.resting);  // the default
 
   const Model model = build_model(s.scene.sim);
   REQUIRE(model.obstacles.size() == 5);
@@ -251,11 +252,17 @@ TEST_CASE("obstacle and collision errors name file:line, the key and what was ex
   CHECK_THAT(error_in(d, edited("obstacles = {", "obstacles = { 3,")),
              StartsWith(at + "7: obstacles[1]: expected an obstacle table, got 3"));
   // collisions
-  CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
-             StartsWith(at + "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
-                             "max_iterations, failsafe, allow_remaining, with_strain, alternations, friction, trace, resting)"));
+  CHECK_THAT(
+      error_in(d, edited("thickness = 2e-3", "thicknes = 2e-3")),
+      StartsWith(at +
+                 "16: collisions.thicknes: unknown key (expected one of: response, thickness, self, "
+                 "max_iterations, failsafe, allow_remaining, with_strain, alternations, friction, trace, resting)"));
   CHECK_THAT(error_in(d, edited("response = \"iiz\"", "response = \"lcp\"")),
              StartsWith(at + "16: collisions.response: expected \"sdp\", \"iiz\" or \"iiz+sl\", got 'lcp'"));
+  CHECK_FALSE(load_scene_source(edited("max_iterations = 5", "max_iterations = 5, resting = false"), d.path())
+                  .scene.sim.collisions->resting);
+  CHECK_THAT(error_in(d, edited("max_iterations = 5", "max_iterations = 5, resting = 1")),
+             StartsWith(at + "16: collisions.resting: expected true or false, got 1"));
   CHECK_THAT(error_in(d, edited("max_iterations = 5", "max_iterations = 5, alternations = 0")),
              StartsWith(at + "16: collisions.alternations: expected an integer >= 1 (iiz+sl), got 0"));
   CHECK_THAT(error_in(d, edited("thickness = 2e-3", "thickness = 0")),

@@ -102,8 +102,8 @@ FrictionCounts apply_friction(const Model& model, const Points& x0, const Points
   struct Touch {
     Vec3 normal = Vec3::Zero();
     double push = 0, mu = 0;
-    Vec3 carried = Vec3::Zero();  // how far the obstacle (or the face) moved the point the vertex touches
-    std::array<int, 3> face{-1, -1, -1};
+    Vec3 carried = Vec3::Zero();          // how far the obstacle moved the point the vertex touches
+    std::array<int, 3> face{-1, -1, -1};  // a cloth face: its corners and the point's weights
     std::array<double, 3> w{0, 0, 0};
   };
   std::map<int, Touch> touch;
@@ -123,7 +123,6 @@ FrictionCounts apply_friction(const Model& model, const Points& x0, const Points
         t.face[size_t(k - 1)] = f;
         t.w[size_t(k - 1)] = -c.w[size_t(k)];
         push -= t.w[size_t(k - 1)] * c.normal.dot((x.row(f) - before.row(f)).transpose());
-        t.carried += t.w[size_t(k - 1)] * (x.row(f) - x0.row(f)).transpose();
       }
       t.push = push;
       if (push > 0 && push > touch[v].push) touch[v] = t;
@@ -148,9 +147,8 @@ FrictionCounts apply_friction(const Model& model, const Points& x0, const Points
   FrictionCounts out;
   for (const auto& [v, t] : touch) {
     if (!(t.push > 0)) continue;
-    Vec3 carried = t.carried;  // a cloth face: where its point is now (earlier vertices may have moved it)
+    Vec3 carried = t.carried;  // a cloth face: how far its point has moved, now (earlier vertices may have moved it)
     if (t.face[0] >= 0) {
-      carried.setZero();
       for (int k = 0; k < 3; ++k)
         carried += t.w[size_t(k)] * (x.row(t.face[size_t(k)]) - x0.row(t.face[size_t(k)])).transpose();
     }
@@ -259,7 +257,12 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     r.resting = int(rest.size());
     if (!rest.empty()) {
       add_new(all, rest, seen);
-      response_->project(model, x0, target, all, x, r);  // if it fails, detection goes on from x as it was
+      // where no projection meets them all, detection goes on from the target as without them
+      const std::string message = r.message;
+      if (!response_->project(model, x0, target, all, x, r)) {
+        x = target;
+        r.message = message;
+      }
     }
   }
   resolve(target);

@@ -1,5 +1,7 @@
 #include "bench/fixtures.hpp"
 
+#include <cmath>
+
 #include "engine/projection/strain_problem.hpp"
 
 namespace taut {
@@ -30,6 +32,29 @@ Model limited_sheet(int nx, int ny, double lo, double hi, double w, double h) {
   spec.density = 1.0;
   spec.limits = std::array<double, 2>{lo, hi};
   return sheet_model(spec);
+}
+
+TriMesh equilateral_mesh(double edge, int nx, int ny) {
+  TriMesh m;
+  const int row = nx + 1;
+  m.x.resize(row * (ny + 1), 3);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i < row; ++i)
+      m.x.row(j * row + i) << edge * (i + 0.5 * (j % 2)), edge * j * std::sqrt(3.0) / 2, 0.0;
+  m.f.resize(2 * nx * ny, 3);
+  int t = 0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * row + i, b = a + 1, c = a + row, d = c + 1;
+      if (j % 2 == 0) {
+        m.f.row(t++) << a, b, c;
+        m.f.row(t++) << b, d, c;
+      } else {
+        m.f.row(t++) << a, d, c;
+        m.f.row(t++) << a, b, d;
+      }
+    }
+  return m;
 }
 
 PinDef far_corners_pin(const SheetSpec& spec) {

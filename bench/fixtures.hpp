@@ -28,6 +28,12 @@ Model sheet_model(const SheetSpec& spec);
 // the origin, 1 kg/m^2, strain limits [lo, hi].
 Model limited_sheet(int nx, int ny, double lo, double hi, double w = 1.0, double h = 1.0);
 
+// An equilateral mesh in the XY plane: ny + 1 rows of nx + 1 vertices, `edge` apart, odd rows
+// shifted by edge / 2 (vertex (i, j) has index j * (nx + 1) + i, at (edge (i + (j % 2) / 2),
+// edge j sqrt(3) / 2, 0)), two triangles per cell. Hinge bending is isotropic on it, unlike on the
+// grid's right triangles (docs/scenes.md, "Materials").
+TriMesh equilateral_mesh(double edge, int nx, int ny);
+
 // The two corners of the grid's last row (j = ny) as one pin group.
 PinDef far_corners_pin(const SheetSpec& spec);
 // Every vertex of mesh `m` of `model` on the border of its bounding rectangle (the sheet's plane).

@@ -3,6 +3,7 @@
 #include <map>
 #include <random>
 
+#include "bench/fixtures.hpp"
 #include "engine/dynamics/energies.hpp"
 
 using namespace taut;
@@ -216,8 +217,11 @@ namespace {
 // cylinder of curvature k whose axis lies at `angle` to x: their energy per area, over B k^2 / 2.
 // The area is each hinge's share, a third of its two triangles, so that the border (where
 // triangles have fewer hinges) does not count.
-double cylinder_energy_ratio(const std::vector<Vec3>& X, const std::vector<std::array<int, 3>>& F, double k,
-                             double angle, double bend) {
+double cylinder_energy_ratio(const TriMesh& mesh, double k, double angle, double bend) {
+  std::vector<Vec3> X;
+  std::vector<std::array<int, 3>> F;
+  for (int v = 0; v < int(mesh.x.rows()); ++v) X.push_back(mesh.x.row(v).transpose());
+  for (int t = 0; t < int(mesh.f.rows()); ++t) F.push_back({mesh.f(t, 0), mesh.f(t, 1), mesh.f(t, 2)});
   std::map<std::pair<int, int>, std::vector<int>> edge_faces;
   for (int f = 0; f < int(F.size()); ++f)
     for (int e = 0; e < 3; ++e) {
@@ -256,25 +260,11 @@ TEST_CASE("bending: bend is the flexural rigidity, B k^2 / 2 per area on a cylin
   // about 0.03 rad, where the model's linearised angle is exact to 1e-4). The hinge sum is a
   // discretisation of the integral of k^2 / 2: measured 0.98 to 1.01 of it at any axis. 2% is
   // that error; a wrong weight (discrete shells' 3 |e|^2 / (A0 + A1)) is off by 200%.
-  const int n = 20;
-  const double e = 0.05, bend = 1e-4;
-  std::vector<Vec3> X;
-  std::vector<std::array<int, 3>> F;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) X.emplace_back(e * (i + (j % 2 ? 0.5 : 0.0)), e * j * std::sqrt(3.0) / 2, 0.0);
-  auto id = [&](int i, int j) { return j * (n + 1) + i; };
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i)
-      if (j % 2 == 0) {
-        F.push_back({id(i, j), id(i + 1, j), id(i, j + 1)});
-        F.push_back({id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)});
-      } else {
-        F.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-        F.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      }
+  const double bend = 1e-4;
+  const TriMesh mesh = equilateral_mesh(0.05, 20, 20);
   for (double angle : {0.0, 0.3, M_PI / 4, M_PI / 2}) {
     INFO("axis at " << angle << " rad");
-    CHECK(cylinder_energy_ratio(X, F, 1.0, angle, bend) == Approx(1.0).epsilon(0.02));
+    CHECK(cylinder_energy_ratio(mesh, 1.0, angle, bend) == Approx(1.0).epsilon(0.02));
   }
 }
 

@@ -61,31 +61,6 @@ double elastica_bending_length(double L, double angle) {
   return 0.5 * (lo + hi);
 }
 
-// An equilateral strip in the XZ plane: rows of nx + 2 vertices along x, h apart, odd rows shifted
-// by h / 2, ny rows of triangles across (ny a multiple of 4, so that the middle row is unshifted).
-TriMesh equilateral_strip(double h, int nx, int ny) {
-  TriMesh m;
-  const int row = nx + 2;
-  m.x.resize(row * (ny + 1), 3);
-  for (int j = 0; j <= ny; ++j)
-    for (int i = 0; i < row; ++i) m.x.row(j * row + i) << h * (i + 0.5 * (j % 2)), 0.0, h * j * std::sqrt(3.0) / 2;
-  std::vector<std::array<int, 3>> f;
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i + 1 < row; ++i) {
-      const int a = j * row + i, b = a + 1, c = a + row, d = c + 1;
-      if (j % 2 == 0) {
-        f.push_back({a, b, c});
-        f.push_back({b, d, c});
-      } else {
-        f.push_back({a, d, c});
-        f.push_back({a, b, d});
-      }
-    }
-  m.f.resize(int(f.size()), 3);
-  for (int t = 0; t < int(f.size()); ++t) m.f.row(t) << f[t][0], f[t][1], f[t][2];
-  return m;
-}
-
 struct Cantilever {
   double chord_angle;  // radians below level, clamp to tip, along the strip's middle
   int steps;
@@ -93,7 +68,8 @@ struct Cantilever {
 };
 
 // A strip of `cloth` of free length L (the standard's overhang) and width `width`: an equilateral
-// mesh of nx edges along L, in the XZ plane under gravity along -y. The vertices up to the clamp
+// mesh (ny rows, a multiple of 4, so that the middle row is unshifted) of nx edges along L, in the
+// XZ plane under gravity along -y. The vertices up to the clamp
 // line x = L / nx are pinned, which holds the strip level there. Run from flat until the largest
 // speed falls below 1e-6 m/s.
 Cantilever cantilever(const ClothParams& cloth, double L, double width, int nx) {
@@ -108,7 +84,9 @@ Cantilever cantilever(const ClothParams& cloth, double L, double width, int nx) 
   MeshDef md;
   md.name = "strip";
   md.source = MeshSource::File;
-  md.file.mesh = equilateral_strip(h, nx, ny);
+  md.file.mesh = equilateral_mesh(h, nx + 1, ny);  // rows along x, turned into the XZ plane
+  md.file.mesh.x.col(2) = md.file.mesh.x.col(1);
+  md.file.mesh.x.col(1).setZero();
   d.meshes.push_back(md);
   d.dt = 0.02;
   d.newton.tolerance = 1e-9;  // m/s: a static answer to well below the figures compared

@@ -61,7 +61,6 @@ using BigVector = std::vector<T, BigAlloc<T>>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
-using Mat9x12 = Eigen::Matrix<double, 9, 12>;
 using MatS = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;  // small, no heap
 using VecS = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
 
@@ -74,6 +73,7 @@ struct Cone {
   M s, z, R, Rinv, Wi;
   V lam;
   M rs, Y, ds, dz;  // primal residual, scaled complementarity term (lam <> bs), directions
+  M rsh, dsh;       // rs and ds in the scaled space: R^-1 rs R^-T (per iteration), R^-1 ds R^-T
 
   // NT scaling from Cholesky factors: with M = Lz^T Ls = U diag(lam) V^T, R = Ls V lam^-1/2 and
   // R^-1 = lam^-1/2 U^T Lz^T. V and lam come from the symmetric eigenproblem of M^T M = Ls^T z Ls,
@@ -94,6 +94,7 @@ struct Cone {
     // U = M V lam^-1, so R^-1 = lam^-1/2 lam^-1 V^T M^T Lz^T = lam^-3/2 V^T Ls^T z
     Rinv = (isq.array().cube().matrix()).asDiagonal() * Vm.transpose() * Ls.transpose() * z;
     Wi = Rinv.transpose() * Rinv;
+    rsh = Rinv * rs * Rinv.transpose();  // (residuals() set rs for this iteration)
     return lam.allFinite() && Wi.allFinite();
   }
   // Whether s + t ds and z + t dz stay positive definite.
@@ -115,23 +116,30 @@ struct Cone {
     return std::min(boundary(s, ds, cap), boundary(z, dz, cap));
   }
   // Corrector's complementarity term in the scaled space: Y = lam <> bs with
-  // bs = -lam o lam - (R^-1 ds R^-T) o (R^T dz R) + sigma mu I  (o the Jordan product (XY + YX) / 2).
+  // bs = -lam o lam - a o b + sigma mu I  (o the Jordan product (XY + YX) / 2), a = R^-1 ds R^-T and
+  // b = R^T dz R the predictor's scaled directions. The predictor's dual_direction made
+  // b = -diag(lam) - a, so a o b = -(a diag(lam) + diag(lam) a) / 2 - a a: one product instead of six.
   void corrector(double sigma_mu) {
-    const M a = Rinv * ds * Rinv.transpose(), b = R.transpose() * dz * R;
-    M bs = -0.5 * (a * b + b * a);
-    for (int i = 0; i < K; ++i) bs(i, i) += sigma_mu - lam[i] * lam[i];
+    const M& a = dsh;
+    const M aa = a * a;
     for (int i = 0; i < K; ++i)
-      for (int j = 0; j < K; ++j) Y(i, j) = 2.0 * bs(i, j) / (lam[i] + lam[j]);
+      for (int j = 0; j < K; ++j) Y(i, j) = a(i, j) + 2.0 * aa(i, j) / (lam[i] + lam[j]);
+    for (int i = 0; i < K; ++i) Y(i, i) += (sigma_mu - lam[i] * lam[i]) / lam[i];
   }
   void predictor() {
     Y.setZero();
     Y.diagonal() = -lam;
   }
   // H(Y-term + rs) = R^-T (Y + R^-1 rs R^-T) R^-1, the right-hand side's share of this block
-  M rhs_term() const { return Rinv.transpose() * (Y + Rinv * rs * Rinv.transpose()) * Rinv; }
+  M rhs_term() const { return Rinv.transpose() * (Y + rsh) * Rinv; }
+  // Its top-right 3 x 3 block, all that the upper LMI's adjoint reads (K = 6)
+  Mat3 rhs_corner() const { return Rinv.template leftCols<3>().transpose() * (Y + rsh) * Rinv.template rightCols<3>(); }
   // dz from ds in the scaled space, where both terms have the size of lam (no cancellation of
   // large unscaled terms, which would cost the dual residual about eps / mu)
-  void dual_direction() { dz = Rinv.transpose() * (Y - Rinv * ds * Rinv.transpose()) * Rinv; }
+  void dual_direction() {
+    dsh = Rinv * ds * Rinv.transpose();
+    dz = Rinv.transpose() * (Y - dsh) * Rinv;
+  }
 };
 
 // The upper LMI [[s I, F], [F^T, s I]]: its linear part and the adjoint of that.
@@ -492,28 +500,35 @@ bool IpmSolver::assemble_and_factor() {
   for (long k = 0; k < ne; ++k) {
     const auto& e = p.elements[k];
     const ElemLocal& L = local_[k];
-    // K: the element's blocks in F-space (9x9, F vectorised column-major), then T^T K T
+    // K: the element's blocks in F-space (9x9, F vectorised column-major), column f = r + 3c the
+    // image of E = e_r e_c^T, written as the outer products that E's one entry leaves:
+    // upper 2 (P E C + B E^T B) = 2 (P_r C^c + B_c B^r) with Wi = [[P, B], [B^T, C]];
+    // lower R (W sym(R^T E) W) = (R u w^T + R w u^T) / 2 with u = W R^r^T, w = W_c.
     Mat9 K = Mat9::Zero();
-    for (int f = 0; f < 9; ++f) {
-      Mat3 E = Mat3::Zero();
-      E(f % 3, f / 3) = 1.0;
-      Mat3 col = Mat3::Zero();
-      if (e.upper) {
-        const Mat6& W = up_[k].Wi;
-        const Mat3 P = W.topLeftCorner<3, 3>(), B = W.topRightCorner<3, 3>(), C = W.bottomRightCorner<3, 3>();
-        col += 2.0 * (P * E * C + B * E.transpose() * B);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) {
+        Mat3 col = Mat3::Zero();
+        if (e.upper) {
+          const Mat6& W = up_[k].Wi;
+          col += 2.0 * (W.block<3, 1>(0, r) * W.block<1, 3>(3 + c, 3) + W.block<3, 1>(0, 3 + c) * W.block<1, 3>(r, 3));
+        }
+        if (e.lower) {
+          const Mat3& W = lo_[k].Wi;
+          const Vec3 u = W * e.frame.row(r).transpose(), w = W.col(c);
+          const Vec3 Ru = e.frame * u, Rw = e.frame * w;
+          col += 0.5 * (Ru * w.transpose() + Rw * u.transpose());
+        }
+        K.col(r + 3 * c) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(col.data());
       }
-      if (e.lower) {
-        const Mat3& W = lo_[k].Wi;
-        col += lower_adjoint(e.frame, W * lower_map(e.frame, E) * W);
-      }
-      K.col(f) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(col.data());
-    }
-    Mat9x12 T = Mat9x12::Zero();
+    // Ne = T^T K T, T = G^T (x) I3 (vec F = T x): block (a, b) = sum_{c, d} G(a, c) G(b, d) K_cd
+    Eigen::Matrix<double, 12, 9> Q;  // rows 3a..3a+2: sum_c G(a, c) K_c.
     for (int a = 0; a < 4; ++a)
-      for (int c = 0; c < 3; ++c)
-        for (int r = 0; r < 3; ++r) T(r + 3 * c, 3 * a + r) = e.G(a, c);
-    const Mat12 Ne = T.transpose() * K * T;
+      Q.middleRows<3>(3 * a) =
+          e.G(a, 0) * K.middleRows<3>(0) + e.G(a, 1) * K.middleRows<3>(3) + e.G(a, 2) * K.middleRows<3>(6);
+    Mat12 Ne;
+    for (int b = 0; b < 4; ++b)
+      Ne.middleCols<3>(3 * b) =
+          e.G(b, 0) * Q.middleCols<3>(0) + e.G(b, 1) * Q.middleCols<3>(3) + e.G(b, 2) * Q.middleCols<3>(6);
     // eliminate private points: Nc = N_ss - N_sp (N_pp + M_p)^-1 N_ps
     MatS Nss(3 * L.nsh, 3 * L.nsh), Npp(3 * L.npv, 3 * L.npv), Nps(3 * L.npv, 3 * L.nsh);
     for (int i = 0; i < L.nsh; ++i)
@@ -526,7 +541,12 @@ bool IpmSolver::assemble_and_factor() {
     if (L.npv > 0) {
       Ppv_[k].compute(Npp);
       if (Ppv_[k].info() != Eigen::Success) ok = false;
-      if (L.nsh > 0) Nss -= Nps.transpose() * Ppv_[k].solve(Nps);
+      // (lazyProduct: coefficient loops, as for fixed sizes; a product of these dynamic sizes
+      // would otherwise go through Eigen's blocked GEMM, whose packing costs more than the sums)
+      if (L.nsh > 0) {
+        const MatS Y = Ppv_[k].solve(Nps);
+        Nss -= Nps.transpose().lazyProduct(Y);
+      }
     }
     Nc_[k] = Nss;
     Nps_[k] = Nps;
@@ -700,7 +720,8 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
     const auto& e = p.elements[k];
     VecS rp(3 * L.npv);
     for (int i = 0; i < L.npv; ++i) rp.segment<3>(3 * i) = rhs.segment<3>(3 * free_[e.v[L.pv[i]]]);
-    elim_[k] = Nps_[k].transpose() * Ppv_[k].solve(rp);
+    const VecS y = Ppv_[k].solve(rp);
+    elim_[k] = Nps_[k].transpose().lazyProduct(y);
   }
   for (long k = 0; k < ne; ++k) {
     const ElemLocal& L = local_[k];
@@ -739,7 +760,7 @@ void IpmSolver::solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx)
     VecS rp(3 * L.npv), xs(3 * L.nsh);
     for (int i = 0; i < L.npv; ++i) rp.segment<3>(3 * i) = rhs.segment<3>(3 * free_[e.v[L.pv[i]]]);
     for (int j = 0; j < L.nsh; ++j) xs.segment<3>(3 * j) = dx.segment<3>(3 * free_[e.v[L.sh[j]]]);
-    if (L.nsh > 0) rp -= Nps_[k] * xs;
+    if (L.nsh > 0) rp -= Nps_[k].lazyProduct(xs);
     const VecS xp = Ppv_[k].solve(rp);
     for (int i = 0; i < L.npv; ++i) dx.segment<3>(3 * free_[e.v[L.pv[i]]]) = xp.segment<3>(3 * i);
   }
@@ -1115,11 +1136,10 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
       for (long k = 0; k < long(ne); ++k) {
         const auto& e = p.elements[k];
-        Mat6 U = Mat6::Zero();
-        Mat3 L = Mat3::Zero();
-        if (e.upper) U = up_[k].rhs_term();
-        if (e.lower) L = lo_[k].rhs_term();
-        gF_[k] = element_adjoint(k, &U, &L);
+        Mat3 g = Mat3::Zero();
+        if (e.upper) g += 2.0 * up_[k].rhs_corner();  // upper_adjoint of the whole term
+        if (e.lower) g += lower_adjoint(e.frame, lo_[k].rhs_term());
+        gF_[k] = g;
       }
       for (size_t k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], 1.0, rhs);
       for (const auto& sd : sides_) {

@@ -84,7 +84,8 @@ struct Cone {
     Eigen::LLT<M> ls(s), lz(z);
     if (ls.info() != Eigen::Success || lz.info() != Eigen::Success) return false;
     const M Ls = ls.matrixL();
-    const M MtM = Ls.transpose() * z * Ls;
+    const M LsTz = Ls.transpose() * z;
+    const M MtM = LsTz * Ls;
     Eigen::SelfAdjointEigenSolver<M> eig(MtM);
     if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0.0)) return false;
     lam = eig.eigenvalues().cwiseSqrt();
@@ -92,7 +93,7 @@ struct Cone {
     const V isq = lam.cwiseSqrt().cwiseInverse();
     R = Ls * Vm * isq.asDiagonal();
     // U = M V lam^-1, so R^-1 = lam^-1/2 lam^-1 V^T M^T Lz^T = lam^-3/2 V^T Ls^T z
-    Rinv = (isq.array().cube().matrix()).asDiagonal() * Vm.transpose() * Ls.transpose() * z;
+    Rinv = (isq.array().cube().matrix()).asDiagonal() * Vm.transpose() * LsTz;
     Wi = Rinv.transpose() * Rinv;
     rsh = Rinv * rs * Rinv.transpose();  // (residuals() set rs for this iteration)
     return lam.allFinite() && Wi.allFinite();
@@ -669,11 +670,15 @@ void IpmSolver::apply_normal(const Eigen::VectorXd& dx, Eigen::VectorXd& out) {
   for (long k = 0; k < ne; ++k) {
     const auto& e = p.elements[k];
     const Mat3 dF = dF_of(e, dx);
-    Mat6 U = Mat6::Zero();
-    Mat3 L = Mat3::Zero();
-    if (e.upper) U = up_[k].Wi * upper_map(dF) * up_[k].Wi;
-    if (e.lower) L = lo_[k].Wi * lower_map(e.frame, dF) * lo_[k].Wi;
-    gF_[k] = element_adjoint(k, &U, &L);
+    Mat3 g = Mat3::Zero();
+    if (e.upper) {
+      // upper_adjoint(Wi upper_map(dF) Wi) = 2 (P dF C + B dF^T B), Wi = [[P, B], [B^T, C]]
+      const Mat6& W = up_[k].Wi;
+      g += 2.0 * (W.topLeftCorner<3, 3>() * dF * W.bottomRightCorner<3, 3>() +
+                  W.topRightCorner<3, 3>() * dF.transpose() * W.topRightCorner<3, 3>());
+    }
+    if (e.lower) g += lower_adjoint(e.frame, lo_[k].Wi * lower_map(e.frame, dF) * lo_[k].Wi);
+    gF_[k] = g;
   }
   for (long k = 0; k < ne; ++k) add_point_gradient(p.elements[k], gF_[k], 1.0, out);
   for (const auto& sd : sides_) {

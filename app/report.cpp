@@ -111,6 +111,8 @@ nlohmann::json step_json(const StepReport& r) {
                        {"iterations", r.collisions.iterations},
                        {"remaining", r.collisions.remaining},
                        {"zones", r.collisions.zones},
+                       {"whole_projections", r.collisions.whole_projections},
+                       {"whole_kept", r.collisions.whole_kept},
                        {"failsafe", r.collisions.failsafe},
                        {"failsafe_zones", r.collisions.failsafe_zones},
                        {"solver_iterations", r.collisions.solver_iterations},

@@ -65,6 +65,8 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   c.iterations += r.iterations;
   c.remaining = r.remaining;
   c.zones += r.zones;
+  c.whole_projections += r.whole_projections;
+  c.whole_kept += r.whole_kept;
   c.failsafe = c.failsafe || r.failsafe;
   c.failsafe_zones = std::max(c.failsafe_zones, r.failsafe_zones);
   c.solver_iterations += r.solver_iterations;

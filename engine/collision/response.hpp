@@ -35,6 +35,8 @@ struct CollisionReport {
   int iterations = 0;                 // detect/project iterations that found contacts (0: nothing to do)
   int remaining = 0;                  // contacts an independent pass over the whole step finds afterwards
   int zones = 0;                      // impact zones projected, over all iterations
+  int whole_projections = 0;          // sdp: whole-problem projections after zones ran out (local.hpp)
+  int whole_kept = 0;                 // ... of which the optimal answer was kept
   bool failsafe = false;              // rigid impact zones were used
   int failsafe_zones = 0;             // rigid zones at the end of the fail-safe
   int solver_iterations = 0;          // projection solver iterations, over all zones and iterations

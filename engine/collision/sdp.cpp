@@ -76,7 +76,11 @@ class SdpResponse : public ContactResponse {
   explicit SdpResponse(const CollisionDef& def)
       : thickness_(def.thickness),
         first_level_(def.with_strain ? 0 : kFirstLevelWithoutStrain),
-        zp_(make_zone_projection()) {}
+        zp_(make_zone_projection()) {
+    // a zone that still breaks the limits after its passes gets the whole problem's projection
+    // before the step settles for broken limits (and, in taut run, retries in finer substeps)
+    zp_.local.whole_when_exhausted = true;
+  }
   void start_step() override {
     level_ = first_level_;
     zones_level_ = -1;  // no zones carried over from the last step (project clears them)
@@ -140,8 +144,11 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     if (zones_level_ != level_) zones_.clear();
     zones_level_ = level_;
     int zones = 0;
-    sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_);
+    LocalOutcome oc;
+    sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_, &oc);
     r.zones += zones;
+    r.whole_projections += oc.whole_finish ? 1 : 0;
+    r.whole_kept += oc.whole_kept ? 1 : 0;
     r.solver_iterations += sr.iterations;
     r.rescued += sr.rescued;
     r.numerics += sr.numerics;

@@ -23,7 +23,8 @@ ZoneProjection make_zone_projection() {
   z.local.rings = 2;
   z.local.ring_factor = 2;
   // rings 2, 4, 8, 16: a zone still violating its strain limits after that is kept as it is (the
-  // contacts are met) and the next step's strain stage goes on from there
+  // contacts are met) and the next step's strain stage goes on from there; sdp first projects the
+  // whole problem (LocalSettings::whole_when_exhausted, set in sdp.cpp)
   z.local.max_passes = 4;
   return z;
 }

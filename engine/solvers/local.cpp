@@ -89,6 +89,27 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     }
     if (pass >= ls.max_passes) {
       out.message = "elements still outside their limits after " + std::to_string(ls.max_passes) + " passes";
+      if (ls.whole_when_exhausted) {
+        // Zones grown this far around a push that spreads over a taut sheet still end at a border
+        // where the limits break; the whole problem is what they were growing towards.
+        Points xw;
+        SolveReport w = project(p, solver, s, xw);
+        out.iterations += w.iterations;
+        out.rescued += w.rescued;
+        out.numerics += w.numerics;
+        out.phases += w.phases;
+        oc.whole_finish = true;
+        oc.global_iterations = w.iterations;
+        if (w.status == SolveStatus::Optimal) {
+          x = xw;
+          out.status = SolveStatus::Optimal;
+          out.message.clear();
+          oc.whole_kept = true;
+        } else {
+          out.message += "; the whole problem's projection ended " + std::string(to_string(w.status)) +
+                         (w.message.empty() ? "" : " (" + w.message + ")");
+        }
+      }
       break;
     }
     out.rounds = pass + 1;

@@ -32,16 +32,22 @@ struct LocalSettings {
   double global_share = 0.5;
   double global_work = 0.5;
   int global_iterations = 30;
+  // When `max_passes` run out with elements still outside their limits, project the whole problem
+  // (project(), from the targets) and keep its answer where it is optimal; otherwise the local
+  // answer stays, with status iteration_limit, as without this.
+  bool whole_when_exhausted = false;
 };
 
 // What a call of project_local did, beyond its SolveReport.
 struct LocalOutcome {
-  int zones = 0;             // zones solved over all passes
-  long zone_elements = 0;    // their elements, summed
-  long work = 0;             // their elements times their solver iterations, summed
-  bool went_global = false;  // auto: the whole problem was projected instead
+  int zones = 0;              // zones solved over all passes
+  long zone_elements = 0;     // their elements, summed
+  long work = 0;              // their elements times their solver iterations, summed
+  bool went_global = false;   // auto: the whole problem was projected instead
+  bool whole_finish = false;  // whole_when_exhausted: the whole problem's projection was tried
+  bool whole_kept = false;    // ... and its optimal answer kept
   int global_iterations = 0;  // that projection's own iterations (the next estimate)
-  std::string why_global;    // which rule sent it there
+  std::string why_global;     // which rule sent it there
 };
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones

@@ -217,3 +217,42 @@ TEST_CASE("projection: auto mode stays local on a small violation and goes globa
     CHECK(check_problem(p, xa).max_violation <= 10 * s.tolerance);
   }
 }
+
+TEST_CASE("projection: local passes that run out finish with the whole problem where asked", "[projection]") {
+  // One pass of one ring cannot settle a corner stretched 30% over a ninth of a 24 x 24 sheet: the
+  // zone's border still breaks the limits (iteration_limit). With whole_when_exhausted the call
+  // projects the whole problem and keeps its optimal answer, which meets every limit.
+  Model model = limited_sheet(24, 24, 0.95, 1.05);
+  const Points cand = stretched_corner(model);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  LocalSettings short_passes;
+  short_passes.max_passes = 1;
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xl;
+  LocalOutcome ol;
+  const SolveReport rl = project_local(p, *ipm, s, short_passes, xl, nullptr, nullptr, &ol);
+  REQUIRE(rl.status == SolveStatus::IterationLimit);
+  CHECK(check_problem(p, xl).max_violation > 10 * s.tolerance);  // the case this is for
+  CHECK_FALSE(ol.whole_finish);
+
+  LocalSettings finish = short_passes;
+  finish.whole_when_exhausted = true;
+  ProjectionProblem pw = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xw;
+  LocalOutcome ow;
+  const SolveReport rw = project_local(pw, *ipm, s, finish, xw, nullptr, nullptr, &ow);
+  INFO(rw.message);
+  REQUIRE(rw.status == SolveStatus::Optimal);
+  CHECK(ow.whole_finish);
+  CHECK(ow.whole_kept);
+  CHECK(rw.iterations > ow.global_iterations);  // the pass's zone iterations are counted too
+  const ProblemCheck c = check_problem(pw, xw);
+  CHECK(c.max_violation <= 10 * s.tolerance);  // as local mode's own detection (detect_factor)
+  CHECK(c.flipped == 0);
+  // the answer is the whole problem's own projection
+  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xg;
+  REQUIRE(project(pg, *ipm, s, xg).status == SolveStatus::Optimal);
+  CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
+}

@@ -16,7 +16,10 @@ const char* tool_version();
 // arguments), once. Measured on issue 20's first scene (a 16 x 16 sheet onto a sphere, 60 steps,
 // this 2-core VM): with one competing process, two spinning threads took 7.91 s and one 4.36 s;
 // two passive threads 4.55 s. On the quiet machine passive and active measured the same (3.6 to
-// 3.9 s, against 4.4 s on one thread). Returns only when no re-execution happened.
+// 3.9 s, against 4.4 s on one thread). `taut bench strain` gets ACTIVE instead (SDPA, its
+// baseline, is slower passive). A policy a parent taut process chose (TAUT_OMP_WAIT_POLICY names
+// it) is decided again, so `bench all`'s cells get their own. Returns only when no re-execution
+// happened.
 void ensure_passive_wait(char** argv);
 // The policy in force: the environment's OMP_WAIT_POLICY, lower-cased ("passive" by the above).
 std::string omp_wait_policy();

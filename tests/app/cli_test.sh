@@ -228,8 +228,11 @@ check "render.solver_plot runs" status_is $rc 0
 check "... and draws something the default overlay does not" test -s "$tmp/hcp/frames/0001.png" -a -n "$(cmp "$tmp/hcp/frames/0001.png" "$tmp/hcn/frames/0001.png")"
 
 # the strain benchmark's pipeline on small meshes
-"$taut" bench strain --out "$tmp/bench" --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
+env -u OMP_WAIT_POLICY -u TAUT_OMP_WAIT_POLICY "$taut" bench strain --out "$tmp/bench" --quick >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "taut bench strain --quick exits 0" status_is $rc 0
+# (SDPA, the baseline, is slower with passive waiting: bench strain waits actively, provenance.hpp)
+python3 -c 'import json, sys; assert json.load(open(sys.argv[1]))["provenance"]["omp_wait_policy"] == "active"' "$tmp/bench/bench.json"
+check "... and its OpenMP threads wait actively, as its provenance says" status_is $? 0
 python3 - "$tmp/bench" <<'PY' && r=0 || r=1
 import json, os, sys
 d = sys.argv[1]

@@ -17,7 +17,7 @@
 // Long because it declares every subcommand and flag in one place, as CLI11 reads them (and as
 // --help prints them); each subcommand's work is a function of its own in app/.
 int main(int argc, char** argv) {
-  taut::ensure_passive_wait(argv);
+  taut::ensure_wait_policy(argv);
   namespace cli = taut::cli;
   CLI::App app{
       "taut: simulates cloth and soft solids with hard strain limits; scenes are Lua scripts,\n"

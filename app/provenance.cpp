@@ -54,7 +54,7 @@ std::string command_line() {
   return s;
 }
 
-void ensure_passive_wait(char** argv) {
+void ensure_wait_policy(char** argv) {
   // `bench strain` compares ipm with SDPA, which is slower under the passive policy (SDPA 9.1 to
   // 9.4 s against 6.8 to 8.7 s active on three_solvers, ipm the same): a benchmark, meant for a
   // quiet machine, gives both solvers the policy SDPA does best with.

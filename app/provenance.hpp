@@ -20,7 +20,7 @@ const char* tool_version();
 // baseline, is slower passive). A policy a parent taut process chose (TAUT_OMP_WAIT_POLICY names
 // it) is decided again, so `bench all`'s cells get their own. Returns only when no re-execution
 // happened.
-void ensure_passive_wait(char** argv);
+void ensure_wait_policy(char** argv);
 // The policy in force: the environment's OMP_WAIT_POLICY, lower-cased ("passive" by the above).
 std::string omp_wait_policy();
 

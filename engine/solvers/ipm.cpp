@@ -506,6 +506,13 @@ bool IpmSolver::assemble_and_factor() {
     // upper 2 (P E C + B E^T B) = 2 (P_r C^c + B_c B^r) with Wi = [[P, B], [B^T, C]];
     // lower R (W sym(R^T E) W) = (R u w^T + R w u^T) / 2 with u = W R^r^T, w = W_c.
     Mat9 K = Mat9::Zero();
+    // lower: U's columns are the u of each r, and R U, R W hold every R u and R w (once per element)
+    Mat3 U, RU, RW;
+    if (e.lower) {
+      U = lo_[k].Wi * e.frame.transpose();
+      RU = e.frame * U;
+      RW = e.frame * lo_[k].Wi;
+    }
     for (int c = 0; c < 3; ++c)
       for (int r = 0; r < 3; ++r) {
         Mat3 col = Mat3::Zero();
@@ -513,12 +520,7 @@ bool IpmSolver::assemble_and_factor() {
           const Mat6& W = up_[k].Wi;
           col += 2.0 * (W.block<3, 1>(0, r) * W.block<1, 3>(3 + c, 3) + W.block<3, 1>(0, 3 + c) * W.block<1, 3>(r, 3));
         }
-        if (e.lower) {
-          const Mat3& W = lo_[k].Wi;
-          const Vec3 u = W * e.frame.row(r).transpose(), w = W.col(c);
-          const Vec3 Ru = e.frame * u, Rw = e.frame * w;
-          col += 0.5 * (Ru * w.transpose() + Rw * u.transpose());
-        }
+        if (e.lower) col += 0.5 * (RU.col(r) * lo_[k].Wi.col(c).transpose() + RW.col(c) * U.col(r).transpose());
         K.col(r + 3 * c) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(col.data());
       }
     // Ne = T^T K T, T = G^T (x) I3 (vec F = T x): block (a, b) = sum_{c, d} G(a, c) G(b, d) K_cd

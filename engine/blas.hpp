@@ -9,13 +9,18 @@ namespace taut {
 // from our own threads). Safe to call repeatedly.
 void limit_blas_threads();
 
+// Set while with_serial_library runs f on a thread outside any active parallel region: the
+// OpenMP regions f's library opens then run their bodies directly (blas.cpp, GOMP_parallel).
+extern thread_local bool inline_library_regions;
+
 // Runs f (a CHOLMOD analysis, factorisation or solve) with the library's own OpenMP regions
 // reduced to one thread. CHOLMOD 3 opens `num_threads(4)` regions inside every large supernode, a
 // compile-time choice: on 2 cores that oversubscribes, and a 15k-unknown factorisation ran 1.9x
 // slower (27 ms against 51 ms). A `num_threads` clause overrides omp_set_num_threads, but no
 // region is active while max-active-levels is 0, so every region f opens runs on the calling
 // thread alone. (A host `teams thread_limit(1)` region did the same, but LLVM 14's Archer, which
-// ThreadSanitizer runs need, crashes on it.)
+// ThreadSanitizer runs need, crashes on it.) Outside an active region those one-thread regions
+// also skip libgomp's team set-up (inline_library_regions).
 template <typename F>
 void with_serial_library(F&& f) {
   if (omp_in_parallel()) {
@@ -24,9 +29,14 @@ void with_serial_library(F&& f) {
   }
   struct Restore {
     int levels = omp_get_max_active_levels();
-    ~Restore() { omp_set_max_active_levels(levels); }
+    bool inlined = inline_library_regions;
+    ~Restore() {
+      inline_library_regions = inlined;
+      omp_set_max_active_levels(levels);
+    }
   } restore;
   omp_set_max_active_levels(0);
+  inline_library_regions = true;
   f();
 }
 

@@ -17,6 +17,7 @@ endfunction()
 set(TAUT_TEST_LIBS taut_engine taut_fixtures)
 set(TAUT_TEST_LABEL engine)
 taut_test(test_engine
+  engine/blas_test.cpp
   engine/dynamics/energies_test.cpp engine/dynamics/integrator_test.cpp
   engine/mesh/mesh_test.cpp engine/mesh/import_test.cpp
   engine/measure/strain_test.cpp

@@ -72,6 +72,7 @@ nlohmann::json step_json(const StepReport& r) {
                         {"linearised", r.newton.linearised},
                         {"update", number_or_null(r.newton.update)},
                         {"line_search_cuts", r.newton.line_search_cuts},
+                        {"extrapolations", r.newton.extrapolations},
                         {"projected_factorisations", r.newton.projected_factorisations},
                         {"factorisations", r.newton.factorisations}}},
                       {"strain", strain_json(r.strain)},

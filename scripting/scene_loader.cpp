@@ -750,7 +750,8 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
   }
   if (r.field(top, "newton")) {
     if (!lua_istable(L, -1)) r.expected("newton", "a table {max_iterations, tolerance}", -1);
-    r.keys(-1, "newton", {"max_iterations", "tolerance", "decrease_tolerance", "exact_hessian", "reuse_factor"});
+    r.keys(-1, "newton",
+           {"max_iterations", "tolerance", "decrease_tolerance", "exact_hessian", "reuse_factor", "extrapolate"});
     r.integer(
         -1, "max_iterations", "newton", sim.newton.max_iterations, [](int v) { return v >= 1 && v <= 10000; },
         "an integer in [1, 10000]");
@@ -761,6 +762,7 @@ LoadedScene load_scene_source(const std::string& source, const std::string& path
         "a number in [0, 1) (fraction of the incremental potential)");
     r.boolean(-1, "exact_hessian", "newton", sim.newton.exact_hessian);
     r.boolean(-1, "reuse_factor", "newton", sim.newton.reuse_factor);
+    r.boolean(-1, "extrapolate", "newton", sim.newton.extrapolate);
     lua_pop(L, 1);
   }
 

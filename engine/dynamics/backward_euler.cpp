@@ -21,6 +21,14 @@ constexpr double kChordContraction = 0.5;
 // and their spinning afterwards while CHOLMOD runs, measured slower than one thread on 2k triangles.
 constexpr int kParallelElements = 20000;
 
+// newton.extrapolate: the longest step, in Newton steps, and the share of the slope's predicted
+// decrease that a step must reach for the next doubling to be tried. A quadratic model whose
+// curvature is right reaches half of it at t = 1, so 0.9 means the curvature along the step is
+// under a fifth of the model's. On ball_hits_cloth's first 32 steps a cap of 16, 64 and 1,024 gave
+// the same iterations.
+constexpr double kMaxExtrapolation = 16;
+constexpr double kExtrapolationShare = 0.9;
+
 template <size_t N>
 void gather(const Points& x, const std::array<int, N>& v, Vec3 (&out)[N]) {
   for (size_t i = 0; i < N; ++i) out[i] = x.row(v[i]).transpose();
@@ -297,7 +305,8 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
   if (objective(model, trial, Want::value) < objective(model, x, Want::value)) x = trial;
   double G = objective(model, x, Want::gradient);
 
-  Eigen::VectorXd d;
+  Eigen::VectorXd d, kept_grad;
+  Points longer_trial;
   // A factor is reused (a chord iteration: the last factorised Hessian with the current gradient)
   // while the iterations it drives shrink the update by kChordContraction or more; otherwise the
   // next iteration factorises afresh. The first iteration of a step always factorises: the last
@@ -382,6 +391,33 @@ NewtonReport BackwardEuler::solve(const Model& model, const Points& x0, const Po
         rep.failure = "line search found no decrease";
       }
       break;
+    }
+    // The projected Hessian drops the negative curvature of compressed elements, so along its
+    // direction the potential can fall almost linearly: a sheet sliding off a buckling saddle
+    // then moves by about the same small step for dozens of iterations (ball_hits_cloth's step
+    // 7: 50 iterations, each lowering G by about its slope). Longer steps along the same
+    // direction cost an evaluation of G each, not a factorisation.
+    if (model.newton.extrapolate && t == 1.0 && !used_exact && !chord) {
+      double reached = 1.0;
+      while (reached < kMaxExtrapolation && Gt - G <= kExtrapolationShare * reached * slope) {
+        const double longer = 2 * reached;
+        longer_trial = x;
+        for (int i = 0; i < model.num_vertices(); ++i)
+          if (dof_[i] >= 0) longer_trial.row(i) += longer * d.segment<3>(dof_[i]).transpose();
+        kept_grad = grad_;
+        const double Gl = objective(model, longer_trial, Want::gradient);
+        if (!std::isfinite(Gl) || Gl >= Gt) {
+          grad_.swap(kept_grad);  // the gradient at trial, the step kept
+          break;
+        }
+        trial.swap(longer_trial);
+        Gt = Gl;
+        reached = longer;
+      }
+      if (reached > 1.0) {
+        t = reached;
+        rep.extrapolations++;
+      }
     }
     x.swap(trial);
     G = Gt;

@@ -27,6 +27,7 @@ struct NewtonReport {
   double update = 0.0;     // m/s: largest |dx| / h of the last Newton update
   double objective = 0.0;  // J: G at the result
   int line_search_cuts = 0;
+  int extrapolations = 0;  // iterations whose step was lengthened past 1 (newton.extrapolate)
   // factorisations of the projected Hessian because the exact one was not positive definite
   // (all of them when newton.exact_hessian is off)
   int projected_factorisations = 0;

@@ -204,6 +204,11 @@ struct NewtonSettings {
   // by orders of magnitude, and the difference (mm on hanging_cloth) shows in snapshots and in the
   // stability matrix's convergence check (docs/scenes.md, "Newton").
   bool reuse_factor = false;
+  // true: where a projected-Hessian step of full length decreases the potential at least 90% as
+  // much as its slope predicts (the curvature along it far below the projected model's, as on
+  // cloth sliding off a buckling saddle), try it twice, four times, ... as long, up to
+  // kMaxExtrapolation times, while the potential keeps falling (docs/scenes.md, "Newton")
+  bool extrapolate = true;
 };
 
 // Substeps (issue 17). A step starts as n substeps of dt / n when an obstacle moving into the

@@ -87,6 +87,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   n.update = r.newton.update;
   n.objective = r.newton.objective;
   n.line_search_cuts += r.newton.line_search_cuts;
+  n.extrapolations += r.newton.extrapolations;
   n.projected_factorisations += r.newton.projected_factorisations;
   n.factorisations += r.newton.factorisations;
   LimitReport& l = total.limiting;

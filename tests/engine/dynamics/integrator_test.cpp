@@ -312,3 +312,47 @@ TEST_CASE("newton.exact_hessian on tetrahedra: the deferred projection serves th
   CHECK(projected.projected_factorisations == projected.iterations);
   CHECK((xe - xp).cwiseAbs().maxCoeff() < 1e-3);
 }
+
+TEST_CASE("newton.extrapolate: a sheet sliding off a buckling saddle needs fewer iterations", "[step]") {
+  // A vertical sheet hanging from its top corners, strain limited: the projections leave it
+  // compressed along its top, where it buckles in the first steps. The exact Hessian is indefinite
+  // there, and along the projected one's direction the potential falls almost linearly, by about
+  // the same small step per iteration (measured: step 8 capped at 50 iterations without, 38 with).
+  // Longer steps along the same direction, kept while the potential falls, cut that. (The strain
+  // stage's projections change the energy, so it is compared at the end, not per step.)
+  auto run = [](bool extrapolate, NewtonReport& totals, int& capped) {
+    SheetSpec spec;
+    spec.cells = {32, 32};
+    spec.plane = Plane::XY;
+    spec.center = Vec3(0, 1, 0);
+    spec.limits = std::array<double, 2>{0.95, 1.05};
+    SimDef def = sheet_def(spec);
+    def.materials[0].damping.mass = 0.05;
+    def.pins.push_back(far_corners_pin(spec));
+    def.newton.extrapolate = extrapolate;
+    const Model model = build_model(def);
+    Stepper stepper(model);
+    State s = initial_state(model);
+    totals = {};
+    capped = 0;
+    for (int i = 0; i < 12; ++i) {
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.newton.failure.empty());
+      totals.iterations += r.newton.iterations;
+      totals.extrapolations += r.newton.extrapolations;
+      capped += r.newton.capped;
+    }
+    return total_energy(model, s);
+  };
+  NewtonReport with, without;
+  int capped_with = 0, capped_without = 0;
+  const double e_with = run(true, with, capped_with);
+  const double e_without = run(false, without, capped_without);
+  CAPTURE(with.iterations, without.iterations, capped_with, capped_without, e_with, e_without);
+  CHECK(without.extrapolations == 0);
+  CHECK(with.extrapolations > 0);
+  CHECK(with.iterations < 0.9 * without.iterations);
+  CHECK(capped_with <= capped_without);
+  // J, 1e-4 of the energy: the same motion, each step converged to the Newton tolerance
+  CHECK(std::abs(e_with - e_without) < 1e-4 * std::abs(e_without));
+}

@@ -18,10 +18,8 @@ void limit_blas_threads() {
   });
 }
 
-}  // namespace taut
-
-namespace taut {
 thread_local bool inline_library_regions = false;
+
 }  // namespace taut
 
 // libgomp's entry point for `#pragma omp parallel`, defined here so that it takes precedence for

@@ -450,6 +450,13 @@ int run_command(const RunOptions& opt) {
                                    {"export", ext},
                                    {"contact_sheet", opt.contact_sheet},
                                    {"strict", model.strict},
+                           {"newton",
+                            {{"max_iterations", model.newton.max_iterations},
+                             {"tolerance", model.newton.tolerance},
+                             {"decrease_tolerance", model.newton.decrease_tolerance},
+                             {"exact_hessian", model.newton.exact_hessian},
+                             {"reuse_factor", model.newton.reuse_factor},
+                             {"extrapolate", model.newton.extrapolate}}},
                                    {"overlay", scene.render.overlay},
                                    {"width", scene.render.width},
                                    {"height", scene.render.height}};
@@ -516,6 +523,13 @@ int run_command(const RunOptions& opt) {
                              {"obstacle_travel", model.substeps.obstacle_travel},
                              {"budget_s", model.substeps.budget_s}}},
                            {"strict", model.strict},
+                           {"newton",
+                            {{"max_iterations", model.newton.max_iterations},
+                             {"tolerance", model.newton.tolerance},
+                             {"decrease_tolerance", model.newton.decrease_tolerance},
+                             {"exact_hessian", model.newton.exact_hessian},
+                             {"reuse_factor", model.newton.reuse_factor},
+                             {"extrapolate", model.newton.extrapolate}}},
                            {"materials", materials_json(model)},
                            {"notes", model.notes}};
   for (const std::string& n : model.notes) std::fprintf(stderr, "taut: note: %s\n", n.c_str());

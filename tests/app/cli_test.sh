@@ -117,6 +117,11 @@ assert r["summary"]["status"] == "ok" and r["summary"]["frames"] == 3
 assert [st["t"] for st in r["steps"]] == [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08], [st["t"] for st in r["steps"]]
 assert r["summary"]["simulated_s"] == 0.08
 assert "energy_change_J" in sl
+# the Newton settings that applied, defaults included (the scene sets none)
+n = r["newton"]
+assert n == {"max_iterations": 50, "tolerance": 1e-3, "decrease_tolerance": 1e-7, "exact_hessian": True,
+             "reuse_factor": False, "extrapolate": True}, n
+assert "extrapolations" in s["newton"], s["newton"]
 PY
 check "... and a report of the documented form" status_is $r 0
 version=$("$taut" --version | sed 's/^taut //')

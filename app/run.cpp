@@ -450,13 +450,6 @@ int run_command(const RunOptions& opt) {
                                    {"export", ext},
                                    {"contact_sheet", opt.contact_sheet},
                                    {"strict", model.strict},
-                           {"newton",
-                            {{"max_iterations", model.newton.max_iterations},
-                             {"tolerance", model.newton.tolerance},
-                             {"decrease_tolerance", model.newton.decrease_tolerance},
-                             {"exact_hessian", model.newton.exact_hessian},
-                             {"reuse_factor", model.newton.reuse_factor},
-                             {"extrapolate", model.newton.extrapolate}}},
                                    {"overlay", scene.render.overlay},
                                    {"width", scene.render.width},
                                    {"height", scene.render.height}};

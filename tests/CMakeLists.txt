@@ -23,7 +23,7 @@ taut_test(test_engine
   engine/measure/strain_test.cpp
   engine/projection/problem_test.cpp engine/projection/anisotropic_test.cpp
   engine/solvers/ipm_test.cpp engine/solvers/local_test.cpp engine/solvers/sdpa_test.cpp engine/solvers/narain_test.cpp
-  engine/solvers/contract_test.cpp
+  engine/solvers/contract_test.cpp engine/solvers/small_dense_test.cpp
   engine/collision/ccd_test.cpp engine/collision/convex_test.cpp engine/collision/halfspace_test.cpp
   engine/collision/response_test.cpp
   engine/step/step_test.cpp engine/step/verdict_test.cpp

@@ -1,4 +1,5 @@
 #include "engine/solvers/ipm.hpp"
+#include "engine/solvers/small_dense.hpp"
 #include "engine/stop.hpp"
 #include "engine/timer.hpp"
 
@@ -81,15 +82,13 @@ struct Cone {
   bool scale() {
     s = 0.5 * (s + s.transpose()).eval();
     z = 0.5 * (z + z.transpose()).eval();
-    Eigen::LLT<M> ls(s), lz(z);
-    if (ls.info() != Eigen::Success || lz.info() != Eigen::Success) return false;
-    const M Ls = ls.matrixL();
+    M Ls, Lz, Vm;
+    if (!small::cholesky<K>(s, Ls) || !small::cholesky<K>(z, Lz)) return false;
     const M LsTz = Ls.transpose() * z;
     const M MtM = LsTz * Ls;
-    Eigen::SelfAdjointEigenSolver<M> eig(MtM);
-    if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0.0)) return false;
-    lam = eig.eigenvalues().cwiseSqrt();
-    const M& Vm = eig.eigenvectors();
+    V ev;
+    if (!small::sym_eigen<K>(MtM, ev, Vm) || !(ev[0] > 0.0)) return false;
+    lam = ev.cwiseSqrt();
     const V isq = lam.cwiseSqrt().cwiseInverse();
     R = Ls * Vm * isq.asDiagonal();
     // U = M V lam^-1, so R^-1 = lam^-1/2 lam^-1 V^T M^T Lz^T = lam^-3/2 V^T Ls^T z
@@ -100,15 +99,17 @@ struct Cone {
   }
   // Whether s + t ds and z + t dz stay positive definite.
   bool admits(double t) const {
-    return Eigen::LLT<M>(s + t * ds).info() == Eigen::Success && Eigen::LLT<M>(z + t * dz).info() == Eigen::Success;
+    return small::positive_definite<K>(s + t * ds) && small::positive_definite<K>(z + t * dz);
   }
   // Largest t with s + t ds >= 0 and z + t dz >= 0, at most cap.
   static double boundary(const M& s, const M& d, double cap) {
-    Eigen::LLT<M> l(s);
-    if (l.info() != Eigen::Success) return 0.0;
-    const M Li = l.matrixL().solve(M::Identity());
+    M L;
+    if (!small::cholesky<K>(s, L)) return 0.0;
+    const M Li = small::lower_inverse<K>(L);
     const M m = Li * d * Li.transpose();
-    const double e = Eigen::SelfAdjointEigenSolver<M>(m, Eigen::EigenvaluesOnly).eigenvalues()[0];
+    V ev;
+    if (!small::sym_eigenvalues<K>(m, ev)) return 0.0;
+    const double e = ev[0];
     return e < 0 ? std::min(cap, -1.0 / e) : cap;
   }
   // Step to the boundary, at most cap: the cheap Cholesky test settles most blocks.

@@ -71,14 +71,15 @@ template <int K>
 struct Cone {
   using M = Eigen::Matrix<double, K, K>;
   using V = Eigen::Matrix<double, K, 1>;
-  M s, z, R, Rinv, Wi;
+  M s, z, Rinv, Wi;
   V lam;
   M rs, Y, ds, dz;  // primal residual, scaled complementarity term (lam <> bs), directions
   M rsh, dsh;       // rs and ds in the scaled space: R^-1 rs R^-T (per iteration), R^-1 ds R^-T
 
   // NT scaling from Cholesky factors: with M = Lz^T Ls = U diag(lam) V^T, R = Ls V lam^-1/2 and
-  // R^-1 = lam^-1/2 U^T Lz^T. V and lam come from the symmetric eigenproblem of M^T M = Ls^T z Ls,
-  // whose eigenvalues lam^2 are all close to mu near the central path (well conditioned).
+  // R^-1 = lam^-1/2 U^T Lz^T (only R^-1 is formed: every use of R goes through it or lam). V and lam come from the
+  // symmetric eigenproblem of M^T M = Ls^T z Ls, whose eigenvalues lam^2 are all close to mu near the central path
+  // (well conditioned).
   bool scale() {
     s = 0.5 * (s + s.transpose()).eval();
     z = 0.5 * (z + z.transpose()).eval();
@@ -90,32 +91,37 @@ struct Cone {
     if (!small::sym_eigen<K>(MtM, ev, Vm) || !(ev[0] > 0.0)) return false;
     lam = ev.cwiseSqrt();
     const V isq = lam.cwiseSqrt().cwiseInverse();
-    R = Ls * Vm * isq.asDiagonal();
     // U = M V lam^-1, so R^-1 = lam^-1/2 lam^-1 V^T M^T Lz^T = lam^-3/2 V^T Ls^T z
     Rinv = (isq.array().cube().matrix()).asDiagonal() * Vm.transpose() * LsTz;
     Wi = Rinv.transpose() * Rinv;
     rsh = Rinv * rs * Rinv.transpose();  // (residuals() set rs for this iteration)
     return lam.allFinite() && Wi.allFinite();
   }
-  // Whether s + t ds and z + t dz stay positive definite.
-  bool admits(double t) const {
-    return small::positive_definite<K>(s + t * ds) && small::positive_definite<K>(z + t * dz);
-  }
-  // Largest t with s + t ds >= 0 and z + t dz >= 0, at most cap.
-  static double boundary(const M& s, const M& d, double cap) {
-    M L;
-    if (!small::cholesky<K>(s, L)) return 0.0;
-    const M Li = small::lower_inverse<K>(L);
-    const M m = Li * d * Li.transpose();
-    V ev;
-    if (!small::sym_eigenvalues<K>(m, ev)) return 0.0;
-    const double e = ev[0];
-    return e < 0 ? std::min(cap, -1.0 / e) : cap;
-  }
-  // Step to the boundary, at most cap: the cheap Cholesky test settles most blocks.
+  // Step to the boundary, at most cap, in the scaled space: s + t ds >= 0 iff diag(lam) + t dsh >= 0
+  // and z + t dz >= 0 iff diag(lam) + t (Y - dsh) >= 0 (congruences by R^-1 and R^T; R^T dz R =
+  // Y - dsh by dual_direction), so only dsh and Y are needed. The cheap Cholesky test settles most
+  // blocks; the others take the least eigenvalue of lam^-1/2 d lam^-1/2.
   double max_step(double cap) const {
-    if (admits(cap)) return cap;
-    return std::min(boundary(s, ds, cap), boundary(z, dz, cap));
+    const M dzs = Y - dsh;
+    M a = cap * dsh, b = cap * dzs;
+    a.diagonal() += lam;
+    b.diagonal() += lam;
+    if (small::positive_definite<K>(a) && small::positive_definite<K>(b)) return cap;
+    const V isq = lam.cwiseSqrt().cwiseInverse();
+    auto boundary_of = [&](const M& d) {
+      const M m = isq.asDiagonal() * d * isq.asDiagonal();
+      V ev;
+      if (!small::sym_eigenvalues<K>(m, ev)) return 0.0;
+      return ev[0] < 0 ? std::min(cap, -1.0 / ev[0]) : cap;
+    };
+    return std::min(boundary_of(dsh), boundary_of(dzs));
+  }
+  // <s + t ds, z + t dz> from the scaled space (the trace is invariant under the congruences)
+  double gap_after(double t) const {
+    M a = t * dsh, b = t * (Y - dsh);
+    a.diagonal() += lam;
+    b.diagonal() += lam;
+    return a.cwiseProduct(b).sum();
   }
   // Corrector's complementarity term in the scaled space: Y = lam <> bs with
   // bs = -lam o lam - a o b + sigma mu I  (o the Jordan product (XY + YX) / 2), a = R^-1 ds R^-T and
@@ -137,9 +143,11 @@ struct Cone {
   // Its top-right 3 x 3 block, all that the upper LMI's adjoint reads (K = 6)
   Mat3 rhs_corner() const { return Rinv.template leftCols<3>().transpose() * (Y + rsh) * Rinv.template rightCols<3>(); }
   // dz from ds in the scaled space, where both terms have the size of lam (no cancellation of
-  // large unscaled terms, which would cost the dual residual about eps / mu)
+  // large unscaled terms, which would cost the dual residual about eps / mu). The predictor needs
+  // only the scaled ds (its step and gap come from the scaled space), the corrector dz as well.
+  void scaled_direction() { dsh = Rinv * ds * Rinv.transpose(); }
   void dual_direction() {
-    dsh = Rinv * ds * Rinv.transpose();
+    scaled_direction();
     dz = Rinv.transpose() * (Y - dsh) * Rinv;
   }
 };
@@ -1138,7 +1146,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     const double mu = gap / std::max(degree, 1);
 
     const double cap = 1.0 / kStepFraction;  // a step of kStepFraction of this is a full step
-    auto solve_with_D = [&]() {
+    auto solve_with_D = [&](bool corrector_pass) {
       // rhs = -rx + A^T H (D + rs)
       rhs = -rx_;
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
@@ -1166,13 +1174,19 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
         if (e.upper) {
           auto& c = up_[k];
           c.ds = upper_map(dF) - c.rs;
-          c.dual_direction();
+          if (corrector_pass)
+            c.dual_direction();
+          else
+            c.scaled_direction();
           step = std::min(step, c.max_step(std::min(step, cap)));  // a thread's copy starts at +inf
         }
         if (e.lower) {
           auto& c = lo_[k];
           c.ds = lower_map(e.frame, dF) - c.rs;
-          c.dual_direction();
+          if (corrector_pass)
+            c.dual_direction();
+          else
+            c.scaled_direction();
           step = std::min(step, c.max_step(std::min(step, cap)));  // a thread's copy starts at +inf
         }
       }
@@ -1191,14 +1205,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     for (auto& sd : sides_) sd.D = -sd.s;
     tA = Clock::now();
-    const double alpha_a = std::min(1.0, solve_with_D());
+    const double alpha_a = std::min(1.0, solve_with_D(false));
     part_a_.assign(ne, 0.0);
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
     for (long k = 0; k < long(ne); ++k) {
-      if (p.elements[k].upper)
-        part_a_[k] += ((up_[k].s + alpha_a * up_[k].ds).cwiseProduct(up_[k].z + alpha_a * up_[k].dz)).sum();
-      if (p.elements[k].lower)
-        part_a_[k] += ((lo_[k].s + alpha_a * lo_[k].ds).cwiseProduct(lo_[k].z + alpha_a * lo_[k].dz)).sum();
+      if (p.elements[k].upper) part_a_[k] += up_[k].gap_after(alpha_a);
+      if (p.elements[k].lower) part_a_[k] += lo_[k].gap_after(alpha_a);
     }
     double gap_a = ordered_sum(part_a_);
     for (const auto& sd : sides_) gap_a += (sd.s + alpha_a * sd.ds) * (sd.z + alpha_a * sd.dz);
@@ -1218,7 +1230,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
       // scalar cone: lam = sqrt(s z), D = bs / z with bs = -s z - ds dz + sigma mu
       sd.D = (-sd.s * sd.z - sd.ds * sd.dz + sigma * mu) / sd.z;
     }
-    const double alpha = std::min(1.0, kStepFraction * solve_with_D());
+    const double alpha = std::min(1.0, kStepFraction * solve_with_D(true));
     ph_.directions += seconds_since(tA);
     if (settings_.verbose) std::fprintf(stderr, "      alpha_a %.3f sigma %.2e alpha %.3f\n", alpha_a, sigma, alpha);
     if (!dx.allFinite())

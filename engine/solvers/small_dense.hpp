@@ -50,21 +50,6 @@ bool positive_definite(const Mat<K>& A) {
   return cholesky<K>(A, L);
 }
 
-// L^-1 of a lower-triangular L with a positive diagonal.
-template <int K>
-Mat<K> lower_inverse(const Mat<K>& L) {
-  Mat<K> X = Mat<K>::Zero();
-  for (int c = 0; c < K; ++c) {
-    X(c, c) = 1.0 / L(c, c);
-    for (int i = c + 1; i < K; ++i) {
-      double s = 0.0;
-      for (int p = c; p < i; ++p) s -= L(i, p) * X(p, c);
-      X(i, c) = s / L(i, i);
-    }
-  }
-  return X;
-}
-
 // Symmetric eigenproblem A = V diag(w) V^T, eigenvalues ascending, V orthonormal. Householder
 // reduction to tridiagonal form, then implicit QR steps with Wilkinson shifts (Golub and Van Loan,
 // "Matrix Computations", 8.3). Reads A's lower triangle, as Eigen's solver does. False when a value is not finite

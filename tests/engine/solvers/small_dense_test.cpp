@@ -97,7 +97,6 @@ TEMPLATE_TEST_CASE_SIG("small dense: Cholesky matches Eigen's LLT and refuses wh
       const small::Mat<K> ref = Eigen::LLT<small::Mat<K>>(A).matrixL();
       CHECK((L - ref).norm() <= kTol * std::pow(10.0, spread) * ref.norm());
       CHECK(L.template triangularView<Eigen::StrictlyUpper>().toDenseMatrix().isZero());
-      CHECK((small::lower_inverse<K>(L) * L - small::Mat<K>::Identity()).norm() <= 1e-9);
     }
   small::Mat<K> A = random_spd<K>(g, 1.0, 1.0);
   A(K - 1, K - 1) = -1.0;  // no longer positive definite

@@ -927,7 +927,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     const double zbase = kDualFloor * std::max(m / std::max(e.G.squaredNorm(), kTiny), kTiny);
     if (e.upper) {
       Mat6 S = upper_map(F) + e.s_max * Mat6::Identity();
-      const double lmin = Eigen::SelfAdjointEigenSolver<Mat6>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
+      // [[0, F], [F^T, 0]] has the eigenvalues +-sigma_i(F), so S's least is s_max - sigma_max
+      const double lmin = e.s_max - sv[0];
       if (warm_start) {
         S.diagonal().array() += std::max(0.0, wth - lmin);
         up_[k].z.diagonal().array() += wz * zbase;
@@ -939,7 +940,10 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
     if (e.lower) {
       Mat3 S = lower_map(e.frame, F) - e.s_min * Mat3::Identity();
-      const double lmin = Eigen::SelfAdjointEigenSolver<Mat3>(S, Eigen::EigenvaluesOnly).eigenvalues()[0];
+      Vec3 ev;
+      if (!small::sym_eigenvalues<3>(S, ev))  // only where its QR steps did not converge
+        ev = Eigen::SelfAdjointEigenSolver<Mat3>(S, Eigen::EigenvaluesOnly).eigenvalues();
+      const double lmin = ev[0];
       if (warm_start) {
         S.diagonal().array() += std::max(0.0, wth - lmin);
         lo_[k].z.diagonal().array() += wz * zbase;

@@ -77,9 +77,9 @@ struct Cone {
   M rsh, dsh;       // rs and ds in the scaled space: R^-1 rs R^-T (per iteration), R^-1 ds R^-T
 
   // NT scaling from Cholesky factors: with M = Lz^T Ls = U diag(lam) V^T, R = Ls V lam^-1/2 and
-  // R^-1 = lam^-1/2 U^T Lz^T (only R^-1 is formed: every use of R goes through it or lam). V and lam come from the
-  // symmetric eigenproblem of M^T M = Ls^T z Ls, whose eigenvalues lam^2 are all close to mu near the central path
-  // (well conditioned).
+  // R^-1 = lam^-1/2 U^T Lz^T (only R^-1 is formed: every use of R goes through it or lam). V and
+  // lam come from the symmetric eigenproblem of M^T M = Ls^T z Ls, whose eigenvalues lam^2 are all
+  // close to mu near the central path (well conditioned).
   bool scale() {
     s = 0.5 * (s + s.transpose()).eval();
     z = 0.5 * (z + z.transpose()).eval();

@@ -1,7 +1,7 @@
 // Fixed-size dense kernels for ipm's per-element cones (3x3 and 6x6): Cholesky, a positive
-// definiteness test and the symmetric eigenproblem. Eigen's LLT and SelfAdjointEigenSolver run
-// their generic (dynamic-block) code even for fixed sizes; ipm calls them millions of times per
-// solve, where they were a quarter of its time (docs/solvers.md, "Small dense kernels").
+// definiteness test and the symmetric eigenproblem. ipm calls them millions of times per solve;
+// Eigen's LLT and SelfAdjointEigenSolver were a quarter of its time, and these take about two
+// thirds of theirs (docs/solvers.md, "Small dense kernels").
 #pragma once
 
 #include <Eigen/Core>
@@ -52,8 +52,9 @@ bool positive_definite(const Mat<K>& A) {
 
 // Symmetric eigenproblem A = V diag(w) V^T, eigenvalues ascending, V orthonormal. Householder
 // reduction to tridiagonal form, then implicit QR steps with Wilkinson shifts (Golub and Van Loan,
-// "Matrix Computations", 8.3). Reads A's lower triangle, as Eigen's solver does. False when a value is not finite
-// or the QR steps do not converge (30 K of them; a few per eigenvalue is usual).
+// "Matrix Computations", 8.3). Reads A's lower triangle, as Eigen's solver does. False when a
+// value is not finite or the QR steps do not converge (30 K of them; about 2 per eigenvalue is
+// usual).
 template <int K, bool kVectors>
 bool sym_eigen_impl(const Mat<K>& A, Vec<K>& w, Mat<K>& V) {
   constexpr double eps = std::numeric_limits<double>::epsilon();

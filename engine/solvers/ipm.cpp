@@ -83,8 +83,8 @@ struct Cone {
   bool scale() {
     s = 0.5 * (s + s.transpose()).eval();
     z = 0.5 * (z + z.transpose()).eval();
-    M Ls, Lz, Vm;
-    if (!small::cholesky<K>(s, Ls) || !small::cholesky<K>(z, Lz)) return false;
+    M Ls, Vm;  // (z's factor itself is not needed: only that z is positive definite)
+    if (!small::cholesky<K>(s, Ls) || !small::positive_definite<K>(z)) return false;
     const M LsTz = Ls.transpose() * z;
     const M MtM = LsTz * Ls;
     V ev;

@@ -1,5 +1,6 @@
 #include "engine/projection/problem.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <stdexcept>
 
@@ -169,14 +170,37 @@ Mat3 polar_rotation(const Mat3& F) {
   return U * V.transpose();
 }
 
-double update_frames(ProjectionProblem& p, const Points& x) {
-  double change = 0;
+namespace {
+// A lower LMI binds at x when its least eigenvalue is within this share of the element's limit
+// band (s_max - s_min, or s_min alone without an upper limit). A solve meets its active
+// constraints to about its tolerance, far inside this; a constraint slack by more is inactive.
+constexpr double kBindingBand = 1e-2;
+}  // namespace
+
+double update_frames(ProjectionProblem& p, const Points& x, double* binding) {
+  double change = 0, bound_change = 0;
   for (auto& e : p.elements) {
     if (e.fixed_frame) continue;
-    const Mat3 R = polar_rotation(element_F(e, x));
-    change = std::max(change, (R - e.frame).norm());
+    const Mat3 F = element_F(e, x);
+    const Mat3 R = polar_rotation(F);
+    const double d = (R - e.frame).norm();
+    change = std::max(change, d);
+    if (binding && e.lower && d > bound_change) {
+      const Mat3 m = e.frame.transpose() * F;
+      const double lmin =
+          Eigen::SelfAdjointEigenSolver<Mat3>(0.5 * (m + m.transpose()), Eigen::EigenvaluesOnly).eigenvalues()[0];
+      const double band = kBindingBand * (e.upper ? e.s_max - e.s_min : e.s_min);
+      if (lmin - e.s_min <= band) bound_change = d;
+    }
     e.frame = R;
   }
+  const double rows = update_row_frames(p, x);  // (a frame row counts wherever it lies)
+  if (binding) *binding = std::max(bound_change, rows);
+  return std::max(change, rows);
+}
+
+double update_row_frames(ProjectionProblem& p, const Points& x) {
+  double change = 0;
   // a woven triangle's 18 rows come one after another and share its F2 and polar factor
   const FrameRow* last = nullptr;
   Mat32 F, R;

@@ -78,7 +78,12 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
                     ProjectionProblem* kept) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
-  if (solver.uses_frames()) update_frames(p, p.target);
+  if (solver.uses_frames()) {
+    if (p.frames_set)
+      update_row_frames(p, p.target);
+    else
+      update_frames(p, p.target);
+  }
   if (kept) *kept = p;
   SolveReport out;
   out.solver = solver.name();
@@ -111,6 +116,13 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     };
     // the last step's duals led nowhere: the cold start decides
     if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
+    // Frames the caller set (a local zone's earlier passes) that admit nothing, or that carry a
+    // triangle over (rounds chained across passes turn a frame further than one projection from
+    // the targets' frames may), give way to the targets' frames, where the rounds otherwise start.
+    if (round == 0 && p.frames_set && solver.uses_frames() && (r.status != SolveStatus::Optimal || r.flipped > 0)) {
+      update_frames(p, p.target);
+      again_cold();
+    }
     if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
@@ -204,9 +216,11 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     // element's frame (Frobenius norm of R_new - R_old), measured on 2,048-triangle sheets hanging
     // at [0.999, 1.001] and carrying 500 times their weight: a round whose frames moved less than
     // that bound allows (with a margin of 4 over the largest ratio) is not worth its iterations.
-    const double change = update_frames(p, x);
+    double binding = 0;
+    const double change = update_frames(p, x, &binding);
     if (change < 1e-12) break;  // same frames, same problem
-    if (kGainPerFrameChange2 * change * change < s.round_tolerance) break;
+    // only the frames of constraints that bind at x can lower the objective (update_frames)
+    if (kGainPerFrameChange2 * binding * binding < s.round_tolerance) break;
   }
   out.wall_s = elapsed();
   return out;

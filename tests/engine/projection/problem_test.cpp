@@ -100,3 +100,38 @@ TEST_CASE("projection: the elastic metric is dt^2 times PSD element Hessians ove
   const std::vector<MetricBlock> m2 = elastic_metric(build_model(d), 0, x);
   CHECK((m2[0].K - 0.25 * m[0].K).norm() <= 1e-12 * m[0].K.norm());
 }
+
+TEST_CASE("projection: update_frames tells the frames of binding lower limits from the others", "[projection]") {
+  // Two unit tetrahedra turned by 0.2 rad about z from their frames (the identity), one stretched
+  // to 1.02 within [0.95, 1.05] (its lower LMI slack: sym(F) >= 1.02 cos 0.2 = 0.9997), one at
+  // sigma = 0.95 (its lower LMI, sym(F) >= 0.95 cos 0.2, below the limit: binding). Both frames
+  // turn by |Rz - I|; only the second counts as binding (solver.cpp stops rounds on that figure).
+  const double theta = 0.2;
+  const Mat3 Rz = Eigen::AngleAxisd(theta, Vec3::UnitZ()).toRotationMatrix();
+  const Mat3 rest = Mat3::Identity();
+  auto problem = [&](double sigma) {
+    ProjectionProblem p;
+    p.mass = Eigen::VectorXd::Ones(4);
+    p.target = Points::Zero(4, 3);
+    p.fixed.assign(4, 0);
+    p.elements.push_back(tet_element({0, 1, 2, 3}, rest, 0.95, 1.05));
+    p.elements[0].frame = Mat3::Identity();
+    Points x = Points::Zero(4, 3);
+    for (int a = 1; a < 4; ++a) x.row(a) = (sigma * Rz * rest.col(a - 1)).transpose();
+    return std::make_pair(p, x);
+  };
+  const double turn = (Rz - Mat3::Identity()).norm();
+  {
+    auto [p, x] = problem(1.02);
+    double binding = -1;
+    CHECK(update_frames(p, x, &binding) == Approx(turn).epsilon(1e-12));
+    CHECK(binding == 0.0);
+    CHECK((p.elements[0].frame - Rz).norm() < 1e-12);  // the frame still moves
+  }
+  {
+    auto [p, x] = problem(0.95);
+    double binding = -1;
+    CHECK(update_frames(p, x, &binding) == Approx(turn).epsilon(1e-12));
+    CHECK(binding == Approx(turn).epsilon(1e-12));
+  }
+}

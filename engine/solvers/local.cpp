@@ -205,7 +205,8 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       // rounds already turned towards their fixed point; the others from their targets' as
       // before (frames at x of an element that only some of its points moved are skewed: an edge
       // turned 0.6 pi in two substeps then found no frames for its second).
-      for (int k : elems) z.frames_set = z.frames_set || solved[k];
+      if (ls.solved_frames)
+        for (int k : elems) z.frames_set = z.frames_set || solved[k];
       for (int k : elems) {
         ProjElement e = p.elements[k];
         if (z.frames_set && !e.fixed_frame) e.frame = polar_rotation(element_F(e, solved[k] ? x : p.target));

@@ -26,12 +26,6 @@ ZoneProjection make_zone_projection() {
   // contacts are met) and the next step's strain stage goes on from there; sdp first projects the
   // whole problem (LocalSettings::whole_when_exhausted, set in sdp.cpp)
   z.local.max_passes = 4;
-  // Each zone's one round keeps the frames it starts from, and they decide whether the lower
-  // limits admit anything: from the targets' frames, as before. Starting the solved elements
-  // from their last frames (as the strain stage does) was not shown to help here: the
-  // stability matrix's six ball cells took more substeps in some and fewer in others
-  // (2026-12-24; docs/collisions.md, "Tried and kept out").
-  z.local.solved_frames = false;
   return z;
 }
 

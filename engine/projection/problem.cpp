@@ -194,13 +194,6 @@ double update_frames(ProjectionProblem& p, const Points& x, double* binding) {
     }
     e.frame = R;
   }
-  const double rows = update_row_frames(p, x);  // (a frame row counts wherever it lies)
-  if (binding) *binding = std::max(bound_change, rows);
-  return std::max(change, rows);
-}
-
-double update_row_frames(ProjectionProblem& p, const Points& x) {
-  double change = 0;
   // a woven triangle's 18 rows come one after another and share its F2 and polar factor
   const FrameRow* last = nullptr;
   Mat32 F, R;
@@ -210,9 +203,12 @@ double update_row_frames(ProjectionProblem& p, const Points& x) {
       F = frame_row_F2(*r.frame, x);
       R = polar_factor(F);
     }
-    change = std::max(change, update_frame_row(r, F, R));
+    const double d = update_frame_row(r, F, R);
+    change = std::max(change, d);
+    bound_change = std::max(bound_change, d);  // (a frame row counts wherever it lies)
     last = &*r.frame;
   }
+  if (binding) *binding = bound_change;
   return change;
 }
 

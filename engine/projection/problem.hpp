@@ -97,10 +97,6 @@ struct ProjectionProblem {
   // Frames from the targets can make Kovalsky's convex subset empty (a crumpled target); frames
   // from a configuration that meets the limits never do, so project() falls back on them.
   Points fallback;
-  // The elements' frames are set already: project()'s first round takes them as they are instead
-  // of from the targets (the rows' frames still come from the targets). A local zone grown around
-  // an earlier pass's solution sets its solved elements' frames there (project_local).
-  bool frames_set = false;
 
   int num_points() const { return int(target.rows()); }
 };
@@ -145,7 +141,5 @@ Mat3 polar_rotation(const Mat3& F);
 // lambda_min(sym(R^T F)) <= sigma_min(F), with equality at the polar factor), so x stays optimal
 // as far as that constraint goes: its turn cannot lower the objective.
 double update_frames(ProjectionProblem& p, const Points& x, double* binding = nullptr);
-// The frame rows' part of update_frames alone; returns the largest change of a row's form.
-double update_row_frames(ProjectionProblem& p, const Points& x);
 
 }  // namespace taut

@@ -42,7 +42,6 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     if (p.fixed[i]) x.row(i) = p.target.row(i);
   const double detect = ls.detect_factor * s.tolerance;
   std::vector<char> in_zone(ne, 0);
-  std::vector<char> solved(ne, 0);  // elements of a zone whose solution x holds
   if (zone_memory) std::copy_n(zone_memory->begin(), std::min(zone_memory->size(), in_zone.size()), in_zone.begin());
   LocalOutcome oc;
   auto publish = [&] {  // the outputs besides the report
@@ -201,15 +200,8 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         z.target.row(i) = outside || p.fixed[g] ? x.row(g) : p.target.row(g);
         if (p.fallback.rows() == n) z.fallback.row(i) = outside || p.fixed[g] ? x.row(g) : p.fallback.row(g);
       }
-      // Elements an earlier pass solved start from the frames of its solution, which that pass's
-      // rounds already turned towards their fixed point; the others from their targets' as
-      // before (frames at x of an element that only some of its points moved are skewed: an edge
-      // turned 0.6 pi in two substeps then found no frames for its second).
-      if (ls.solved_frames)
-        for (int k : elems) z.frames_set = z.frames_set || solved[k];
       for (int k : elems) {
         ProjElement e = p.elements[k];
-        if (z.frames_set && !e.fixed_frame) e.frame = polar_rotation(element_F(e, solved[k] ? x : p.target));
         for (int& a : e.v) a = local.at(a);
         e.source = k;
         z.elements.push_back(e);
@@ -286,7 +278,6 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       }
       for (int i = 0; i < nzone; ++i)
         if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
-      for (int k : elems) solved[k] = 1;
       if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) return done();
     }
   }

@@ -36,10 +36,6 @@ struct LocalSettings {
   // (project(), from the targets) and keep its answer where it is optimal; otherwise the local
   // answer stays, with status iteration_limit, as without this.
   bool whole_when_exhausted = false;
-  // Zones of a later pass start their rounds with the frames of the positions the earlier passes
-  // solved for their elements (ProjectionProblem::frames_set); otherwise every zone starts from
-  // its targets' frames.
-  bool solved_frames = true;
 };
 
 // What a call of project_local did, beyond its SolveReport.

@@ -78,12 +78,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
                     ProjectionProblem* kept) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
-  if (solver.uses_frames()) {
-    if (p.frames_set)
-      update_row_frames(p, p.target);
-    else
-      update_frames(p, p.target);
-  }
+  if (solver.uses_frames()) update_frames(p, p.target);
   if (kept) *kept = p;
   SolveReport out;
   out.solver = solver.name();
@@ -116,13 +111,6 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     };
     // the last step's duals led nowhere: the cold start decides
     if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
-    // Frames the caller set (a local zone's earlier passes) that admit nothing, or that carry a
-    // triangle over (rounds chained across passes turn a frame further than one projection from
-    // the targets' frames may), give way to the targets' frames, where the rounds otherwise start.
-    if (round == 0 && p.frames_set && solver.uses_frames() && (r.status != SolveStatus::Optimal || r.flipped > 0)) {
-      update_frames(p, p.target);
-      again_cold();
-    }
     if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions

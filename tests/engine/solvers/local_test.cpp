@@ -1,7 +1,6 @@
 // Local strain limiting: zones, their memory, glue rows, and when an infeasible zone grows.
 #include <catch2/catch.hpp>
 
-#include <cmath>
 #include <limits>
 
 #include "bench/fixtures.hpp"
@@ -71,13 +70,8 @@ TEST_CASE("projection: local mode starts from the zones an earlier call grew", "
   REQUIRE(r2.status == SolveStatus::Optimal);
   CHECK(r2.rounds == 1);
   CHECK(r2.iterations < r1.iterations);
-  // The same zone with the same held points: the first call's last pass started its rounds from
-  // the frames of its earlier passes, the second from the targets', so the two answers are the
-  // rounds' ends from two starts, equal to the accuracy at which rounds stop (round_tolerance of
-  // the objective) and both within the limits.
-  CHECK(std::abs(r2.objective - r1.objective) <= s.round_tolerance * r1.objective);
-  CHECK(r2.max_violation <= 10 * s.tolerance);
-  CHECK(r2.flipped == 0);
+  // the same zone with the same held points is the same problem, solved again
+  CHECK((x2 - x1).cwiseAbs().maxCoeff() == 0.0);
   for (int i = 0; i < model.X.rows(); ++i)
     if (model.X(i, 0) < -0.3 && model.X(i, 1) < -0.3) CHECK((x2.row(i) - cand.row(i)).norm() == 0.0);
 }

@@ -340,6 +340,7 @@ int bench_strain(const BenchOptions& opt) {
       st.tolerance = tol;
       st.max_iterations = 300;
       st.max_rounds = rounds;
+      st.round_solve_tolerance = tol;  // every round solved in full: the rounds' path taken exactly
       ProjectionProblem p = base;
       auto sv = make_solver(solver, st);
       Points x;
@@ -455,6 +456,9 @@ int bench_strain(const BenchOptions& opt) {
                                  {"max_iterations", d.run.settings.max_iterations},
                                  {"max_rounds", d.run.settings.max_rounds}};
       if (d.run.solver == "narain") settings["inner_iterations"] = d.run.settings.narain_inner;
+      if (d.run.solver == "ipm")
+        settings["round_solve_tolerance"] =
+            std::max(d.run.settings.round_solve_tolerance, d.run.settings.tolerance);  // (as project() reads it)
       const double tgt = d.run.solver == "narain" ? 1e-3 : c.target_violation;
       jc["results"].push_back(
           {{"solver", d.run.solver},

@@ -62,6 +62,7 @@ nlohmann::json step_json(const StepReport& r) {
                       {"t", report_time(r.t)},
                       {"substeps", r.substeps},
                       {"substeps_planned", r.substeps_planned},
+                      {"substeps_finest", r.substeps_finest},
                       {"energy_J", number_or_null(r.energy)},
                       {"wall_s", wall},
                       {"newton",

@@ -296,7 +296,8 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
       m.limiting.enabled = lua_toboolean(L, -1);
     } else {
       if (!lua_istable(L, -1)) r.expected(p, what, -1);
-      r.keys(-1, p, {"solver", "mode", "metric", "aux_mass", "tolerance", "max_iterations", "max_rounds"});
+      r.keys(-1, p,
+             {"solver", "mode", "metric", "aux_mass", "tolerance", "max_iterations", "max_rounds", "round_tolerance"});
       if (r.string(-1, "solver", p, m.limiting.solver) && !find_strain_solver(m.limiting.solver)) {
         rawfield(L, -1, "solver");
         r.expected(Reader::join(p, "solver"), quoted_names(solver_names()), -1);
@@ -326,6 +327,9 @@ void read_material(const Reader& r, const std::string& path, MaterialDef& m) {
           -1, "max_iterations", p, m.limiting.max_iterations, [](int v) { return v >= 1; }, "an integer >= 1");
       r.integer(
           -1, "max_rounds", p, m.limiting.max_rounds, [](int v) { return v >= 1; }, "an integer >= 1");
+      r.number(
+          -1, "round_tolerance", p, m.limiting.round_tolerance, [](double v) { return v >= 0 && v < 1; },
+          "a number in [0, 1)");
     }
     lua_pop(L, 1);
   }

@@ -212,4 +212,18 @@ double update_frames(ProjectionProblem& p, const Points& x, double* binding) {
   return change;
 }
 
+FrameSet frames_of(const ProjectionProblem& p) {
+  FrameSet f;
+  f.elements.reserve(p.elements.size());
+  for (const auto& e : p.elements) f.elements.push_back(e.frame);
+  for (size_t k = 0; k < p.rows.size(); ++k)
+    if (p.rows[k].frame) f.rows.emplace_back(k, p.rows[k]);
+  return f;
+}
+
+void set_frames(ProjectionProblem& p, const FrameSet& f) {
+  for (size_t k = 0; k < p.elements.size(); ++k) p.elements[k].frame = f.elements[k];
+  for (const auto& [k, r] : f.rows) p.rows[k] = r;
+}
+
 }  // namespace taut

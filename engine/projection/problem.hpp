@@ -13,6 +13,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "engine/types.hpp"
@@ -141,5 +142,13 @@ Mat3 polar_rotation(const Mat3& F);
 // lambda_min(sym(R^T F)) <= sigma_min(F), with equality at the polar factor), so x stays optimal
 // as far as that constraint goes: its turn cannot lower the objective.
 double update_frames(ProjectionProblem& p, const Points& x, double* binding = nullptr);
+
+// What update_frames changes, kept aside to put a round's frames back (project()'s loose rounds).
+struct FrameSet {
+  std::vector<Mat3> elements;                      // every element's frame
+  std::vector<std::pair<size_t, LinearRow>> rows;  // the frame rows, by index
+};
+FrameSet frames_of(const ProjectionProblem& p);
+void set_frames(ProjectionProblem& p, const FrameSet& f);  // f from frames_of of this problem
 
 }  // namespace taut

@@ -203,7 +203,16 @@ class IpmSolver final : public ProjectionSolver {
     c.final_ll = 1;
   }
   std::string name() const override { return "ipm"; }
-  SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
+  SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override {
+    return run(p, x, warm, settings_.tolerance, false);
+  }
+  SolveReport solve_loose(const ProjectionProblem& p, Points& x, bool warm, double tolerance) override {
+    return run(p, x, warm, std::max(tolerance, settings_.tolerance), false);
+  }
+  bool refines() const override { return true; }
+  SolveReport refine(const ProjectionProblem& p, Points& x) override {
+    return run(p, x, true, settings_.tolerance, true);
+  }
   std::vector<double> save_duals() const override;
   void restore_duals(const std::vector<double>& d) override {
     pending_ = d;
@@ -212,6 +221,9 @@ class IpmSolver final : public ProjectionSolver {
   }
 
  private:
+  // One solve to `tol`; `resume` carries the iterate the last solve of p left (which ended optimal)
+  // on from where it stopped instead of starting again.
+  SolveReport run(const ProjectionProblem& p, Points& x, bool warm, double tol, bool resume);
   bool setup(const ProjectionProblem& p);  // true when the structure (and analysis) was rebuilt
   Mat3 F_of(const ProjElement& e, const Points& x) const {
     Mat3 F = Mat3::Zero();
@@ -288,6 +300,9 @@ class IpmSolver final : public ProjectionSolver {
   Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> llt_;  // LL^T, modes set above
   bool analysed_ = false;
   bool warm_ok_ = false;  // the held iterate (duals) is the optimum of the last solve
+  // ... and the whole iterate (slacks, duals, rows) is where that solve of *prob_ stopped, so that
+  // refine() can go on from it
+  bool resumable_ = false;
   // duals handed in by restore_duals for the next solve (which then ignores what it holds)
   std::vector<double> pending_;
   bool restore_pending_ = false;
@@ -818,11 +833,13 @@ constexpr double kRefineGap = 100.0;
 // One iteration's phases (residuals, infeasibility test, scaling, factorisation, predictor,
 // corrector, update) share the iterate, the cones and the running measures of progress, so the
 // whole solve stays one function of about 300 lines; each phase is a block with its own comment.
-SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
+SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, double tol, bool resume) {
   const auto t0 = Clock::now();
   SolveReport rep;
   rep.solver = name();
   validate(p);
+  resume = resume && resumable_ && warm_ok_ && prob_ == &p && !restore_pending_ && x.rows() == p.num_points();
+  resumable_ = false;
   prob_ = &p;
   if (!warm || x.rows() != p.num_points()) x = p.target;
   for (int i = 0; i < p.num_points(); ++i)
@@ -882,6 +899,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   const double wth = kWarmSlack, wz = kWarmDualLift;
   bool duals_ok = warm_ok_ && !rebuilt;
   warm_ok_ = false;
+  resume = resume && !rebuilt;
   const size_t ne = p.elements.size();
   up_.resize(ne);
   lo_.resize(ne);
@@ -889,10 +907,12 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   Nps_.resize(ne);
   Ppv_.resize(ne);
   gF_.resize(ne);
-  sides_.clear();
-  for (size_t k = 0; k < p.rows.size(); ++k) {
-    if (std::isfinite(p.rows[k].lo)) sides_.push_back({int(k), 1.0, p.rows[k].lo, 0, 0, 0, 0, 0, 0});
-    if (std::isfinite(p.rows[k].hi)) sides_.push_back({int(k), -1.0, p.rows[k].hi, 0, 0, 0, 0, 0, 0});
+  if (!resume) {
+    sides_.clear();
+    for (size_t k = 0; k < p.rows.size(); ++k) {
+      if (std::isfinite(p.rows[k].lo)) sides_.push_back({int(k), 1.0, p.rows[k].lo, 0, 0, 0, 0, 0, 0});
+      if (std::isfinite(p.rows[k].hi)) sides_.push_back({int(k), -1.0, p.rows[k].hi, 0, 0, 0, 0, 0, 0});
+    }
   }
   if (restore_pending_) {  // the caller's duals, not what this solver holds
     duals_ok = load_duals(pending_);
@@ -910,8 +930,8 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
   for (int i = 0; i < p.num_points(); ++i)
     if (!p.fixed[i]) mass_free += p.mass[i];
       // initial slacks: S(x0) shifted into the interior; duals a multiple of the identity
-#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
-  for (long k = 0; k < long(ne); ++k) {
+#pragma omp parallel for schedule(static) if (!resume && parallel_loop(std::size_t(ne)))
+  for (long k = 0; k < long(resume ? 0 : ne); ++k) {
     const auto& e = p.elements[k];
     const Mat3 F = F_of(e, x);
     double m = 0;
@@ -955,6 +975,7 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
     }
   }
   for (auto& sd : sides_) {
+    if (resume) break;
     const LinearRow& r = p.rows[sd.row];
     double a2 = 0, m = 0;
     for (const auto& t : r.terms) {
@@ -1060,9 +1081,9 @@ SolveReport IpmSolver::solve(const ProjectionProblem& p, Points& x, bool warm) {
                      dres, rgap, c.max_violation, c.flipped, c.objective);
     }
     rep.iterations = it;
-    const double tol = settings_.tolerance;
     if (pres <= tol && dres <= tol && rgap <= tol) {
       warm_ok_ = true;
+      resumable_ = true;
       return finish(SolveStatus::Optimal, "");
     }
     // certificate of primal infeasibility: z >= 0 with A^T z ~ 0 and <C, z> < 0

@@ -20,10 +20,14 @@ class RescuedSolver : public ProjectionSolver {
   std::string name() const override { return primary_->name(); }
   SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) override;
   bool uses_frames() const override { return primary_->uses_frames(); }
+  bool refines() const override { return primary_->refines(); }
+  SolveReport solve_loose(const ProjectionProblem& p, Points& x, bool warm, double tolerance) override;
+  SolveReport refine(const ProjectionProblem& p, Points& x) override;
   std::vector<double> save_duals() const override { return primary_->save_duals(); }
   void restore_duals(const std::vector<double>& d) override { primary_->restore_duals(d); }
 
  private:
+  SolveReport rescued(const ProjectionProblem& p, Points& x, SolveReport r);  // r: the primary's
   std::unique_ptr<ProjectionSolver> primary_, rescue_;
   Factory make_rescue_;
   size_t max_size_;

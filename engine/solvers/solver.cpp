@@ -2,6 +2,7 @@
 #include "engine/stop.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <stdexcept>
 
 #include "engine/timer.hpp"
@@ -96,17 +97,32 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       return out;
     }
   }
+  // Loose rounds (ProjectionSolver::refines): a round whose frames move on is only a step towards
+  // the next, so each is solved to round_solve_tolerance and the round kept goes on to the full
+  // tolerance at the end. Its iterate then ends where a full solve of the same convex problem would.
+  const double loose_tolerance = std::max(s.round_solve_tolerance, s.tolerance);
+  const bool loose = solver.refines() && solver.uses_frames() && s.max_rounds > 1 && loose_tolerance > s.tolerance;
+  bool last_loose = false;  // the last solve stopped at loose_tolerance
+  auto solve_round = [&](const ProjectionProblem& q, Points& xq, bool warm) {
+    SolveReport r = loose ? solver.solve_loose(q, xq, warm, loose_tolerance) : solver.solve(q, xq, warm);
+    last_loose = loose && r.rescued == 0;  // (a rescue solves in full)
+    return r;
+  };
+  FrameSet kept_frames;     // the frames x was solved in, where that solve was loose
+  bool kept_loose = false;  // x is a loose solve's answer ...
+  bool kept_last = false;   // ... and the solver's last solve was that one (refine goes on from it)
+  int kept_round = 0;
   Points xr;
   for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
     check_stop();
     const double start = elapsed();
     xr = x;
-    SolveReport r = solver.solve(p, xr, round > 0 || s.warm_first_round);
+    SolveReport r = solve_round(p, xr, round > 0 || s.warm_first_round);
     // the first round solved again from a cold start; what the earlier try spent stays counted
     auto again_cold = [&] {
       const SolveReport first = r;
       xr = x;
-      r = solver.solve(p, xr, false);
+      r = solve_round(p, xr, false);
       absorb(r, first);
     };
     // the last step's duals led nowhere: the cold start decides
@@ -126,6 +142,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       const ProjectionProblem q = upper_relaxation(p, source);
       Points xq = x;
       const SolveReport rq = solver.solve(q, xq, false);
+      last_loose = false;
       const SolveReport before = r;
       if (rq.status == SolveStatus::Infeasible) {  // (the relaxation has no frame-built constraint)
         r = rq;
@@ -139,7 +156,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       } else if (rq.status == SolveStatus::Optimal || rq.status == SolveStatus::IterationLimit) {
         update_frames(p, xq);
         xr = x;
-        r = solver.solve(p, xr, false);
+        r = solve_round(p, xr, false);
         r.numerics.relaxed_frames += 1;
         if (r.status == SolveStatus::Infeasible)
           r.message =
@@ -182,6 +199,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
         break;
       }
       // a later round failed: the previous round's solution is feasible and stays
+      kept_last = false;
       out.message = "round " + std::to_string(round) + " ended " + to_string(r.status) + " (" + r.message +
                     "); kept round " + std::to_string(round - 1);
       break;
@@ -198,6 +216,12 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       out.objective = r.objective;
       out.max_violation = r.max_violation;
       out.flipped = r.flipped;
+      kept_loose = last_loose;
+      kept_last = true;
+      kept_round = round;
+      if (kept_loose) kept_frames = frames_of(p);
+    } else {
+      kept_last = false;
     }
     if (!solver.uses_frames() || small || !improved) break;
     // The next round's relative gain was 0.25 to 2.5 times the square of the largest change of an
@@ -209,6 +233,47 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     if (change < 1e-12) break;  // same frames, same problem
     // only the frames of constraints that bind at x can lower the objective (update_frames)
     if (kGainPerFrameChange2 * binding * binding < s.round_tolerance) break;
+  }
+  if (kept_loose && out.status == SolveStatus::Optimal) {
+    // the kept round to the full tolerance, in its own frames; p then holds what the rounds left
+    // in it, as without loose rounds (the next round's frames, where they moved on)
+    const FrameSet left = frames_of(p);
+    set_frames(p, kept_frames);
+    const double start = elapsed();
+    Points xf = x;
+    SolveReport r = kept_last ? solver.refine(p, xf) : solver.solve(p, xf, true);
+    if (r.status != SolveStatus::Optimal) {
+      const SolveReport first = r;
+      xf = x;
+      r = solver.solve(p, xf, false);
+      absorb(r, first);
+    }
+    for (auto& tp : r.trace) {
+      tp.wall_s += start;
+      tp.round = kept_round;
+    }
+    out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
+    out.iterations += r.iterations;
+    out.rescued += r.rescued;
+    out.numerics += r.numerics;
+    out.phases += r.phases;
+    if (r.status == SolveStatus::Optimal) {
+      x = xf;
+      out.objective = r.objective;
+      out.max_violation = r.max_violation;
+      out.flipped = r.flipped;
+    } else {
+      // x met the limits to round_solve_tolerance only: say so rather than call it optimal
+      out.status = r.status;
+      char tol[32];
+      std::snprintf(tol, sizeof tol, "%.0e", loose_tolerance);
+      out.message = "round " + std::to_string(kept_round) + " met the limits to " + tol + ", but refining it to " +
+                    "the full tolerance ended " + to_string(r.status) + " (" + r.message + ")";
+      out.offending = r.offending;
+      out.proven = false;
+      record_result(out, p, x);
+    }
+    set_frames(p, left);
   }
   out.wall_s = elapsed();
   return out;

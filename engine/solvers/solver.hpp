@@ -102,6 +102,11 @@ struct SolverSettings {
   // same structure (in a simulation: the last step's); ipm only, and solved again cold when that
   // start does not reach optimal. For the strain stage's whole-mesh projections (stage_strain.cpp).
   bool warm_first_round = false;
+  // Loose rounds: Kovalsky rounds are solved to this tolerance (relative residuals and gap) and the
+  // round kept is then refined to `tolerance` (ProjectionSolver::refines). Off (every round to
+  // `tolerance`) where it is not above `tolerance`, as by default: the rounds' path then changes
+  // (docs/solvers.md, "Loose rounds").
+  double round_solve_tolerance = 0;
   bool verbose = false;
 };
 
@@ -114,6 +119,17 @@ class ProjectionSolver {
   virtual SolveReport solve(const ProjectionProblem& p, Points& x, bool warm) = 0;
   // Whether the solver uses the elements' frames (then project() runs Kovalsky rounds).
   virtual bool uses_frames() const { return true; }
+  // Loose rounds: a Kovalsky round whose frames move on is only a step towards the next, so
+  // project() solves each round to a looser tolerance and carries the one it keeps on to the
+  // settings' tolerance by refine(). A solver that refines() keeps its iterate for that; the
+  // others solve every round in full (these defaults).
+  virtual bool refines() const { return false; }
+  virtual SolveReport solve_loose(const ProjectionProblem& p, Points& x, bool warm, double /*tolerance*/) {
+    return solve(p, x, warm);
+  }
+  // Goes on from where the last solve_loose of p stopped (x as it left it) to the settings'
+  // tolerance; solves warm from x when it holds no such iterate.
+  virtual SolveReport refine(const ProjectionProblem& p, Points& x) { return solve(p, x, true); }
   // A warm start across calls that the caller keeps (a simulation's State): the duals of the last
   // solve when it ended optimal (empty otherwise, and for solvers without one), and, before a
   // call, the duals to start from instead of whatever the solver holds (empty: none). The next

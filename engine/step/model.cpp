@@ -88,6 +88,7 @@ void check_material(const MaterialDef& m) {
   check(l.aux_mass > 0 && std::isfinite(l.aux_mass), at + "strain aux_mass must be > 0");
   check(l.tolerance > 0 && l.tolerance < 1, at + "strain tolerance must be in (0, 1)");
   check(l.max_iterations >= 1 && l.max_rounds >= 1, at + "strain max_iterations and max_rounds must be >= 1");
+  check(l.round_tolerance >= 0 && l.round_tolerance < 1, at + "strain round_tolerance must be in [0, 1)");
 }
 
 void add_hinges(Model& model, const Tris& f, double bend) {

@@ -44,6 +44,7 @@ struct StrainLimitingDef {
   double tolerance = 1e-8;             // solver tolerance (ipm, sdpa: relative residuals and gap)
   int max_iterations = 100;            // per solve (narain: CG iterations in all)
   int max_rounds = 10;                 // Kovalsky frame rounds
+  double round_tolerance = 0;          // ipm: loose rounds to this tolerance (0: off; solver.hpp)
   // The projection's metric: "incremental" is M + dt^2 K (K the elastic Hessian at the step's
   // prediction, PSD-projected), "mass" the paper's Eq. 1, M alone. Solvers that take no metric
   // (narain) use M whatever this says, and the report says which applied.
@@ -213,12 +214,12 @@ struct NewtonSettings {
 
 // Substeps (issue 17). A step starts as n substeps of dt / n when an obstacle moving into the
 // cloth needs them (substeps.hpp: n from obstacle_travel); a step whose guarantees then do not hold
-// (a stage fails, or its verdict breaks one) is retried from its start as 2n, 4n, ... substeps,
-// pins and scripted obstacles interpolated along the step, until max or budget_s; the next step
-// starts again at the full dt.
+// (a stage fails, or its verdict breaks one) has each piece that broke split in two from its own
+// start, down to dt / max or until budget_s (step.cpp), pins and scripted obstacles interpolated
+// along the step; the next step starts again at the full dt.
 struct SubstepSettings {
   bool enabled = true;
-  int max = 16;  // the finest try; a step that fails there fails (or degrades) as without substeps
+  int max = 64;  // the shortest piece is dt / max; one that fails there fails (or degrades) the step
   // per substep, no point of an obstacle moves further than this times the shortest edge of the
   // elements it may touch (0: no planned substeps, only retries)
   double obstacle_travel = 2.0;

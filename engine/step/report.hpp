@@ -79,6 +79,7 @@ struct StepReport {
   StepVerdict verdict;
   int substeps = 1;          // how many the step's end state took (more than 1: planned, or a retry)
   int substeps_planned = 1;  // how many it started with (substeps.hpp)
+  int substeps_finest = 1;   // the shortest of them is dt / this (pieces that broke were split)
   double discarded = 0;      // s: tries that did not stand (included in total)
   double energy = 0;         // J: mechanical_energy (state.hpp) at the end of the step
 };

@@ -117,6 +117,7 @@ StrainStage::StrainStage(const Model& model) {
     l.settings.tolerance = mat.limiting.tolerance;
     l.settings.max_iterations = mat.limiting.max_iterations;
     l.settings.max_rounds = mat.limiting.max_rounds;
+    l.settings.round_solve_tolerance = mat.limiting.round_tolerance;
     // a whole-mesh projection is close to the last step's: ipm starts from its duals (solver.hpp).
     // Measured over 16 steps of 2,048-triangle sheets: median ipm iterations 26 to 24 at limits
     // [0.999, 1.001], 16 to 13.5 at 500 times the default density.

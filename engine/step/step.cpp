@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <optional>
 
 #include "engine/step/substeps.hpp"
@@ -144,46 +145,29 @@ const Model& Stepper::submodel(const Model& model, int n) {
   return *m;
 }
 
-StepReport Stepper::substepped(const Model& model, const State& start, int n, State& state, bool stop_on_break,
-                               bool& partial) {
-  partial = false;
-  const Model& sub = submodel(model, n);
-  state = start;
-  StepReport total;
-  total.step = start.step;
-  for (int k = 1; k <= n; ++k) {
-    const double s = double(k) / n;
-    // errors and the last valid configuration name the step, not the substep
-    state.step = start.step;
-    // pins straight from where they are at the start to where the step takes them; a group the
-    // script moved goes rigidly, its pose interpolated (a turned edge keeps its length)
-    for (int v = 0; v < model.num_vertices(); ++v)
-      if (model.pinned[v]) state.target.row(v) = (1 - s) * start.x.row(v) + s * start.target.row(v);
-    for (size_t g = 0; g < model.pins.size() && g < start.pin_scripted.size(); ++g) {
-      if (!start.pin_scripted[g]) continue;
-      const Pose p = interpolate(start.pin_poses[g], start.pin_target_poses[g], s);
-      const PinGroup& group = model.pins[g];
-      for (size_t i = 0; i < group.vertices.size(); ++i)
-        state.target.row(group.vertices[i]) = p.apply(group.rest.row(i).transpose()).transpose();
-      state.pin_scripted[g] = 1;
-    }
-    // scripted obstacles along the step's motion (the others follow their own paths)
-    for (size_t j = 0; j < start.obstacles.size(); ++j)
-      if (start.obstacle_scripted[j]) {
-        state.obstacle_target[j] = interpolate(start.obstacles[j], start.obstacle_target[j], s);
-        state.obstacle_scripted[j] = 1;
-      }
-    add_substep(total, attempt(sub, state), k == 1);
-    // a try that will be retried finer anyway need not finish once a substep broke a guarantee
-    if (stop_on_break && k < n && !total.verdict.held()) {
-      partial = true;
-      break;
-    }
+StepReport Stepper::piece(const Model& model, const State& start, int j, int n, State& state) {
+  state.step = start.step;  // errors and the last valid configuration name the step, not the substep
+  if (n == 1) return attempt(model, state);
+  const double s = double(j + 1) / n;
+  // pins straight from where they are at the start to where the step takes them; a group the
+  // script moved goes rigidly, its pose interpolated (a turned edge keeps its length)
+  for (int v = 0; v < model.num_vertices(); ++v)
+    if (model.pinned[v]) state.target.row(v) = (1 - s) * start.x.row(v) + s * start.target.row(v);
+  for (size_t g = 0; g < model.pins.size() && g < start.pin_scripted.size(); ++g) {
+    if (!start.pin_scripted[g]) continue;
+    const Pose p = interpolate(start.pin_poses[g], start.pin_target_poses[g], s);
+    const PinGroup& group = model.pins[g];
+    for (size_t i = 0; i < group.vertices.size(); ++i)
+      state.target.row(group.vertices[i]) = p.apply(group.rest.row(i).transpose()).transpose();
+    state.pin_scripted[g] = 1;
   }
-  state.t = start.t + model.dt;  // exactly, not the sum of n substeps
-  total.t = state.t;
-  total.substeps = n;
-  return total;
+  // scripted obstacles along the step's motion (the others follow their own paths)
+  for (size_t k = 0; k < start.obstacles.size(); ++k)
+    if (start.obstacle_scripted[k]) {
+      state.obstacle_target[k] = interpolate(start.obstacles[k], start.obstacle_target[k], s);
+      state.obstacle_scripted[k] = 1;
+    }
+  return attempt(submodel(model, n), state);
 }
 
 StepReport Stepper::step(const Model& model, State& state) {
@@ -200,82 +184,104 @@ StepReport Stepper::step(const Model& model, State& state) {
                  : "";
   const std::string first_try = planned > 1 ? "the " + planned_note : "the full step";
   auto over_budget = [&] { return model.substeps.budget_s > 0 && clock.seconds() >= model.substeps.budget_s; };
-  auto ladder = [&](int n, bool budget) {
-    return (n == planned ? std::string("no finer try")
-                         : std::to_string(2 * planned) + " to " + std::to_string(n) + " substeps failed too") +
-           "; substeps.max = " + std::to_string(max) +
-           (budget ? ", substeps.budget_s = " + fmt_seconds(model.substeps.budget_s) + " spent" : "");
-  };
   const State start = state;
-  std::string why;                                       // why the first try did not hold
-  std::optional<StepError> first;                        // how it failed, if it did
-  std::optional<std::pair<StepReport, State>> degraded;  // or what it ended with, if it did not fail
-  // The step as it stands: where the limits and the contacts were certified to admit nothing, even
-  // in the finest substeps, it fails cleanly rather than going on outside the limits.
-  auto settle = [&](StepReport r, int n, const std::string& note, int finest) {
-    if (!r.verdict.held() && !r.collisions.infeasible.empty())
-      throw StepError(
-          start.step, "collide",
-          r.collisions.infeasible +
-              " (tried: " + (planned > 1 ? std::to_string(planned) + " planned substeps" : "the full step") +
-              (finest == planned
-                   ? ""
-                   : ", then " + std::to_string(2 * planned) + " to " + std::to_string(finest) + " substeps") +
-              "; substeps.max = " + std::to_string(max) + ")");
-    if (!note.empty()) r.verdict.used.push_back("substeps: " + note);
-    r.substeps_planned = planned;
-    r.substeps = n;
-    r.discarded = std::max(0.0, clock.seconds() - r.total);
-    r.total += r.discarded;
-    return r;
-  };
-  for (int n = planned;; n *= 2) {
-    const bool is_first = n == planned;
-    const bool last_by_count = 2 * n > max;
+  // Where a piece of the step (the substep j of n) does not hold (a stage fails, or its verdict
+  // breaks a guarantee), it is tried again from its own start as two pieces of half its length,
+  // and so on down to dt / max; the pieces that held stand. Before (issue 17), the whole step
+  // was tried again in twice as many substeps: the 48 x 48 sheet struck at 30 m/s took 16
+  // substeps for one that broke in 8, and could break in another of the 16.
+  std::string why;                 // what the first piece that did not hold broke
+  std::optional<StepError> first;  // how the first piece that failed failed
+  int pieces = 0, finest = planned;
+  bool split = false, budget_spent = false;
+  // A piece of dt / max that did not hold leaves the step degraded whatever the others do: the
+  // rest of the step is not split further (a baseline that never holds, narain at tight limits,
+  // would otherwise try every piece at every length, 2 max - 1 tries per planned substep).
+  bool hopeless = false;
+  std::function<StepReport(int, int)> advance = [&](int j, int n) -> StepReport {
+    const State before = state;
+    std::optional<StepReport> r;
+    std::optional<StepError> err;
     try {
-      bool partial = false;
-      StepReport r =
-          n == 1 ? attempt(model, state) : substepped(model, start, n, state, !is_first && !last_by_count, partial);
-      const bool budget = !last_by_count && over_budget();
-      if (r.verdict.held())
-        return settle(std::move(r), n,
-                      is_first ? (n > 1 ? planned_note : "") : std::to_string(n) + " (" + first_try + ": " + why + ")",
-                      n);
-      if (is_first) why = r.verdict.broken();
-      if ((last_by_count || budget) && !partial)  // nothing finer to try: this try stands, degraded
-        return settle(std::move(r), n,
-                      is_first ? planned_note
-                               : std::to_string(n) + " (" + first_try + ": " + why + "); they did not hold either" +
-                                     (budget ? "; substeps.budget_s spent" : ""),
-                      n);
-      if (is_first) {
-        degraded.emplace(std::move(r), state);
-      } else if (budget) {  // the budget ran out in a try that stopped early: the first try stands
-        state = std::move(degraded->second);
-        return settle(std::move(degraded->first), planned,
-                      (planned > 1 ? planned_note + "; " : "") + "a finer try ran out of substeps.budget_s", n);
-      }
+      r = piece(model, start, j, n, state);
     } catch (const StepError& e) {
-      const bool budget = !last_by_count && over_budget();
-      if (is_first) {
-        why = e.detail;
-        first = e;
-      }
-      if (!last_by_count && !budget) continue;
-      if (is_first) {  // nothing finer to try
-        if (planned == 1) throw;
-        throw StepError(start.step, e.stage, e.detail + " (in the " + planned_note + ")");
-      }
-      if (degraded) {  // the first try finished, if not within its guarantees: it stands, degraded
-        state = std::move(degraded->second);
-        return settle(std::move(degraded->first), planned,
-                      (planned > 1 ? planned_note + "; " : "") + ladder(n, budget) + " (" + e.detail + ")", n);
-      }
-      // the first try's failure says what the user asked for; the substeps' only that they failed too
-      throw StepError(start.step, first->stage,
-                      first->detail + " (" + (planned > 1 ? planned_note + "; " : "") + ladder(n, budget) + ")");
+      err = e;
     }
+    if (r && r->verdict.held()) {
+      ++pieces;
+      finest = std::max(finest, n);
+      return std::move(*r);
+    }
+    if (why.empty()) why = r ? r->verdict.broken() : err->detail;
+    if (err && !first) first = err;
+    const bool budget = over_budget();
+    budget_spent = budget_spent || budget;
+    if (2 * n > max || budget || hopeless) {  // nothing finer to try: the piece stands, degraded, or fails
+      if (err) throw *err;
+      hopeless = hopeless || 2 * n > max;
+      ++pieces;
+      finest = std::max(finest, n);
+      return std::move(*r);
+    }
+    split = true;
+    const State coarse = state;  // what the piece ended with (valid where it did not fail)
+    const int pieces_before = pieces, finest_before = finest;
+    state = before;
+    try {
+      StepReport halves = advance(2 * j, 2 * n);
+      add_substep(halves, advance(2 * j + 1, 2 * n), false);
+      return halves;
+    } catch (const StepError&) {
+      if (err) throw;
+      // the piece finished, if not within its guarantees, where its halves failed: it stands
+      state = coarse;
+      pieces = pieces_before + 1;
+      finest = finest_before;
+      return std::move(*r);
+    }
+  };
+  auto finer = [&] {
+    return "pieces that did not hold split down to dt / " + std::to_string(finest) +
+           "; substeps.max = " + std::to_string(max) +
+           (budget_spent ? ", substeps.budget_s = " + fmt_seconds(model.substeps.budget_s) + " spent" : "");
+  };
+  StepReport total;
+  total.step = start.step;
+  try {
+    for (int j = 0; j < planned; ++j) add_substep(total, advance(j, planned), j == 0);
+  } catch (const StepError& e) {
+    if (!split) {  // nothing finer was tried
+      if (planned == 1) throw;
+      throw StepError(start.step, e.stage, e.detail + " (in the " + planned_note + ")");
+    }
+    // the first failure says what the user asked for; the finer pieces' only that they failed too
+    const StepError& f = first ? *first : e;
+    throw StepError(start.step, f.stage,
+                    f.detail + " (" + (planned > 1 ? planned_note + "; " : "") + finer() + ": failed too)");
   }
+  state.t = start.t + model.dt;  // exactly, not the sum of the pieces
+  total.t = state.t;
+  const bool held = total.verdict.held();
+  // where the limits and the contacts were certified to admit nothing, even in the finest pieces,
+  // the step fails cleanly rather than going on outside the limits
+  if (!held && !total.collisions.infeasible.empty())
+    throw StepError(start.step, "collide",
+                    total.collisions.infeasible +
+                        " (tried: " + (planned > 1 ? std::to_string(planned) + " planned substeps" : "the full step") +
+                        (split ? ", then " + finer() : "; substeps.max = " + std::to_string(max)) + ")");
+  std::string note;
+  if (!split)
+    note = planned > 1 ? planned_note : "";
+  else
+    note = std::to_string(pieces) + " (" + first_try + ": " + why + "; " + finer() + ")" +
+           (held ? "" : "; they did not hold either");
+  if (!note.empty()) total.verdict.used.push_back("substeps: " + note);
+  total.substeps_planned = planned;
+  total.substeps = pieces;
+  total.substeps_finest = finest;
+  total.discarded = std::max(0.0, clock.seconds() - total.total);
+  total.total += total.discarded;
+  return total;
 }
 
 }  // namespace taut

@@ -30,10 +30,9 @@ class Stepper {
  private:
   // One pass of the stages over model.dt.
   StepReport attempt(const Model& model, State& state);
-  // The step from `start` as n substeps of a model whose dt is model.dt / n. With stop_on_break it
-  // stops at the first substep that breaks a guarantee and sets `partial` (state is then mid-step).
-  StepReport substepped(const Model& model, const State& start, int n, State& state, bool stop_on_break,
-                        bool& partial);
+  // The substep j of n of the step from `start` (from j / n to (j + 1) / n of it), from `state`:
+  // a model whose dt is model.dt / n, pins and scripted obstacles interpolated along the step.
+  StepReport piece(const Model& model, const State& start, int j, int n, State& state);
   const Model& submodel(const Model& model, int n);
   struct Stage {
     std::string name;

@@ -193,8 +193,9 @@ sed 's/kind = "cloth" }/kind = "cloth", strain_limits = {0.9, 1.1} }/' "$tmp/glu
 check "a glued strain-limited sheet runs" status_is $rc 0
 
 # a guarantee that breaks: narain (the baseline, which promises nothing) on a soft sheet at tight
-# limits finishes degraded, exit 3, one warning line per such step, and never says optimal
-printf 'return { dt = 0.01, materials = { c = { kind = "cloth", stretch = 5, strain_limits = {0.99, 1.01},\n  strain_limiting = { solver = "narain" } } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {8, 8}, plane = "xz" } } },\n  pins = { { name = "p", mesh = "s", vertices = {72, 80} } }, render = false }\n' >"$tmp/loose.lua"
+# limits, in one pass per step (split finer, it holds them), finishes degraded, exit 3, one warning
+# line per such step, and never says optimal
+printf 'return { dt = 0.01, materials = { c = { kind = "cloth", stretch = 5, strain_limits = {0.99, 1.01},\n  strain_limiting = { solver = "narain" } } },\n  meshes = { { name = "s", material = "c", grid = { resolution = {8, 8}, plane = "xz" } } },\n  pins = { { name = "p", mesh = "s", vertices = {72, 80} } }, substeps = false, render = false }\n' >"$tmp/loose.lua"
 "$taut" run "$tmp/loose.lua" --out "$tmp/loose" --steps 12 -q >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "a run whose steps break a guarantee exits 3" status_is $rc 3
 check "... with a warning naming step, guarantee, worst value and element" grep -q "^taut: warning: step [0-9]*: strain limits: max violation [0-9.e-]* (mesh 's' triangle [0-9]*, sigma" "$tmp/err"

@@ -119,6 +119,12 @@ TEST_CASE("validation errors name file:line, the key and what was expected", "[s
   CHECK_THAT(error_of(edit("x < -0.49", "x < -5")), StartsWith("scene.lua:15: pins[2]: selects no vertex"));
   CHECK_THAT(error_of(edit("every = 2", "every = 0")),
              StartsWith("scene.lua:17: render.every: expected an integer >= 1"));
+  CHECK_THAT(error_of(edit("stretch = 100", "stretch = 100, strain_limiting = { round_tolerance = 1 }")),
+             StartsWith("scene.lua:6: materials.cotton.strain_limiting.round_tolerance: expected a number in [0, 1)"));
+  CHECK(load_scene_source(edit("stretch = 100", "stretch = 100, strain_limiting = { round_tolerance = 1e-5 }"),
+                          "scene.lua")
+            .scene.sim.materials[0]
+            .limiting.round_tolerance == 1e-5);
   CHECK_THAT(error_of(edit("stretch = 100", "stretch = 100, strain_limiting = { metric = \"energy\" }")),
              StartsWith("scene.lua:6: materials.cotton.strain_limiting.metric: expected \"incremental\" or "
                         "\"mass\", got 'energy'"));

@@ -225,6 +225,79 @@ TEST_CASE("projection: 'kept' is the convex problem the answer was solved in, wh
   CHECK(next.objective < r.objective * (1 - 1e-7));
 }
 
+TEST_CASE("projection: ipm's refine goes on from where a loose solve stopped", "[projection]") {
+  // solve_loose to 1e-4, then refine to 1e-9: the same convex problem's optimum as one solve to
+  // 1e-9, within the iterations that solve takes plus one (a refine that started again, even warm,
+  // would lift the slacks and duals back into the interior and take several more).
+  Model model = limited_sheet(12, 12, 0.95, 1.05);
+  const Points cand = scaled(model.X, 1.25, 0.8);
+  const SolverSettings s = one_round(1e-9);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  update_frames(p, p.target);
+  auto full = make_ipm_solver(s);
+  Points xf;
+  const SolveReport rf = full->solve(p, xf, false);
+  REQUIRE(rf.status == SolveStatus::Optimal);
+  auto ipm = make_ipm_solver(s);
+  Points x;
+  const SolveReport rl = ipm->solve_loose(p, x, false, 1e-4);
+  REQUIRE(rl.status == SolveStatus::Optimal);
+  REQUIRE(rl.iterations < rf.iterations);  // (the loose stop is earlier, or this tests nothing)
+  const SolveReport rr = ipm->refine(p, x);
+  REQUIRE(rr.status == SolveStatus::Optimal);
+  INFO("full " << rf.iterations << ", loose " << rl.iterations << " + refine " << rr.iterations);
+  CHECK(rl.iterations + rr.iterations <= rf.iterations + 1);
+  const TracePoint& end = rr.trace.back();
+  CHECK(end.primal_residual <= 1e-9);
+  CHECK(end.dual_residual <= 1e-9);
+  CHECK(end.gap <= 1e-9);
+  // both within 1e-9 relative gap of one optimum
+  CHECK(rr.objective == Approx(rf.objective).epsilon(1e-7));
+  CHECK((x - xf).cwiseAbs().maxCoeff() < 1e-5);
+}
+
+TEST_CASE("projection: loose rounds end at the full tolerance, near the exact rounds' answer, in fewer iterations",
+          "[projection]") {
+  // With round_solve_tolerance 1e-5, project() solves a round whose frames move on to that and
+  // refines the one it keeps (solver.cpp). The kept answer is certified to the full tolerance in the frames it
+  // was solved in (`kept`), and differs from rounds solved in full only through the frames that the
+  // looser iterates gave the later rounds: within round_tolerance (1e-3) of the objective, far
+  // less in practice.
+  Model model = limited_sheet(16, 8, 0.95, 1.05, 1.0, 0.5);
+  const Points cand = scaled(model.X, 1.3, 0.8);
+  SolverSettings s;
+  s.round_solve_tolerance = 1e-5;
+  SolverSettings exact = s;
+  exact.round_solve_tolerance = 0;  // (the default: every round in full)
+  auto ipm = make_ipm_solver(s);
+  auto ipm_e = make_ipm_solver(exact);
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  ProjectionProblem pe = p;
+  ProjectionProblem kept;
+  Points x, xe;
+  const SolveReport r = project(p, *ipm, s, x, &kept);
+  const SolveReport re = project(pe, *ipm_e, exact, xe);
+  REQUIRE(r.status == SolveStatus::Optimal);
+  REQUIRE(re.status == SolveStatus::Optimal);
+  REQUIRE(re.rounds > 1);  // the case has rounds to loosen
+  INFO("rounds " << r.rounds << " / " << re.rounds << ", iterations " << r.iterations << " / " << re.iterations
+                 << ", objective " << r.objective << " / " << re.objective);
+  CHECK(r.iterations < re.iterations);
+  CHECK(std::abs(r.objective - re.objective) <= 1e-5 * re.objective);
+  const TracePoint& end = r.trace.back();
+  CHECK(end.primal_residual <= s.tolerance);
+  CHECK(end.dual_residual <= s.tolerance);
+  CHECK(end.gap <= s.tolerance);
+  // certified in its own frames: solving `kept` in full gives the same optimum
+  auto again = make_ipm_solver(exact);
+  Points y;
+  const SolveReport ra = again->solve(kept, y, false);
+  REQUIRE(ra.status == SolveStatus::Optimal);
+  CHECK(ra.objective == Approx(r.objective).epsilon(1e-7));
+  CHECK(check_problem(kept, x).max_violation <= 1e-7);
+  CHECK(check_problem(kept, x).flipped == 0);
+}
+
 TEST_CASE("projection: a first round warm-started from the last solve's duals gives the cold start's answer",
           "[projection]") {
   // Two problems of the same structure, as two steps of a simulation: the second, started from the

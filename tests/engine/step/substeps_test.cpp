@@ -89,6 +89,41 @@ TEST_CASE("substeps: a ball at 20 m/s through a hanging sheet holds every guaran
   CHECK(s.t == Approx(steps * d.dt));
 }
 
+TEST_CASE("substeps: only the part of a step that broke is split finer, and the parts that held stand",
+          "[step][substeps]") {
+  // No planned substeps (obstacle_travel 0): the ball at 20 m/s through the 12 x 12 sheet. The
+  // first step holds in one pass; the second breaks the limits in one pass. Its pieces that hold
+  // stand and only those that break are split (before, the whole step was tried again in 2, 4,
+  // 8 ... equal substeps), so it holds with pieces of more than one length: fewer substeps than
+  // dt over its shortest.
+  SimDef d = ball_through_sheet(12, 20);
+  d.substeps.obstacle_travel = 0;
+  const Model m = build_model(d);
+  State s = initial_state(m);
+  Stepper stepper(m);
+  REQUIRE(stepper.step(m, s).substeps == 1);
+  {
+    SimDef off = d;
+    off.substeps.enabled = false;
+    const Model mo = build_model(off);
+    State so = s;
+    Stepper one(mo);
+    REQUIRE_FALSE(one.step(mo, so).verdict.held());  // (or there is nothing to split)
+  }
+  const StepReport r = stepper.step(m, s);
+  INFO(r.verdict.broken() << "; substeps " << r.substeps << ", finest dt / " << r.substeps_finest);
+  CHECK(r.verdict.held());
+  CHECK(r.substeps_planned == 1);
+  CHECK(r.substeps_finest >= 4);
+  CHECK(r.substeps < r.substeps_finest);
+  REQUIRE_FALSE(r.verdict.used.empty());
+  CHECK(r.verdict.used.back().find("pieces that did not hold split down to dt / " +
+                                   std::to_string(r.substeps_finest)) != std::string::npos);
+  CHECK(s.t == Approx(2 * d.dt));
+  CHECK(s.step == 2);
+  CHECK(r.total >= r.discarded);
+}
+
 TEST_CASE("substeps: a ball pressing a sheet pinned at its corners past its limits stops cleanly, naming both",
           "[step][substeps]") {
   // An 8 x 8 sheet of 1 m lying in the XZ plane, pinned at its four corners, a ball of radius

@@ -89,6 +89,7 @@ TEST_CASE("verdict: a strict model fails the step that breaks a guarantee, namin
           "[step][verdict]") {
   SimDef def = soft_hanging_sheet(0.99, 1.01, "narain");
   def.strict = true;
+  def.substeps.enabled = false;  // (split finer, down to dt / 64, narain holds these limits)
   const Model model = build_model(def);
   Stepper stepper(model);
   State s = initial_state(model);

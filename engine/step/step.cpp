@@ -190,9 +190,9 @@ StepReport Stepper::step(const Model& model, State& state) {
   // and so on down to dt / max; the pieces that held stand. Before (issue 17), the whole step
   // was tried again in twice as many substeps: the 48 x 48 sheet struck at 30 m/s took 16
   // substeps for one that broke in 8, and could break in another of the 16.
-  std::string why;                 // what the first piece that did not hold broke
-  std::optional<StepError> first;  // how the first piece that failed failed
-  int pieces = 0, finest = planned;
+  std::string why;                                      // what the first piece that did not hold broke
+  std::optional<StepError> first;                       // how the first piece that failed failed
+  int pieces = 0, finest = planned, deepest = planned;  // finest: of the pieces that stand; deepest: tried
   bool split = false, budget_spent = false;
   // A piece of dt / max that did not hold leaves the step degraded whatever the others do: the
   // rest of the step is not split further (a baseline that never holds, narain at tight limits,
@@ -200,6 +200,7 @@ StepReport Stepper::step(const Model& model, State& state) {
   bool hopeless = false;
   std::function<StepReport(int, int)> advance = [&](int j, int n) -> StepReport {
     const State before = state;
+    deepest = std::max(deepest, n);
     std::optional<StepReport> r;
     std::optional<StepError> err;
     try {
@@ -241,7 +242,7 @@ StepReport Stepper::step(const Model& model, State& state) {
     }
   };
   auto finer = [&] {
-    return "pieces that did not hold split down to dt / " + std::to_string(finest) +
+    return "pieces that did not hold split down to dt / " + std::to_string(deepest) +
            "; substeps.max = " + std::to_string(max) +
            (budget_spent ? ", substeps.budget_s = " + fmt_seconds(model.substeps.budget_s) + " spent" : "");
   };

@@ -41,6 +41,17 @@ void absorb(SolveReport& into, const SolveReport& earlier) {
   into.phases += earlier.phases;
 }
 
+// A round's solve into the projection's report: its trace (times from the projection's start,
+// `start` s when the solve began) and its counts.
+void add_round(SolveReport& out, SolveReport& r, double start, int round) {
+  for (auto& tp : r.trace) {
+    tp.wall_s += start;
+    tp.round = round;
+  }
+  out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
+  absorb(out, r);
+}
+
 // Whether the problem has constraints built about frames: lower LMIs (Kovalsky's convex subset of
 // sigma_min >= s_min) and woven triangles' frame rows. A certificate of infeasibility then covers
 // those subsets only. `moving`: only frames that update_frames moves (not fixed_frame ones).
@@ -174,15 +185,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     }
     // a certificate against no frame-built constraint is one against the problem itself
     if (round == 0 && r.status == SolveStatus::Infeasible && !r.proven) r.proven = !has_frame_built(p, false);
-    for (auto& tp : r.trace) {
-      tp.wall_s += start;
-      tp.round = round;
-    }
-    out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
-    out.iterations += r.iterations;
-    out.rescued += r.rescued;
-    out.numerics += r.numerics;
-    out.phases += r.phases;
+    add_round(out, r, start, round);
     out.rounds = round + 1;
     if (r.status != SolveStatus::Optimal) {
       if (round == 0) {
@@ -248,15 +251,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
       r = solver.solve(p, xf, false);
       absorb(r, first);
     }
-    for (auto& tp : r.trace) {
-      tp.wall_s += start;
-      tp.round = kept_round;
-    }
-    out.trace.insert(out.trace.end(), r.trace.begin(), r.trace.end());
-    out.iterations += r.iterations;
-    out.rescued += r.rescued;
-    out.numerics += r.numerics;
-    out.phases += r.phases;
+    add_round(out, r, start, kept_round);
     if (r.status == SolveStatus::Optimal) {
       x = xf;
       out.objective = r.objective;

@@ -2,14 +2,25 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 
 #include "engine/timer.hpp"
 #include "engine/union_find.hpp"
 
 namespace taut {
-namespace {}  // namespace
+namespace {
+// A zone's problem and where its points come from: z's point i is the whole problem's global[i];
+// the first nzone are the zone's own (free unless pinned), the rest held. row_ids: p's rows in z.
+struct ZoneProblem {
+  ProjectionProblem z;
+  std::vector<int> global;
+  int nzone = 0;
+  std::vector<int> row_ids;
+};
+}  // namespace
 
 // One function: a pass finds seeds, merges and grows zones, solves each and decides whether an
 // infeasible one may grow; the zones, their memory and the report are shared by every part.
@@ -71,6 +82,118 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     publish();
     return g;
   };
+  // A zone's own problem: its elements' points free (unless fixed), the other points its rows
+  // touch held at x; `moving_rows` (violated rows) bring their points in as free.
+  auto build_zone = [&](const std::vector<int>& elems, const std::vector<int>& moving_rows) {
+    ZoneProblem zp;
+    ProjectionProblem& z = zp.z;
+    std::vector<int>& global = zp.global;
+    std::unordered_map<int, int> local;
+    auto add_point = [&](int g) {
+      if (local.emplace(g, int(global.size())).second) global.push_back(g);
+    };
+    for (int k : elems)
+      for (int a : p.elements[k].v) add_point(a);
+    for (int r : moving_rows)  // a violated row's points move with its zone
+      for (const auto& t : p.rows[r].terms) add_point(t.point);
+    const int nzone = zp.nzone = int(global.size());
+    std::vector<int>& zone_rows = zp.row_ids;
+    for (int i = 0; i < nzone; ++i)
+      for (int r : rows_of[global[i]]) zone_rows.push_back(r);
+    std::sort(zone_rows.begin(), zone_rows.end());
+    zone_rows.erase(std::unique(zone_rows.begin(), zone_rows.end()), zone_rows.end());
+    for (int r : zone_rows)
+      for (const auto& t : p.rows[r].terms) add_point(t.point);
+    const int m = int(global.size());
+    z.mass.resize(m);
+    z.target.resize(m, 3);
+    z.fixed.assign(m, 0);
+    if (p.fallback.rows() == n) z.fallback.resize(m, 3);
+    for (int i = 0; i < m; ++i) {
+      const int g = global[i];
+      z.mass[i] = p.mass[g];
+      const bool outside = i >= nzone;
+      z.fixed[i] = p.fixed[g] || outside;
+      z.target.row(i) = outside || p.fixed[g] ? x.row(g) : p.target.row(g);
+      if (p.fallback.rows() == n) z.fallback.row(i) = outside || p.fixed[g] ? x.row(g) : p.fallback.row(g);
+    }
+    for (int k : elems) {
+      ProjElement e = p.elements[k];
+      for (int& a : e.v) a = local.at(a);
+      e.source = k;
+      z.elements.push_back(e);
+    }
+    for (int r : zone_rows) {
+      LinearRow row = p.rows[r];
+      for (auto& t : row.terms) t.point = local.at(t.point);
+      if (row.frame)
+        for (int& a : row.frame->v) a = local.at(a);
+      z.rows.push_back(row);
+    }
+    // The metric restricted to the zone's own points: the points outside stay where they are,
+    // so their part of a block drops out (a principal submatrix: still a metric).
+    std::vector<int> taken;
+    for (int i = 0; i < nzone; ++i)
+      for (const int b : metric_of[global[i]]) {
+        if (block_taken[b]) continue;
+        block_taken[b] = 1;
+        taken.push_back(b);
+        MetricBlock mb = p.metric[b];
+        for (int& v : mb.v) {
+          const auto it = v >= 0 ? local.find(v) : local.end();
+          v = it != local.end() && it->second < nzone ? it->second : -1;
+        }
+        z.metric.push_back(mb);
+      }
+    for (const int b : taken) block_taken[b] = 0;
+    return zp;
+  };
+  // deferred rounds (LocalSettings::defer_rounds): which elements a one-round zone solve moved
+  bool deferring = ls.defer_rounds && solver.uses_frames() && s.max_rounds > 1;
+  std::vector<char> solved(ne, 0);
+  std::map<std::vector<int>, std::vector<double>> zone_duals;  // a zone's last optimal solve's duals
+  SolverSettings zs = s;
+  zs.warm_first_round = false;  // a zone is a new problem: duals held from another would mislead
+  // The rounds of the deferred zones: each group of solved elements that share points goes on
+  // from x, its first frames x's own (for which x is feasible, so the solve can only lower the
+  // objective), while the largest change of a binding frame says another round can pay.
+  auto rounds_pass = [&] {
+    UnionFind uf(n);
+    for (int k = 0; k < ne; ++k)
+      if (solved[k])
+        for (int a = 1; a < 4; ++a) uf.unite(p.elements[k].v[0], p.elements[k].v[a]);
+    std::unordered_map<int, std::vector<int>> groups;
+    for (int k = 0; k < ne; ++k)
+      if (solved[k]) groups[uf.find(p.elements[k].v[0])].push_back(k);
+    for (auto& [root, elems] : groups) {
+      ZoneProblem zp = build_zone(elems, {});
+      ProjectionProblem& z = zp.z;
+      const int m = int(zp.global.size());
+      Points x0(m, 3);
+      for (int i = 0; i < m; ++i) x0.row(i) = x.row(zp.global[size_t(i)]);
+      // x was solved in the frames of the targets (or, where those admitted nothing, of other
+      // positions: then this overstates the change, and the round is tried)
+      update_frames(z, z.target);
+      double binding = 0;
+      if (update_frames(z, x0, &binding) < 1e-12 || !another_round_pays(binding, s.round_tolerance)) continue;
+      ++zones_total;
+      // a group that is one zone as solved goes on from that solve's duals, as a round would
+      if (const auto it = zone_duals.find(elems); it != zone_duals.end()) solver.restore_duals(it->second);
+      Points xz;
+      SolveReport zr = project(z, solver, zs, xz, nullptr, &x0);
+      oc.zone_elements += long(elems.size());
+      oc.work += long(elems.size()) * zr.iterations;
+      out.iterations += zr.iterations;
+      out.rescued += zr.rescued;
+      out.numerics += zr.numerics;
+      out.phases += zr.phases;
+      if (zr.status != SolveStatus::Optimal) continue;  // x stays: it meets the limits
+      const ProblemCheck before = check_problem(z, x0), after = check_problem(z, xz);
+      if (after.objective >= before.objective || after.flipped > before.flipped) continue;
+      for (int i = 0; i < zp.nzone; ++i)
+        if (!z.fixed[i]) x.row(zp.global[size_t(i)]) = xz.row(i);
+    }
+  };
   out.status = SolveStatus::IterationLimit;
   int rings = std::max(1, ls.rings);
   std::vector<char> forced_row(p.rows.size(), 0);  // rows of a zone that was infeasible with them held
@@ -84,6 +207,11 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     const double row_violation = c.max_row_violation;
     out.trace.push_back({elapsed(), c.max_violation, c.flipped, c.objective, row_violation, 0, 0, pass});
     if (seeds.empty() && row_violation <= detect) {
+      if (deferring) {  // the rounds, then a check of what they moved
+        deferring = false;
+        rounds_pass();
+        continue;
+      }
       out.status = SolveStatus::Optimal;
       break;
     }
@@ -166,73 +294,27 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     }
     zones_total += int(zones.size());
     for (auto& [root, elems] : zones) {
-      // the zone's own problem: its elements' points free (unless fixed), anything else a row
-      // touches held at its current position
-      ProjectionProblem z;
-      std::unordered_map<int, int> local;
-      std::vector<int> global;
-      auto add_point = [&](int g) {
-        if (local.emplace(g, int(global.size())).second) global.push_back(g);
-      };
-      for (int k : elems)
-        for (int a : p.elements[k].v) add_point(a);
-      for (int r : violated_rows)  // a violated row's points move with its zone
-        if (uf.find(p.rows[r].terms[0].point) == root)
-          for (const auto& t : p.rows[r].terms) add_point(t.point);
-      const int nzone = int(global.size());
-      std::vector<int> zone_rows;
-      for (int i = 0; i < nzone; ++i)
-        for (int r : rows_of[global[i]]) zone_rows.push_back(r);
-      std::sort(zone_rows.begin(), zone_rows.end());
-      zone_rows.erase(std::unique(zone_rows.begin(), zone_rows.end()), zone_rows.end());
-      for (int r : zone_rows)
-        for (const auto& t : p.rows[r].terms) add_point(t.point);
+      std::vector<int> moving_rows;
+      for (int r : violated_rows)
+        if (uf.find(p.rows[r].terms[0].point) == root) moving_rows.push_back(r);
+      ZoneProblem zp = build_zone(elems, moving_rows);
+      ProjectionProblem& z = zp.z;
+      const std::vector<int>& global = zp.global;
+      const std::vector<int>& zone_rows = zp.row_ids;
+      const int nzone = zp.nzone;
       const int m = int(global.size());
-      z.mass.resize(m);
-      z.target.resize(m, 3);
-      z.fixed.assign(m, 0);
-      if (p.fallback.rows() == n) z.fallback.resize(m, 3);
-      for (int i = 0; i < m; ++i) {
-        const int g = global[i];
-        z.mass[i] = p.mass[g];
-        const bool outside = i >= nzone;
-        z.fixed[i] = p.fixed[g] || outside;
-        z.target.row(i) = outside || p.fixed[g] ? x.row(g) : p.target.row(g);
-        if (p.fallback.rows() == n) z.fallback.row(i) = outside || p.fixed[g] ? x.row(g) : p.fallback.row(g);
-      }
-      for (int k : elems) {
-        ProjElement e = p.elements[k];
-        for (int& a : e.v) a = local.at(a);
-        e.source = k;
-        z.elements.push_back(e);
-      }
-      for (int r : zone_rows) {
-        LinearRow row = p.rows[r];
-        for (auto& t : row.terms) t.point = local.at(t.point);
-        if (row.frame)
-          for (int& a : row.frame->v) a = local.at(a);
-        z.rows.push_back(row);
-      }
-      // The metric restricted to the zone's own points: the points outside stay where they are,
-      // so their part of a block drops out (a principal submatrix: still a metric).
-      std::vector<int> taken;
-      for (int i = 0; i < nzone; ++i)
-        for (const int b : metric_of[global[i]]) {
-          if (block_taken[b]) continue;
-          block_taken[b] = 1;
-          taken.push_back(b);
-          MetricBlock mb = p.metric[b];
-          for (int& v : mb.v) {
-            const auto it = v >= 0 ? local.find(v) : local.end();
-            v = it != local.end() && it->second < nzone ? it->second : -1;
-          }
-          z.metric.push_back(mb);
-        }
-      for (const int b : taken) block_taken[b] = 0;
       Points xz;
-      SolverSettings zs = s;
-      zs.warm_first_round = false;  // a zone is a new problem: duals held from another would mislead
-      SolveReport zr = project(z, solver, zs, xz);
+      SolverSettings one = zs;
+      if (deferring) one.max_rounds = 1;
+      // a zone of a later pass holds elements the earlier passes moved to within their limits:
+      // their frames at those positions admit them, where the targets' may admit nothing
+      std::optional<Points> x_now;
+      if (pass > 0) {
+        x_now.emplace(m, 3);
+        for (int i = 0; i < m; ++i) x_now->row(i) = x.row(global[size_t(i)]);
+      }
+      SolveReport zr = project(z, solver, one, xz, nullptr, nullptr, x_now ? &*x_now : nullptr);
+      if (deferring && zr.status == SolveStatus::Optimal) zone_duals[elems] = solver.save_duals();
       oc.zone_elements += long(elems.size());
       oc.work += long(elems.size()) * zr.iterations;
       out.iterations += zr.iterations;
@@ -279,6 +361,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       for (int i = 0; i < nzone; ++i)
         if (!z.fixed[i]) x.row(global[i]) = xz.row(i);
       if (zr.status != SolveStatus::Optimal && zr.status != SolveStatus::IterationLimit) return done();
+      for (int k : elems) solved[k] = 1;
     }
   }
   return done();

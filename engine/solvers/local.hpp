@@ -36,6 +36,13 @@ struct LocalSettings {
   // (project(), from the targets) and keep its answer where it is optimal; otherwise the local
   // answer stays, with status iteration_limit, as without this.
   bool whole_when_exhausted = false;
+  // Deferred rounds: while passes still grow zones, each zone is solved in one frame round (its
+  // answer meets the limits: the rounds only lower the objective), and once no element is left
+  // outside its limits the zones solved, merged where they share points, get their Kovalsky
+  // rounds from there in one last pass. A zone that a later pass grows would otherwise spend
+  // its rounds on an answer that the larger zone's solve replaces. After that pass, any further
+  // pass solves its zones with all their rounds.
+  bool defer_rounds = true;
 };
 
 // What a call of project_local did, beyond its SolveReport.

@@ -86,11 +86,15 @@ ProjectionProblem upper_relaxation(const ProjectionProblem& p, std::vector<int>&
 }
 }  // namespace
 
+bool another_round_pays(double binding_change, double round_tolerance) {
+  return kGainPerFrameChange2 * binding_change * binding_change >= round_tolerance;
+}
+
 SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x,
-                    ProjectionProblem* kept) {
+                    ProjectionProblem* kept, const Points* first_frames, const Points* retry_frames) {
   const Stopwatch clock;
   auto elapsed = [&] { return clock.seconds(); };
-  if (solver.uses_frames()) update_frames(p, p.target);
+  if (solver.uses_frames()) update_frames(p, first_frames ? *first_frames : p.target);
   if (kept) *kept = p;
   SolveReport out;
   out.solver = solver.name();
@@ -127,8 +131,9 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
   for (int round = 0; round < std::max(1, s.max_rounds); ++round) {
     check_stop();
     const double start = elapsed();
-    xr = x;
-    SolveReport r = solve_round(p, xr, round > 0 || s.warm_first_round);
+    const bool from_first = round == 0 && first_frames;
+    xr = from_first ? *first_frames : x;
+    SolveReport r = solve_round(p, xr, round > 0 || s.warm_first_round || from_first);
     // the first round solved again from a cold start; what the earlier try spent stays counted
     auto again_cold = [&] {
       const SolveReport first = r;
@@ -138,6 +143,22 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     };
     // the last step's duals led nowhere: the cold start decides
     if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
+    if (round == 0 && r.status == SolveStatus::Infeasible && retry_frames && solver.uses_frames()) {
+      // the targets' frames admit nothing: the caller's positions next, kept unless they admit
+      // nothing either or let a triangle turn over (then the fallback's and the relaxation's, below)
+      const SolveReport targets = r;
+      update_frames(p, *retry_frames);
+      xr = x;
+      r = solve_round(p, xr, false);
+      if (r.status == SolveStatus::Infeasible || r.flipped > 0) {
+        const SolveReport tried = r;
+        r = targets;
+        absorb(r, tried);
+        update_frames(p, p.target);
+      } else {
+        absorb(r, targets);
+      }
+    }
     if (round == 0 && r.status == SolveStatus::Infeasible && solver.uses_frames() &&
         p.fallback.rows() == p.num_points()) {
       // the targets' frames admit nothing: solve again with the frames of the fallback positions
@@ -235,7 +256,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     const double change = update_frames(p, x, &binding);
     if (change < 1e-12) break;  // same frames, same problem
     // only the frames of constraints that bind at x can lower the objective (update_frames)
-    if (kGainPerFrameChange2 * binding * binding < s.round_tolerance) break;
+    if (!another_round_pays(binding, s.round_tolerance)) break;
   }
   if (kept_loose && out.status == SolveStatus::Optimal) {
     // the kept round to the full tolerance, in its own frames; p then holds what the rounds left

@@ -142,6 +142,10 @@ class ProjectionSolver {
 // last word on its result comes from the same check).
 void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 
+// Whether another Kovalsky round can pay: `binding_change` is the largest change of a binding
+// frame (update_frames), compared against the relative objective gain worth a round.
+bool another_round_pays(double binding_change, double round_tolerance);
+
 // Solvers are made by name through the registry (engine/registry.hpp: make_solver).
 
 // Kovalsky rounds around a solver: frames from the targets, solve, frames from the solution,
@@ -150,8 +154,13 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 // whose answer was kept (p itself may by then hold the next round's frames). Solved again as it
 // is (ProjectionSolver::solve, no rounds), it measures a solver's accuracy apart from the path its
 // rounds took, which on a non-convex target (a sheet that must buckle) decides which answer they
-// reach (taut bench strain).
+// reach (taut bench strain). `first_frames`, when given, are the positions the first round takes
+// its frames from instead of the targets, and starts from (a round that goes on from an earlier
+// answer: warm, with the duals the solver holds where the problem's structure is the same).
+// `retry_frames`, when given, are the positions whose frames are tried next where the first
+// frames admit nothing (before the fallback's and the relaxation's).
 SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const SolverSettings& s, Points& x,
-                    ProjectionProblem* kept = nullptr);
+                    ProjectionProblem* kept = nullptr, const Points* first_frames = nullptr,
+                    const Points* retry_frames = nullptr);
 
 }  // namespace taut

@@ -256,3 +256,34 @@ TEST_CASE("projection: local passes that run out finish with the whole problem w
   REQUIRE(project(pg, *ipm, s, xg).status == SolveStatus::Optimal);
   CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
 }
+
+TEST_CASE("projection: local mode defers frame rounds until its zones stop growing", "[projection]") {
+  // A corner of a 24 x 24 sheet stretched 30%: zones grow over several passes. With deferred
+  // rounds (the default) each pass solves its zones in one frame round and the zones solved get
+  // their rounds once, at the end, instead of every zone spending rounds on an answer that the
+  // next pass's larger zone replaces. Both answers meet the limits; they are stationary points of
+  // the same rounds, so their objectives agree to about the rounds' tolerance (1e-3, relative:
+  // a round that gains less stops them), not exactly.
+  Model model = limited_sheet(24, 24, 0.95, 1.05);
+  const Points cand = stretched_corner(model);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  LocalSettings eager;
+  eager.defer_rounds = false;
+  ProjectionProblem pe = strain_problem(model, 0, model.X, cand, 0.01);
+  ProjectionProblem pd = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xe, xd;
+  const SolveReport re = project_local(pe, *ipm, s, eager, xe);
+  const SolveReport rd = project_local(pd, *ipm, s, LocalSettings{}, xd);
+  INFO(re.message << " / " << rd.message);
+  REQUIRE(re.status == SolveStatus::Optimal);
+  REQUIRE(rd.status == SolveStatus::Optimal);
+  REQUIRE(re.rounds > 2);  // zones grew over passes: the case this is for
+  for (const auto& [p, x] : {std::pair{&pe, &xe}, std::pair{&pd, &xd}}) {
+    const ProblemCheck c = check_problem(*p, *x);
+    CHECK(c.max_violation <= 10 * s.tolerance);  // local mode's own detection (detect_factor)
+    CHECK(c.flipped == 0);
+  }
+  CHECK(rd.iterations < re.iterations);
+  CHECK(std::abs(rd.objective - re.objective) <= 1e-3 * re.objective);
+}

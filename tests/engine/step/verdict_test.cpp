@@ -214,6 +214,31 @@ TEST_CASE("strain: an edge turned 0.3 pi in one step holds whole with the frames
   CHECK(named);
 }
 
+TEST_CASE(
+    "strain: a later local pass whose target frames admit nothing takes the frames of the positions the earlier passes "
+    "left",
+    "[step][verdict]") {
+  // stability/twist_half_turn.lua's sheet turned 0.1 pi a step up to 0.7 of the half turn (the
+  // pins move at the start of the step after they are set). In the last step the zones of the
+  // first passes meet their limits, but their merged zone admits nothing in its targets' frames;
+  // in the frames of the positions the earlier passes left it holds at once, without the frames
+  // of the upper-limit relaxation (measured: 177 ipm iterations in the step against 225).
+  SimDef def = twisted_sheet();
+  def.substeps.enabled = false;
+  const Model model = build_model(def);
+  State s = initial_state(model);
+  Stepper stepper(model);
+  StepReport r;
+  for (int k = 1; k <= 7; ++k) {
+    set_pin_transform(model, s, 1, edge_turn(0.1 * k));
+    r = stepper.step(model, s);
+    INFO("step " << k << ": " << r.verdict.broken());
+    REQUIRE(r.verdict.held());
+  }
+  CHECK(r.limiting.zones > 1);  // passes that grew zones: the case this is for
+  CHECK(r.limiting.numerics.relaxed_frames == 0);
+}
+
 TEST_CASE("substeps: an edge turned 0.6 pi in one step fails whole and holds in two substeps", "[step][verdict]") {
   // No frames tried admit the whole step's lower limits (not a proof that none exist, and the
   // message says so); two substeps, the edge turned rigidly along its rotation, each meet every

@@ -148,6 +148,21 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     for (const int b : taken) block_taken[b] = 0;
     return zp;
   };
+  // what a zone's solve spent, in the report and the outcome
+  auto count_zone = [&](size_t elements, const SolveReport& zr) {
+    oc.zone_elements += long(elements);
+    oc.work += long(elements) * zr.iterations;
+    out.iterations += zr.iterations;
+    out.rescued += zr.rescued;
+    out.numerics += zr.numerics;
+    out.phases += zr.phases;
+  };
+  // x at a zone's points, in the zone's order
+  auto positions_at = [&](const std::vector<int>& global) {
+    Points q(long(global.size()), 3);
+    for (size_t i = 0; i < global.size(); ++i) q.row(long(i)) = x.row(global[i]);
+    return q;
+  };
   // deferred rounds (LocalSettings::defer_rounds): which elements a one-round zone solve moved
   bool deferring = ls.defer_rounds && solver.uses_frames() && s.max_rounds > 1;
   std::vector<char> solved(ne, 0);
@@ -168,9 +183,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     for (auto& [root, elems] : groups) {
       ZoneProblem zp = build_zone(elems, {});
       ProjectionProblem& z = zp.z;
-      const int m = int(zp.global.size());
-      Points x0(m, 3);
-      for (int i = 0; i < m; ++i) x0.row(i) = x.row(zp.global[size_t(i)]);
+      const Points x0 = positions_at(zp.global);
       // x was solved in the frames of the targets (or, where those admitted nothing, of other
       // positions: then this overstates the change, and the round is tried)
       update_frames(z, z.target);
@@ -181,12 +194,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       if (const auto it = zone_duals.find(elems); it != zone_duals.end()) solver.restore_duals(it->second);
       Points xz;
       SolveReport zr = project(z, solver, zs, xz, nullptr, &x0);
-      oc.zone_elements += long(elems.size());
-      oc.work += long(elems.size()) * zr.iterations;
-      out.iterations += zr.iterations;
-      out.rescued += zr.rescued;
-      out.numerics += zr.numerics;
-      out.phases += zr.phases;
+      count_zone(elems.size(), zr);
       if (zr.status != SolveStatus::Optimal) continue;  // x stays: it meets the limits
       const ProblemCheck before = check_problem(z, x0), after = check_problem(z, xz);
       if (after.objective >= before.objective || after.flipped > before.flipped) continue;
@@ -309,18 +317,10 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       // a zone of a later pass holds elements the earlier passes moved to within their limits:
       // their frames at those positions admit them, where the targets' may admit nothing
       std::optional<Points> x_now;
-      if (pass > 0) {
-        x_now.emplace(m, 3);
-        for (int i = 0; i < m; ++i) x_now->row(i) = x.row(global[size_t(i)]);
-      }
+      if (pass > 0) x_now = positions_at(global);
       SolveReport zr = project(z, solver, one, xz, nullptr, nullptr, x_now ? &*x_now : nullptr);
       if (deferring && zr.status == SolveStatus::Optimal) zone_duals[elems] = solver.save_duals();
-      oc.zone_elements += long(elems.size());
-      oc.work += long(elems.size()) * zr.iterations;
-      out.iterations += zr.iterations;
-      out.rescued += zr.rescued;
-      out.numerics += zr.numerics;
-      out.phases += zr.phases;
+      count_zone(elems.size(), zr);
       // checked after every zone, so that what local mode spends before giving up is bounded by
       // about global_work of a whole projection (plus one zone)
       if (ls.auto_global && double(oc.work) > ls.global_work * global_work)

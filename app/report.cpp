@@ -115,6 +115,7 @@ nlohmann::json step_json(const StepReport& r) {
                        {"zones", r.collisions.zones},
                        {"whole_projections", r.collisions.whole_projections},
                        {"whole_kept", r.collisions.whole_kept},
+                       {"whole_first", r.collisions.whole_first},
                        {"failsafe", r.collisions.failsafe},
                        {"failsafe_zones", r.collisions.failsafe_zones},
                        {"solver_iterations", r.collisions.solver_iterations},

@@ -37,6 +37,7 @@ struct CollisionReport {
   int zones = 0;                      // impact zones projected, over all iterations
   int whole_projections = 0;          // sdp: whole-problem projections after zones ran out (local.hpp)
   int whole_kept = 0;                 // ... of which the optimal answer was kept
+  int whole_first = 0;                // sdp: whole-problem projections instead of zones covering most of it
   bool failsafe = false;              // rigid impact zones were used
   int failsafe_zones = 0;             // rigid zones at the end of the fail-safe
   int solver_iterations = 0;          // projection solver iterations, over all zones and iterations

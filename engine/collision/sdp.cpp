@@ -1,6 +1,7 @@
 #include "engine/collision/sdp.hpp"
 
 #include <iterator>
+#include <limits>
 #include <optional>
 #include <utility>
 
@@ -80,6 +81,14 @@ class SdpResponse : public ContactResponse {
     // a zone that still breaks the limits after its passes gets the whole problem's projection
     // before the step settles for broken limits (and, in taut run, retries in finer substeps)
     zp_.local.whole_when_exhausted = true;
+    // Zones that cover more than half of the elements from the first pass on are the whole
+    // problem in all but name, and their passes only grow towards it: project the whole problem
+    // at once (measured: the funnel's first 40 steps 5,593 -> 3,631 ipm iterations; issue 17's
+    // 48 x 48 sheet at 30 m/s 29.5 -> 22.1 s of collision handling; ball_three_layers, where no
+    // first pass covers half, unchanged). The rule on the zones' work is left off: it also went
+    // whole where zones would have settled (ball_three_layers' collision stage 12% slower).
+    zp_.local.auto_global = true;
+    zp_.local.global_work = std::numeric_limits<double>::infinity();
   }
   void start_step() override {
     level_ = first_level_;
@@ -148,6 +157,7 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_, &oc);
     r.zones += zones;
     r.whole_projections += oc.whole_finish ? 1 : 0;
+    r.whole_first += oc.went_global ? 1 : 0;
     r.whole_kept += oc.whole_kept ? 1 : 0;
     r.solver_iterations += sr.iterations;
     r.rescued += sr.rescued;

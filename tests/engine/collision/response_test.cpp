@@ -205,6 +205,40 @@ TEST_CASE("sdp: a sheet pushed through another one is separated with the strain 
   CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
 }
 
+TEST_CASE("sdp: contacts whose first zones cover most of the mesh are projected as one whole problem", "[collision]") {
+  // The upper of two stacked sheets held along its border, its candidate pushed 15 mm down
+  // through the lower one everywhere inside the border: the first pass's zones would cover
+  // nearly every element, so sdp projects the whole problem at once (collisions.whole_first)
+  // instead of growing zones towards it, and that answer separates every pair within the limits.
+  SimDef def = falling_cloth(10, 0.0);
+  MeshDef upper = def.meshes[0];
+  upper.name = "upper";
+  upper.grid.center = {0, 0.01, 0};
+  def.meshes.push_back(upper);
+  const Model flat = build_model(def);
+  def.pins.push_back(border_pin(flat, 1));
+  const Model model = build_model(def);
+  const Points x0 = model.X;
+  Points x = x0;
+  const int first = model.meshes[1].first_vertex;
+  for (int v = first; v < x.rows(); ++v)
+    if (std::abs(x0(v, 0)) < 0.49 && std::abs(x0(v, 2)) < 0.49) x(v, 1) -= 0.015;
+  CollisionHandler handler(model);
+  CollisionReport r;
+  handler.handle(model, x0, x, {}, {}, r);
+  INFO(r.message << " / " << r.error);
+  REQUIRE(r.error.empty());
+  CHECK(r.detected > 0);
+  CHECK(r.whole_first > 0);
+  CHECK(r.remaining == 0);
+  CHECK(!r.failsafe);
+  std::vector<ElementStrain> tris, tets;
+  StrainStats stats;
+  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
+  CHECK(stats.flipped == 0);
+  CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
+}
+
 TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {
   // A sheet held along its border, limits [0.99, 1.01], with a ball coming up through it from 1 cm
   // below to 9 cm above its plane: covering the ball stretches the sheet by more than 1%, so no

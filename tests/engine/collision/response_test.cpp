@@ -63,6 +63,16 @@ RunResult run(const SimDef& def, int steps) {
   return out;
 }
 
+// Nothing turned over at x and the limits held to the solver's tolerance (1e-6: ipm's answers
+// meet them to about 1e-8, so this is the tolerance with a margin, not a loosened bound).
+void check_strain_held(const Model& model, const Points& x0, const Points& x) {
+  std::vector<ElementStrain> tris, tets;
+  StrainStats stats;
+  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
+  CHECK(stats.flipped == 0);
+  CHECK(*stats.max_violation <= 1e-6);
+}
+
 }  // namespace
 
 TEST_CASE("cloth falling on a sphere stays outside it (every response)", "[collision]") {
@@ -198,11 +208,7 @@ TEST_CASE("sdp: a sheet pushed through another one is separated with the strain 
   CHECK(r.remaining == 0);
   CHECK(!r.failsafe);
   CHECK(r.message.empty());  // no fallback level
-  std::vector<ElementStrain> tris, tets;
-  StrainStats stats;
-  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
-  CHECK(stats.flipped == 0);
-  CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
+  check_strain_held(model, x0, x);
 }
 
 TEST_CASE("sdp: contacts whose first zones cover most of the mesh are projected as one whole problem", "[collision]") {
@@ -232,11 +238,7 @@ TEST_CASE("sdp: contacts whose first zones cover most of the mesh are projected 
   CHECK(r.whole_first > 0);
   CHECK(r.remaining == 0);
   CHECK(!r.failsafe);
-  std::vector<ElementStrain> tris, tets;
-  StrainStats stats;
-  measure_strain(model, x, triangle_normals(model, x0), tris, tets, stats);
-  CHECK(stats.flipped == 0);
-  CHECK(*stats.max_violation <= 1e-6);  // the limits hold to the solver's tolerance
+  check_strain_held(model, x0, x);
 }
 
 TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {

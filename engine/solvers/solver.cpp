@@ -144,17 +144,17 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     // the last step's duals led nowhere: the cold start decides
     if (round == 0 && s.warm_first_round && r.status != SolveStatus::Optimal) again_cold();
     if (round == 0 && r.status == SolveStatus::Infeasible && retry_frames && solver.uses_frames()) {
-      // the targets' frames admit nothing: the caller's positions next, kept unless they admit
-      // nothing either or let a triangle turn over (then the fallback's and the relaxation's, below)
+      // the first frames admit nothing: the caller's positions next, kept where optimal with no
+      // triangle turned over (otherwise the fallback's and the relaxation's decide, below)
       const SolveReport targets = r;
       update_frames(p, *retry_frames);
       xr = x;
       r = solve_round(p, xr, false);
-      if (r.status == SolveStatus::Infeasible || r.flipped > 0) {
+      if (r.status != SolveStatus::Optimal || r.flipped > 0) {
         const SolveReport tried = r;
         r = targets;
         absorb(r, tried);
-        update_frames(p, p.target);
+        update_frames(p, first_frames ? *first_frames : p.target);
       } else {
         absorb(r, targets);
       }

@@ -127,6 +127,10 @@ nlohmann::json step_json(const StepReport& r) {
                        {"sliding", r.collisions.sliding},
                        {"alternations", r.collisions.alternations},
                        {"alternation_strain_s", r.collisions.strain_s},
+                       {"detection_passes", r.collisions.detection_passes},
+                       {"detection_s", r.collisions.detection_s},
+                       {"check_s", r.collisions.check_s},
+                       {"resting_s", r.collisions.resting_s},
                        {"message", r.collisions.message}};
   if (r.collisions.active && !r.collisions.passes.empty()) {
     nlohmann::json passes = nlohmann::json::array();

@@ -17,7 +17,8 @@ inline void grow(Aabb& b, const Vec3& p) {
 }
 // closed boxes: touching counts
 inline bool overlap(const Aabb& a, const Aabb& b) {
-  return (a.lo.array() <= b.hi.array()).all() && (b.lo.array() <= a.hi.array()).all();
+  return a.lo.x() <= b.hi.x() && b.lo.x() <= a.hi.x() && a.lo.y() <= b.hi.y() && b.lo.y() <= a.hi.y() &&
+         a.lo.z() <= b.hi.z() && b.lo.z() <= a.hi.z();
 }
 
 using Edges = std::vector<std::array<int, 2>>;  // (a, b) with a < b
@@ -38,12 +39,23 @@ struct Candidates {
   std::vector<EePair> ee;  // self: two mesh edges; obstacle: mesh edge, obstacle edge
 };
 
+// Which face owns each vertex and edge (the first that holds it; -1: none) and each face's three
+// edges: what the candidate search needs of a mesh beyond its positions. It depends on the
+// connectivity only, so a simulation computes it once (CollisionGeometry).
+struct MeshTopology {
+  std::vector<int> vertex_owner, edge_owner;
+  std::vector<std::array<int, 3>> face_edges;          // indices into the mesh's edges (-1: not among them)
+  bool orphan_vertices = false, orphan_edges = false;  // some vertex or edge is in no face
+};
+MeshTopology mesh_topology(int num_vertices, const Tris& tris, const Edges& edges);
+
 // a mesh moving from x0 to x1 over the step
 struct SweptMesh {
   const Points& x0;
   const Points& x1;
   const Tris& tris;
   const Edges& edges;
+  const MeshTopology* topology = nullptr;  // of x0.rows() vertices, tris and edges; null: computed per call
 };
 
 // Bounding volume hierarchy over boxes: median split on the widest axis of the centres, small leaves.
@@ -58,6 +70,7 @@ struct Bvh {
   std::vector<Node> nodes;
 
   explicit Bvh(std::vector<Aabb> boxes);
+  bool leaf(int node) const { return nodes[size_t(node)].left < 0; }
   template <class F>
   void query(const Aabb& b, F&& hit) const {  // hit(item) for every item whose box overlaps b
     if (nodes.empty()) return;

@@ -63,6 +63,7 @@ CollisionGeometry collision_geometry(const Model& model) {
     n += int(m.surface.rows());
   }
   g.edges = unique_edges(g.tris);
+  g.topology = mesh_topology(model.num_vertices(), g.tris, g.edges);
   g.pinned = model.pinned;
   {
     std::vector<char> on(size_t(model.num_vertices()), 0);
@@ -87,6 +88,7 @@ CollisionGeometry collision_geometry(const Model& model) {
       if (cm.available) {
         go.check = std::move(cm.mesh);
         go.check_edges = unique_edges(go.check.f);
+        go.check_topology = mesh_topology(int(go.check.x.rows()), go.check.f, go.check_edges);
         go.sagitta = cm.sagitta;
         go.check_inner = INFINITY;
         for (int f = 0; f < go.check.f.rows(); ++f) {
@@ -100,6 +102,7 @@ CollisionGeometry collision_geometry(const Model& model) {
     } else {
       go.tris = o.body.f;
       go.edges = unique_edges(go.tris);
+      go.topology = mesh_topology(int(o.body.x.rows()), go.tris, go.edges);
     }
     g.obstacles.push_back(std::move(go));
   }
@@ -114,13 +117,20 @@ class Detection {
  public:
   Detection(const Model& model, const CollisionGeometry& g, const Points& x0, const Points& x1,
             const std::vector<Pose>& p0, const std::vector<Pose>& p1, const DetectOptions& opt)
-      : model_(model), g_(g), x0_(x0), x1_(x1), p0_(p0), p1_(p1), opt_(opt), cloth_{x0, x1, g.tris, g.edges} {
+      : model_(model),
+        g_(g),
+        x0_(x0),
+        x1_(x1),
+        p0_(p0),
+        p1_(p1),
+        opt_(opt),
+        cloth_{x0, x1, g.tris, g.edges, &g.topology} {
     co_.thickness = opt.threshold;
   }
   void self_pairs();
   void convex_obstacle(int k);
   void halfspace_obstacle(int k);
-  void mesh_obstacle(int k, const Points& body, const Tris& tris, const Edges& edges);
+  void mesh_obstacle(int k, const Points& body, const Tris& tris, const Edges& edges, const MeshTopology& topology);
   std::vector<Contact> take() { return std::move(out_); }
 
  private:
@@ -283,10 +293,11 @@ void Detection::halfspace_obstacle(int k) {
 
 // A triangle-mesh obstacle: its vertices against cloth faces, cloth vertices against its faces,
 // and edges against edges, through the same CCD as the cloth.
-void Detection::mesh_obstacle(int k, const Points& body, const Tris& otris, const Edges& oedges) {
+void Detection::mesh_obstacle(int k, const Points& body, const Tris& otris, const Edges& oedges,
+                              const MeshTopology& topology) {
   const Tris& tris = g_.tris;
   const Points o0 = posed(body, p0_[k]), o1 = posed(body, p1_[k]);
-  const SweptMesh ob{o0, o1, otris, oedges};
+  const SweptMesh ob{o0, o1, otris, oedges, &topology};
   const Candidates c = obstacle_candidates(cloth_, ob, opt_.threshold);
   narrow(int(c.vf.size()), out_, [&](int i) -> std::optional<Contact> {
     const int v = c.vf[i].vertex;
@@ -338,11 +349,11 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
       // (rotation_slack), so the mesh grows by that much about the origin (every face's plane
       // moves out by at least it) for the step.
       const double slack = rotation_slack(p0[k].R, p1[k].R, model.obstacles[k].bound_radius);
-      d.mesh_obstacle(k, go.check.x * (1 + slack / go.check_inner), go.check.f, go.check_edges);
+      d.mesh_obstacle(k, go.check.x * (1 + slack / go.check_inner), go.check.f, go.check_edges, go.check_topology);
     } else if (go.convex)
       d.convex_obstacle(k);
     else
-      d.mesh_obstacle(k, model.obstacles[k].body.x, go.tris, go.edges);
+      d.mesh_obstacle(k, model.obstacles[k].body.x, go.tris, go.edges, go.topology);
   }
   return d.take();
 }
@@ -353,7 +364,7 @@ std::vector<Contact> detect_contacts(const Model& model, const CollisionGeometry
 constexpr double kRestingCos = 0.985;
 
 std::vector<Contact> resting_contacts(const CollisionGeometry& g, const Points& x0, double within, double gap) {
-  const SweptMesh still{x0, x0, g.tris, g.edges};
+  const SweptMesh still{x0, x0, g.tris, g.edges, &g.topology};
   const Candidates c = self_candidates(still, within);
   // per vertex, its nearest face (candidates come sorted, so ties go to the first)
   std::vector<std::pair<double, Contact>> best(size_t(x0.rows()), {within, Contact{}});

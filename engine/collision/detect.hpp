@@ -24,6 +24,7 @@ struct DetectOptions {
 struct CollisionGeometry {
   Tris tris;  // every mesh's surface, global vertex indices
   Edges edges;
+  MeshTopology topology;  // of tris and edges over every model vertex
   std::vector<char> pinned;
   std::vector<int> surface_vertices;  // every vertex of `tris`, once (against half-spaces)
   struct Obstacle {
@@ -32,10 +33,12 @@ struct CollisionGeometry {
     ConvexBody body;         // convex
     Tris tris;               // mesh: its triangles and edges
     Edges edges;
+    MeshTopology topology;
     // convex: a closed mesh containing the shape within `sagitta` (convex.hpp), for ground truth
     bool has_check = false;
     TriMesh check;
     Edges check_edges;
+    MeshTopology check_topology;
     double sagitta = 0;
     double check_inner = 0;  // m: the least distance from the body origin to a face's plane (> 0)
   };

@@ -76,7 +76,10 @@ bool rigid_impact_zones(const Model& model, const CollisionGeometry& geom, const
     }
     const Stopwatch clock;
     const std::vector<Contact> found = detect_contacts(model, geom, x0, x, p0, p1, det);
-    r.ccd_s += clock.seconds();
+    const double took = clock.seconds();
+    r.ccd_s += took;
+    r.detection_s += took;
+    r.detection_passes += 1;
     if (found.empty()) return true;
     join(found);
   }

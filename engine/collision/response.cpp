@@ -77,6 +77,10 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   c.sticking += r.sticking;
   c.sliding += r.sliding;
   c.ccd_s += r.ccd_s;
+  c.detection_passes += r.detection_passes;
+  c.detection_s += r.detection_s;
+  c.check_s += r.check_s;
+  c.resting_s += r.resting_s;
   c.response_s += r.response_s;
   c.alternations += r.alternations;
   c.strain_s += r.strain_s;
@@ -216,7 +220,10 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
       check_stop();
       Stopwatch clock;
       std::vector<Contact> found = detect_contacts(model, geom_, x0, x, p0, p1, det);
-      r.ccd_s += clock.seconds();
+      const double took = clock.seconds();
+      r.ccd_s += took;
+      r.detection_s += took;
+      r.detection_passes += 1;
       record(int(found.size()), false);
       if (found.empty()) break;
       if (it == def_.max_iterations) {
@@ -233,7 +240,10 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
         why = r.message + " in iteration " + std::to_string(r.iterations);
         clock.restart();
         pending = detect_contacts(model, geom_, x0, x, p0, p1, det);
-        r.ccd_s += clock.seconds();
+        const double took = clock.seconds();
+        r.ccd_s += took;
+        r.detection_s += took;
+        r.detection_passes += 1;
         record(int(pending.size()), false);
         break;
       }
@@ -256,7 +266,9 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
     // within 1.5 thicknesses: a layer the last step left at the gap is caught too (at exactly the
     // gap it would otherwise sag freely every other step, and slip there under friction)
     std::vector<Contact> rest = resting_contacts(geom_, x0, 1.5 * def_.thickness, def_.thickness);
-    r.ccd_s += clock.seconds();
+    const double took = clock.seconds();
+    r.ccd_s += took;
+    r.resting_s += took;
     r.resting = int(rest.size());
     if (!rest.empty()) {
       add_new(all, rest, seen);
@@ -287,7 +299,9 @@ void CollisionHandler::handle(const Model& model, const Points& x0, Points& x, c
   // (convex obstacles through their circumscribed meshes, not the libccd calls the response used)
   const DetectOptions check{0.0, 0.0, def_.self, true};
   r.remaining = int(detect_contacts(model, geom_, x0, x, p0, p1, check).size());
-  r.ccd_s += clock.seconds();
+  const double took = clock.seconds();
+  r.ccd_s += took;
+  r.check_s += took;
   record(r.remaining, true);
   if (r.remaining > 0 && !def_.allow_remaining && r.error.empty())
     r.error = std::to_string(r.remaining) + " contacts remain after the response" +

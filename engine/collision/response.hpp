@@ -45,7 +45,11 @@ struct CollisionReport {
   SolveNumerics numerics;             // trouble the zone solves got past (solvers/solver.hpp)
   int sticking = 0, sliding = 0;      // friction: contact vertices held in place, slowed
   std::vector<int> contact_vertices;  // the simulated vertices of the step's contacts (frames), sorted
-  double ccd_s = 0;                   // s: detection (including the final pass)
+  double ccd_s = 0;                   // s: detection (including the final pass): the three below
+  int detection_passes = 0;           // detection passes that looked for contacts to respond to ...
+  double detection_s = 0;             // ... and their time (the fail-safe's included)
+  double check_s = 0;                 // s: the independent final pass
+  double resting_s = 0;               // s: finding resting pairs (resting_contacts)
   double response_s = 0;              // s: projection and fail-safe (iiz+sl: and its strain passes)
   // iiz+sl: strain-stage passes run within this collision stage, each followed by detection and
   // iiz again (stage_collide.cpp), and their time (a part of response_s)

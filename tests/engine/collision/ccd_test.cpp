@@ -1,5 +1,6 @@
 // CCD (engine/collision/ccd.hpp): hand-made cases, random contacts, the shared labelled queries; the BVH broad
 // phase against brute force.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
@@ -313,6 +314,26 @@ TEST_CASE("bvh: the same candidates as brute force", "[bvh]") {
     CHECK(ob.vf == obr.vf);
     CHECK(ob.fv == obr.fv);
     CHECK(ob.ee == obr.ee);
+
+    // The search goes through pairs of faces whose vertices and edges it owns; vertices in no
+    // face (a few in this soup) are queried one by one, and edges in no face (appended here, with
+    // the list out of order) through a tree of edges. The same sets either way, and with the
+    // topology computed once beforehand.
+    std::shuffle(m.edges.begin(), m.edges.end(), rng);
+    for (int k = 0; k < 40; ++k) m.edges.push_back({k, k + 150});
+    const MeshTopology top = mesh_topology(int(m.x0.rows()), m.tris, m.edges);
+    CHECK(top.orphan_vertices);
+    CHECK(top.orphan_edges);
+    SweptMesh with_top = m.swept();
+    with_top.topology = &top;
+    const Candidates loose = self_candidates(with_top, d), loose_brute = self_candidates_brute(m.swept(), d);
+    CHECK(loose.vf == loose_brute.vf);
+    CHECK(loose.ee == loose_brute.ee);
+    const Candidates lo = obstacle_candidates(m.swept(), o.swept(), d),
+                     lo_brute = obstacle_candidates_brute(m.swept(), o.swept(), d);
+    CHECK(lo.vf == lo_brute.vf);
+    CHECK(lo.fv == lo_brute.fv);
+    CHECK(lo.ee == lo_brute.ee);
   }
 }
 

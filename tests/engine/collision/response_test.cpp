@@ -452,6 +452,10 @@ TEST_CASE("collisions.trace: one pass per detection, in time order, the last the
         CHECK(c.passes[k].violation >= 0);
       }
       CHECK(checks == 1 + c.alternations);
+      // the detection time splits into the passes that looked for contacts, the check, the resting pairs
+      CHECK(c.detection_passes == int(c.passes.size()) - checks);
+      CHECK(c.detection_s + c.check_s + c.resting_s == Approx(c.ccd_s).epsilon(1e-12));
+      CHECK(c.check_s > 0);
       // the times are the stage's own: within its detection plus response time
       CHECK(c.passes.back().t_s <= c.ccd_s + c.response_s + 1e-9);
       CHECK(c.trace_s > 0);

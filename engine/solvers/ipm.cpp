@@ -214,6 +214,13 @@ class IpmSolver final : public ProjectionSolver {
     return run(p, x, true, settings_.tolerance, true);
   }
   std::vector<double> save_duals() const override;
+  bool lower_duals(const ProjectionProblem& p, std::vector<Mat3>& z) const override {
+    if (prob_ != &p || lo_.size() != p.elements.size()) return false;
+    z.assign(p.elements.size(), Mat3::Zero());
+    for (size_t k = 0; k < z.size(); ++k)
+      if (p.elements[k].lower) z[k] = lo_[k].z;
+    return true;
+  }
   void restore_duals(const std::vector<double>& d) override {
     pending_ = d;
     restore_pending_ = true;

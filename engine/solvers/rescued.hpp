@@ -25,6 +25,10 @@ class RescuedSolver : public ProjectionSolver {
   SolveReport refine(const ProjectionProblem& p, Points& x) override;
   std::vector<double> save_duals() const override { return primary_->save_duals(); }
   void restore_duals(const std::vector<double>& d) override { primary_->restore_duals(d); }
+  // (a rescued solve's report says so; its caller does not take the primary's duals then)
+  bool lower_duals(const ProjectionProblem& p, std::vector<Mat3>& z) const override {
+    return primary_->lower_duals(p, z);
+  }
 
  private:
   SolveReport rescued(const ProjectionProblem& p, Points& x, SolveReport r);  // r: the primary's

@@ -192,6 +192,9 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   SolveReport rep;
   rep.solver = "sdpa";
   x = p.target;  // what every failure leaves
+  solved_ = nullptr;
+  lower_z_.clear();
+  std::vector<int> lower_block(p.elements.size(), -1);  // the element's lower LMI block (0-based)
   auto finish = [&](SolveStatus status, std::string message) {
     rep.status = status;
     rep.message = std::move(message);
@@ -397,6 +400,7 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
       blocks.push_back(std::move(b));
     }
     if (e.lower) {
+      lower_block[size_t(k)] = int(blocks.size());
       // S = sym(R^T F) - s_min I; (R^T F)(i, j) = sum_c R(c, i) F(c, j).
       const Mat3& R = e.frame;
       const Mat3 S0 = 0.5 * (R.transpose() * F0 + F0.transpose() * R) - e.s_min * Mat3::Identity();
@@ -488,6 +492,19 @@ SolveReport SdpaSolver::solve(const ProjectionProblem& p, Points& x, bool /*warm
   const double pobj = sdpa->getPrimalObj(), dobj = sdpa->getDualObj();
   const double rel_gap = std::abs(pobj - dobj) / std::max(1.0, 0.5 * (std::abs(pobj) + std::abs(dobj)));
   const double perr = sdpa->getPrimalError(), derr = sdpa->getDualError();
+  if (phase == SDPA::pdOPT && finite) {
+    // Y prices SDPA's objective, w * objective / (mbar ell^2), and ipm's duals price half the
+    // objective: the same units after this factor (the block is S itself, unscaled)
+    const double to_ipm = mbar * ell * ell / (2 * w);
+    lower_z_.assign(p.elements.size(), Mat3::Zero());
+    for (size_t k = 0; k < p.elements.size(); ++k) {
+      if (lower_block[k] < 0) continue;
+      const double* Y = sdpa->getResultYMat(lower_block[k] + 1);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) lower_z_[k](i, j) = to_ipm * Y[3 * i + j];
+    }
+    solved_ = &p;
+  }
   sdpa.reset();
   const std::string said = capture.messages();
   if (settings_.verbose && !said.empty()) std::fprintf(stderr, "sdpa: %s\n", said.c_str());

@@ -98,6 +98,9 @@ struct SolverSettings {
   double narain_mu = 1e3;         // narain: fixed penalty
   int max_rounds = 10;            // Kovalsky frame rounds
   double round_tolerance = 1e-3;  // stop rounds when the objective falls by less than this, relatively
+  // ... or before a round whose first-order gain, priced by the last solve's duals, is less than
+  // that (frame_round_gain; solvers that hold lower_duals, problems without frame rows)
+  bool price_rounds = true;
   // The first round starts from the duals the solver holds from its last solve of a problem of the
   // same structure (in a simulation: the last step's); ipm only, and solved again cold when that
   // start does not reach optimal. For the strain stage's whole-mesh projections (stage_strain.cpp).
@@ -136,6 +139,9 @@ class ProjectionSolver {
   // solve uses them when `warm` asks for it and its problem has their structure.
   virtual std::vector<double> save_duals() const { return {}; }
   virtual void restore_duals(const std::vector<double>& /*duals*/) {}
+  // The duals of the lower LMIs of the last solve of p, per element (zero where it has none), where
+  // the solver holds them; false otherwise.
+  virtual bool lower_duals(const ProjectionProblem& /*p*/, std::vector<Mat3>& /*z*/) const { return false; }
 };
 
 // Fills the report's objective, max_violation and flipped from the final positions (every solver's
@@ -145,6 +151,14 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 // Whether another Kovalsky round can pay: `binding_change` is the largest change of a binding
 // frame (update_frames), compared against the relative objective gain worth a round.
 bool another_round_pays(double binding_change, double round_tolerance);
+
+// The first-order objective gain of moving p's frames on from `old` (frames_of before
+// update_frames) at x, the solution in the old frames, with z the lower LMIs' duals there
+// (ProjectionSolver::lower_duals): each lower LMI's slack at x grows by
+// sym(R_new^T F) - sym(R_old^T F), and its dual prices that, so the gain is
+// 2 sum_k <Z_k, sym(R_new^T F_k) - sym(R_old^T F_k)> (2: the objective is sum m |dx|^2, twice
+// the Lagrangian's quadratic). Measured, the next round gained 0.77 to 1.23 times this.
+double frame_round_gain(const ProjectionProblem& p, const FrameSet& old, const std::vector<Mat3>& z, const Points& x);
 
 // Solvers are made by name through the registry (engine/registry.hpp: make_solver).
 

@@ -87,6 +87,20 @@ TEST_CASE("projection: ipm and sdpa agree on random small problems", "[projectio
     CHECK((xi - xs).cwiseAbs().maxCoeff() < 1e-5);
     CHECK(ri.max_violation < 1e-7);
     CHECK(check_problem(p, xi).max_row_violation < 1e-8);
+    // the lower LMIs' duals, in the same units, agree too (what prices a frame round; solver.hpp):
+    // to 1e-4 of their total size, as duals come out less accurate than positions
+    std::vector<Mat3> zi, zs;
+    REQUIRE(ipm->lower_duals(p, zi));
+    REQUIRE(sdpa->lower_duals(p2, zs));
+    REQUIRE(zi.size() == zs.size());
+    double diff = 0, size = 0;
+    for (size_t k = 0; k < zi.size(); ++k) {
+      diff += (zi[k] - zs[k]).norm();
+      size += zs[k].norm();
+    }
+    INFO("lower duals: total " << size << ", difference " << diff);
+    CHECK(size > 0);
+    CHECK(diff <= 1e-4 * size);
   }
 }
 
@@ -194,6 +208,57 @@ TEST_CASE("projection: frame rounds stop within round_tolerance of the objective
   CHECK(r.objective >= ra.objective * (1 - 1e-6));  // the converged rounds are the lower bound here
 }
 
+TEST_CASE(
+    "projection: the last solve's duals price the next frame round, and a round priced below round_tolerance is not "
+    "solved",
+    "[projection]") {
+  // frame_round_gain is the first-order gain of the frames' turn; the next round's actual gain
+  // was 0.77 to 1.23 times it where measured (docs/solvers.md), and project() skips a round only
+  // where 1.5 times it is below round_tolerance. Here it must come within [0.5, 1.5] of it, on
+  // sheets stretched and squeezed by different amounts.
+  for (const auto& [sx, sy] : {std::pair{1.3, 0.8}, std::pair{1.1, 0.9}, std::pair{1.2, 0.85}}) {
+    Model model = limited_sheet(16, 8, 0.95, 1.05, 1.0, 0.5);
+    const Points cand = scaled(model.X, sx, sy);
+    ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+    SolverSettings s = one_round(1e-9);
+    auto ipm = make_ipm_solver(s);
+    Points x;
+    ProjectionProblem kept;  // p in the frames x was solved in (project() leaves p in x's own)
+    const SolveReport r0 = project(p, *ipm, s, x, &kept);
+    REQUIRE(r0.status == SolveStatus::Optimal);
+    std::vector<Mat3> z;
+    REQUIRE(ipm->lower_duals(p, z));
+    const FrameSet before = frames_of(kept);
+    update_frames(p, x);
+    const double predicted = frame_round_gain(p, before, z, x);
+    Points y = x;
+    const SolveReport r1 = ipm->solve(p, y, true);
+    REQUIRE(r1.status == SolveStatus::Optimal);
+    const double actual = r0.objective - r1.objective;
+    INFO("scale " << sx << " x " << sy << ": predicted " << predicted << ", actual " << actual << ", objective "
+                  << r0.objective);
+    CHECK(predicted > 1e-5 * r0.objective);  // lower limits bind: the turn matters
+    CHECK(actual >= 0.5 * predicted);
+    CHECK(actual <= 1.5 * predicted);
+
+    // with the price, project() leaves out exactly the rounds priced below round_tolerance, so it
+    // ends within that of the rounds without it, in no more rounds
+    SolverSettings priced, unpriced;
+    unpriced.price_rounds = false;
+    auto a = make_ipm_solver(priced), b = make_ipm_solver(unpriced);
+    ProjectionProblem pa = strain_problem(model, 0, model.X, cand, 0.01), pb = pa;
+    Points xa, xb;
+    const SolveReport ra = project(pa, *a, priced, xa), rb = project(pb, *b, unpriced, xb);
+    REQUIRE(ra.status == SolveStatus::Optimal);
+    REQUIRE(rb.status == SolveStatus::Optimal);
+    INFO("rounds " << ra.rounds << " priced, " << rb.rounds << " not; objectives " << ra.objective << ", "
+                   << rb.objective);
+    CHECK(ra.rounds <= rb.rounds);
+    CHECK(ra.objective <= rb.objective * (1 + priced.round_tolerance));
+    CHECK(ra.max_violation <= 1e-6);
+  }
+}
+
 TEST_CASE("projection: 'kept' is the convex problem the answer was solved in, whichever round it was", "[projection]") {
   // Several rounds, the last frames updated past the kept answer (solver.cpp): solving `kept` again
   // as it is, with no rounds, must give the kept answer's objective, where the problem left in p
@@ -267,6 +332,7 @@ TEST_CASE("projection: loose rounds end at the full tolerance, near the exact ro
   const Points cand = scaled(model.X, 1.3, 0.8);
   SolverSettings s;
   s.round_solve_tolerance = 1e-5;
+  s.price_rounds = false;  // (priced, this case's second round is left out: nothing to loosen)
   SolverSettings exact = s;
   exact.round_solve_tolerance = 0;  // (the default: every round in full)
   auto ipm = make_ipm_solver(s);

@@ -279,7 +279,9 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     // the duals of x's solve price the frames' turn (frame_round_gain); not where SDPA answered
     // or frame rows (a woven cloth's) turn too, whose duals this leaves out
     std::vector<Mat3> z;
-    const bool priced = s.price_rounds && r.rescued == 0 && !has_frame_rows(p) && solver.lower_duals(p, z);
+    const bool last_round = round + 1 >= std::max(1, s.max_rounds);
+    const bool priced =
+        s.price_rounds && !last_round && r.rescued == 0 && !has_frame_rows(p) && solver.lower_duals(p, z);
     const FrameSet before = priced ? frames_of(p) : FrameSet{};
     const double change = update_frames(p, x, &binding);
     if (change < 1e-12) break;  // same frames, same problem

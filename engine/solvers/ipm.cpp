@@ -215,7 +215,8 @@ class IpmSolver final : public ProjectionSolver {
   }
   std::vector<double> save_duals() const override;
   bool lower_duals(const ProjectionProblem& p, std::vector<Mat3>& z) const override {
-    if (prob_ != &p || lo_.size() != p.elements.size()) return false;
+    // (only the duals of an optimal solve: warm_ok_)
+    if (!warm_ok_ || prob_ != &p || lo_.size() != p.elements.size()) return false;
     z.assign(p.elements.size(), Mat3::Zero());
     for (size_t k = 0; k < z.size(); ++k)
       if (p.elements[k].lower) z[k] = lo_[k].z;

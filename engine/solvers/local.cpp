@@ -167,6 +167,10 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   bool deferring = ls.defer_rounds && solver.uses_frames() && s.max_rounds > 1;
   std::vector<char> solved(ne, 0);
   std::map<std::vector<int>, std::vector<double>> zone_duals;  // a zone's last optimal solve's duals
+  // per element, the lower LMI's dual and frame of its last optimal zone solve (what prices the
+  // deferred rounds; frame_round_gain), where the solver gives them
+  std::vector<Mat3> solved_z(deferring ? ne : 0, Mat3::Zero()), solved_frame(deferring ? ne : 0);
+  std::vector<char> priced(deferring ? ne : 0, 0);
   SolverSettings zs = s;
   zs.warm_first_round = false;  // a zone is a new problem: duals held from another would mislead
   // The rounds of the deferred zones: each group of solved elements that share points goes on
@@ -188,7 +192,23 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       // positions: then this overstates the change, and the round is tried)
       update_frames(z, z.target);
       double binding = 0;
+      const FrameSet at_targets = frames_of(z);
       if (update_frames(z, x0, &binding) < 1e-12 || !another_round_pays(binding, s.round_tolerance)) continue;
+      // priced where every element's last zone solve left its dual (its frame then: the targets',
+      // or others where those admitted nothing), as project() prices its rounds
+      const bool frame_rows =
+          std::any_of(z.rows.begin(), z.rows.end(), [](const LinearRow& r) { return bool(r.frame); });
+      if (s.price_rounds && !frame_rows && !z.elements.empty() &&
+          std::all_of(elems.begin(), elems.end(), [&](int k) { return priced[size_t(k)] != 0; })) {
+        FrameSet solved = at_targets;
+        std::vector<Mat3> zd(elems.size());
+        for (size_t i = 0; i < elems.size(); ++i) {
+          solved.elements[i] = solved_frame[size_t(elems[i])];
+          zd[i] = solved_z[size_t(elems[i])];
+        }
+        if (!priced_round_pays(frame_round_gain(z, solved, zd, x0), check_problem(z, x0).objective, s.round_tolerance))
+          continue;
+      }
       ++zones_total;
       // a group that is one zone as solved goes on from that solve's duals, as a round would
       if (const auto it = zone_duals.find(elems); it != zone_duals.end()) solver.restore_duals(it->second);
@@ -318,8 +338,19 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       // their frames at those positions admit them, where the targets' may admit nothing
       std::optional<Points> x_now;
       if (pass > 0) x_now = positions_at(global);
-      SolveReport zr = project(z, solver, one, xz, nullptr, nullptr, x_now ? &*x_now : nullptr);
-      if (deferring && zr.status == SolveStatus::Optimal) zone_duals[elems] = solver.save_duals();
+      ProjectionProblem solved_in;  // (deferring: the frames xz was solved in)
+      SolveReport zr =
+          project(z, solver, one, xz, deferring ? &solved_in : nullptr, nullptr, x_now ? &*x_now : nullptr);
+      if (deferring && zr.status == SolveStatus::Optimal) {
+        zone_duals[elems] = solver.save_duals();
+        std::vector<Mat3> zl;
+        const bool have = zr.rescued == 0 && solver.lower_duals(z, zl);
+        for (size_t i = 0; i < elems.size(); ++i) {
+          const size_t k = size_t(elems[i]);
+          priced[k] = have;
+          if (have) solved_z[k] = zl[i], solved_frame[k] = solved_in.elements[i].frame;
+        }
+      }
       count_zone(elems.size(), zr);
       // checked after every zone, so that what local mode spends before giving up is bounded by
       // about global_work of a whole projection (plus one zone)

@@ -101,6 +101,10 @@ bool another_round_pays(double binding_change, double round_tolerance) {
   return kGainPerFrameChange2 * binding_change * binding_change >= round_tolerance;
 }
 
+bool priced_round_pays(double gain, double objective, double round_tolerance) {
+  return kRoundPriceMargin * gain >= round_tolerance * objective;
+}
+
 double frame_round_gain(const ProjectionProblem& p, const FrameSet& old, const std::vector<Mat3>& z, const Points& x) {
   double gain = 0;
   for (size_t k = 0; k < p.elements.size(); ++k) {
@@ -289,7 +293,7 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     if (!another_round_pays(binding, s.round_tolerance)) break;
     // a round is solved only where its first-order gain could reach round_tolerance, the gain
     // that would otherwise stop the rounds after it
-    if (priced && kRoundPriceMargin * frame_round_gain(p, before, z, x) < s.round_tolerance * out.objective) break;
+    if (priced && !priced_round_pays(frame_round_gain(p, before, z, x), out.objective, s.round_tolerance)) break;
   }
   if (kept_loose && out.status == SolveStatus::Optimal) {
     // the kept round to the full tolerance, in its own frames; p then holds what the rounds left

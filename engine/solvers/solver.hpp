@@ -159,6 +159,9 @@ bool another_round_pays(double binding_change, double round_tolerance);
 // 2 sum_k <Z_k, sym(R_new^T F_k) - sym(R_old^T F_k)> (2: the objective is sum m |dx|^2, twice
 // the Lagrangian's quadratic). Measured, the next round gained 0.77 to 1.23 times this.
 double frame_round_gain(const ProjectionProblem& p, const FrameSet& old, const std::vector<Mat3>& z, const Points& x);
+// Whether a round priced at `gain` (frame_round_gain) can pay: it could reach round_tolerance of
+// the objective, with the margin the measured ratios of actual to priced gains ask for.
+bool priced_round_pays(double gain, double objective, double round_tolerance);
 
 // Solvers are made by name through the registry (engine/registry.hpp: make_solver).
 

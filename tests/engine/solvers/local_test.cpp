@@ -286,4 +286,21 @@ TEST_CASE("projection: local mode defers frame rounds until its zones stop growi
   }
   CHECK(rd.iterations < re.iterations);
   CHECK(std::abs(rd.objective - re.objective) <= 1e-3 * re.objective);
+
+  // The deferred rounds are priced, like project()'s (solver.hpp, frame_round_gain), by the duals
+  // and frames each element's last zone solve left: a group whose round is priced below
+  // round_tolerance is not solved again. So fewer iterations than without the price, the same
+  // limits, and an objective within the tolerance of the unpriced rounds' (the priced-out round
+  // would have gained less than that, up to the price's margin).
+  SolverSettings unpriced = s;
+  unpriced.price_rounds = false;
+  auto ipm_u = make_ipm_solver(unpriced);
+  ProjectionProblem pu = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xu;
+  const SolveReport ru = project_local(pu, *ipm_u, unpriced, LocalSettings{}, xu);
+  REQUIRE(ru.status == SolveStatus::Optimal);
+  INFO("iterations " << rd.iterations << " priced, " << ru.iterations << " not; objectives " << rd.objective << ", "
+                     << ru.objective);
+  CHECK(rd.iterations < ru.iterations);  // (this case has a group priced out)
+  CHECK(std::abs(rd.objective - ru.objective) <= 1e-3 * ru.objective);
 }

@@ -192,18 +192,14 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       // positions: then this overstates the change, and the round is tried)
       update_frames(z, z.target);
       double binding = 0;
-      const FrameSet at_targets = frames_of(z);
       if (update_frames(z, x0, &binding) < 1e-12 || !another_round_pays(binding, s.round_tolerance)) continue;
       // priced where every element's last zone solve left its dual (its frame then: the targets',
       // or others where those admitted nothing), as project() prices its rounds
-      const bool frame_rows =
-          std::any_of(z.rows.begin(), z.rows.end(), [](const LinearRow& r) { return bool(r.frame); });
-      if (s.price_rounds && !frame_rows && !z.elements.empty() &&
+      if (s.price_rounds && !has_frame_rows(z) && !z.elements.empty() &&
           std::all_of(elems.begin(), elems.end(), [&](int k) { return priced[size_t(k)] != 0; })) {
-        FrameSet solved = at_targets;
-        std::vector<Mat3> zd(elems.size());
+        std::vector<Mat3> solved(elems.size()), zd(elems.size());
         for (size_t i = 0; i < elems.size(); ++i) {
-          solved.elements[i] = solved_frame[size_t(elems[i])];
+          solved[i] = solved_frame[size_t(elems[i])];
           zd[i] = solved_z[size_t(elems[i])];
         }
         if (!priced_round_pays(frame_round_gain(z, solved, zd, x0), check_problem(z, x0).objective, s.round_tolerance))
@@ -341,10 +337,11 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       ProjectionProblem solved_in;  // (deferring: the frames xz was solved in)
       SolveReport zr =
           project(z, solver, one, xz, deferring ? &solved_in : nullptr, nullptr, x_now ? &*x_now : nullptr);
-      if (deferring && zr.status == SolveStatus::Optimal) {
-        zone_duals[elems] = solver.save_duals();
+      if (deferring) {
+        // (a solve that was not optimal, or that SDPA answered, leaves its elements unpriced)
+        if (zr.status == SolveStatus::Optimal) zone_duals[elems] = solver.save_duals();
         std::vector<Mat3> zl;
-        const bool have = zr.rescued == 0 && solver.lower_duals(z, zl);
+        const bool have = zr.status == SolveStatus::Optimal && zr.rescued == 0 && solver.lower_duals(z, zl);
         for (size_t i = 0; i < elems.size(); ++i) {
           const size_t k = size_t(elems[i]);
           priced[k] = have;

@@ -55,12 +55,6 @@ void add_round(SolveReport& out, SolveReport& r, double start, int round) {
 // Whether the problem has constraints built about frames: lower LMIs (Kovalsky's convex subset of
 // sigma_min >= s_min) and woven triangles' frame rows. A certificate of infeasibility then covers
 // those subsets only. `moving`: only frames that update_frames moves (not fixed_frame ones).
-bool has_frame_rows(const ProjectionProblem& p) {
-  for (const LinearRow& r : p.rows)
-    if (r.frame) return true;
-  return false;
-}
-
 bool has_frame_built(const ProjectionProblem& p, bool moving) {
   for (const ProjElement& e : p.elements)
     if (e.lower && !(moving && e.fixed_frame)) return true;
@@ -105,13 +99,20 @@ bool priced_round_pays(double gain, double objective, double round_tolerance) {
   return kRoundPriceMargin * gain >= round_tolerance * objective;
 }
 
-double frame_round_gain(const ProjectionProblem& p, const FrameSet& old, const std::vector<Mat3>& z, const Points& x) {
+bool has_frame_rows(const ProjectionProblem& p) {
+  for (const LinearRow& r : p.rows)
+    if (r.frame) return true;
+  return false;
+}
+
+double frame_round_gain(const ProjectionProblem& p, const std::vector<Mat3>& old, const std::vector<Mat3>& z,
+                        const Points& x) {
   double gain = 0;
   for (size_t k = 0; k < p.elements.size(); ++k) {
     const ProjElement& e = p.elements[k];
     if (!e.lower || e.fixed_frame) continue;
     const Mat3 F = element_F(e, x);
-    const Mat3 d = (e.frame - old.elements[k]).transpose() * F;  // R_new^T F - R_old^T F
+    const Mat3 d = (e.frame - old[k]).transpose() * F;  // R_new^T F - R_old^T F
     gain += z[k].cwiseProduct(0.5 * (d + d.transpose())).sum();
   }
   return 2 * gain;
@@ -286,7 +287,9 @@ SolveReport project(ProjectionProblem& p, ProjectionSolver& solver, const Solver
     const bool last_round = round + 1 >= std::max(1, s.max_rounds);
     const bool priced =
         s.price_rounds && !last_round && r.rescued == 0 && !has_frame_rows(p) && solver.lower_duals(p, z);
-    const FrameSet before = priced ? frames_of(p) : FrameSet{};
+    std::vector<Mat3> before;
+    if (priced)
+      for (const ProjElement& e : p.elements) before.push_back(e.frame);
     const double change = update_frames(p, x, &binding);
     if (change < 1e-12) break;  // same frames, same problem
     // only the frames of constraints that bind at x can lower the objective (update_frames)

@@ -151,14 +151,17 @@ void record_result(SolveReport& r, const ProjectionProblem& p, const Points& x);
 // Whether another Kovalsky round can pay: `binding_change` is the largest change of a binding
 // frame (update_frames), compared against the relative objective gain worth a round.
 bool another_round_pays(double binding_change, double round_tolerance);
+// Whether p has rows built about frames (a woven cloth's), whose turn frame_round_gain leaves out.
+bool has_frame_rows(const ProjectionProblem& p);
 
-// The first-order objective gain of moving p's frames on from `old` (frames_of before
+// The first-order objective gain of moving p's elements' frames on from `old` (theirs before
 // update_frames) at x, the solution in the old frames, with z the lower LMIs' duals there
 // (ProjectionSolver::lower_duals): each lower LMI's slack at x grows by
 // sym(R_new^T F) - sym(R_old^T F), and its dual prices that, so the gain is
 // 2 sum_k <Z_k, sym(R_new^T F_k) - sym(R_old^T F_k)> (2: the objective is sum m |dx|^2, twice
 // the Lagrangian's quadratic). Measured, the next round gained 0.77 to 1.23 times this.
-double frame_round_gain(const ProjectionProblem& p, const FrameSet& old, const std::vector<Mat3>& z, const Points& x);
+double frame_round_gain(const ProjectionProblem& p, const std::vector<Mat3>& old, const std::vector<Mat3>& z,
+                        const Points& x);
 // Whether a round priced at `gain` (frame_round_gain) can pay: it could reach round_tolerance of
 // the objective, with the margin the measured ratios of actual to priced gains ask for.
 bool priced_round_pays(double gain, double objective, double round_tolerance);

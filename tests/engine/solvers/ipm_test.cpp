@@ -230,7 +230,7 @@ TEST_CASE(
     REQUIRE(ipm->lower_duals(p, z));
     const FrameSet before = frames_of(kept);
     update_frames(p, x);
-    const double predicted = frame_round_gain(p, before, z, x);
+    const double predicted = frame_round_gain(p, before.elements, z, x);
     Points y = x;
     const SolveReport r1 = ipm->solve(p, y, true);
     REQUIRE(r1.status == SolveStatus::Optimal);

@@ -146,32 +146,41 @@ ProjectionProblem strain_problem(const Model& model, int mesh, const Points& x_s
   return p;
 }
 
+// Below this many elements the metric is built on one thread (a parallel region costs more).
+constexpr long kParallelMetric = 256;
+
 std::vector<MetricBlock> elastic_metric(const Model& model, int mesh, const Points& x) {
   const MeshInfo& mi = model.meshes.at(mesh);
   const int first = mi.first_vertex;
   const double h2 = model.dt * model.dt;
-  std::vector<MetricBlock> out;
-  for (const TriElement& te : model.tris) {
-    if (te.mesh != mesh) continue;
-    const Vec3 q[3] = {x.row(te.v[0]).transpose(), x.row(te.v[1]).transpose(), x.row(te.v[2]).transpose()};
-    Mat9 H;
-    membrane_energy(q, te.rest, model.membrane[te.material], nullptr, &H, true);
-    MetricBlock b;
-    b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, -1};
-    b.K.topLeftCorner<9, 9>() = h2 * 0.5 * (H + H.transpose());
-    out.push_back(b);
-  }
-  for (const TetElement& te : model.tets) {
-    if (te.mesh != mesh) continue;
-    Vec3 q[4];
-    for (int a = 0; a < 4; ++a) q[a] = x.row(te.v[a]).transpose();
-    Mat12 H;
-    tet_energy(q, te.rest, model.elastic[te.material], nullptr, &H);
-    project_psd(H);
-    MetricBlock b;
-    b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first};
-    b.K = h2 * 0.5 * (H + H.transpose());
-    out.push_back(b);
+  std::vector<int> tris, tets;
+  for (size_t i = 0; i < model.tris.size(); ++i)
+    if (model.tris[i].mesh == mesh) tris.push_back(int(i));
+  for (size_t i = 0; i < model.tets.size(); ++i)
+    if (model.tets[i].mesh == mesh) tets.push_back(int(i));
+  const long nt = long(tris.size()), nk = long(tets.size());
+  std::vector<MetricBlock> out(size_t(nt + nk));
+  // (each block is a projected Hessian, some microseconds: 45 ms a step on 18,432 triangles)
+#pragma omp parallel for schedule(static) if (nt + nk > kParallelMetric)
+  for (long j = 0; j < nt + nk; ++j) {
+    MetricBlock& b = out[size_t(j)];
+    if (j < nt) {
+      const TriElement& te = model.tris[size_t(tris[size_t(j)])];
+      const Vec3 q[3] = {x.row(te.v[0]).transpose(), x.row(te.v[1]).transpose(), x.row(te.v[2]).transpose()};
+      Mat9 H;
+      membrane_energy(q, te.rest, model.membrane[te.material], nullptr, &H, true);
+      b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, -1};
+      b.K.topLeftCorner<9, 9>() = h2 * 0.5 * (H + H.transpose());
+    } else {
+      const TetElement& te = model.tets[size_t(tets[size_t(j - nt)])];
+      Vec3 q[4];
+      for (int a = 0; a < 4; ++a) q[a] = x.row(te.v[a]).transpose();
+      Mat12 H;
+      tet_energy(q, te.rest, model.elastic[te.material], nullptr, &H);
+      project_psd(H);
+      b.v = {te.v[0] - first, te.v[1] - first, te.v[2] - first, te.v[3] - first};
+      b.K = h2 * 0.5 * (H + H.transpose());
+    }
   }
   return out;
 }

@@ -190,15 +190,17 @@ class IpmSolver final : public ProjectionSolver {
     // a factorisation that fails is retried with a shift (assemble_and_factor) and reported in
     // the solve's status; CHOLMOD's own warning on stderr would only repeat it, once per try
     llt_.cholmod().print = 0;
-    // Supernodal only where the factor is dense enough to pay for it: CHOLMOD chooses per
-    // analysis, supernodal when flops / nnz(L) reach the switch (its default is 40). Collision
-    // zones of stacked layers (ratios 20 to 120, median 57) factor 1.5 times faster simplicial;
-    // one sheet of 8k triangles (118) takes the same either way, the 1,920-tet bar (98) two
-    // thirds of the time supernodal and a sheet of 32k triangles (232) half. Both give LL^T, so a
-    // factorisation that is not positive definite fails in the same way.
+    // Supernodal where the factor is dense enough to pay for it: CHOLMOD chooses per analysis,
+    // supernodal when flops / nnz(L) reach the switch (its default, 40). A 2,048-triangle sheet's
+    // normal matrix (ratio 63: 111k nonzeros in L, 7 Mflop) factors in 1.24 ms supernodal against
+    // 2.8 simplicial. (The switch was 80 until 2026-12-25, from a measurement of stacked layers'
+    // collision zones factoring 1.5 times faster simplicial; measured again with today's build and
+    // serial OpenBLAS, ball_three_layers' collision stage over 50 steps took 20.3 s at 40 against
+    // 21.0 at 80, and issue 20's small scene the same.) Both give LL^T, so a factorisation that is
+    // not positive definite fails in the same way.
     auto& c = llt_.cholmod();
     c.supernodal = CHOLMOD_AUTO;
-    c.supernodal_switch = 80;
+    c.supernodal_switch = 40;
     c.final_asis = 0;
     c.final_ll = 1;
   }
@@ -811,6 +813,8 @@ constexpr double kTiny = 1e-300;
 // Warm start: slacks at least this far inside the cone at the given positions, and duals lifted by
 // this share of the cold start's floor (measured: 30% fewer iterations per step on the hanging cloth).
 constexpr double kWarmSlack = 1e-3, kWarmDualLift = 1e-2;
+// Warm start: no block's least slack times least dual below this share of the mean complementarity.
+constexpr double kWarmCentre = 1e-2;
 // Cold start: an element's dual is this multiple of its violation, at least the floor, times
 // m / |G|^2 (measured on Fig. 4 and the hanging cloth: 25% fewer iterations than a start at 1).
 constexpr double kDualPerViolation = 100.0, kDualFloor = 0.1;
@@ -980,6 +984,33 @@ SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, dou
         lo_[k].z = zeta * Mat3::Identity();
       }
       lo_[k].s = S;
+    }
+  }
+  // A warm start keeps the last solve's duals, but an element that was slack there and is
+  // violated here starts with a slack at wth and a dual near 0: its products sit orders of
+  // magnitude below the mean (4e-11 against 4e-8 on the heavy sheet of issue 18), and the first
+  // steps stop at 1% of the way. Such blocks get their dual lifted to kWarmCentre of the mean
+  // complementarity over their least slack. Measured (2,048 triangles, global, 40 steps): ipm
+  // iterations 426 -> 403 at 500 times the density, 502 -> 464 at [0.999, 1.001].
+  if (warm_start && !resume) {
+    part_a_.assign(ne, 0.0);
+    for (size_t k = 0; k < ne; ++k) {
+      if (p.elements[k].upper) part_a_[k] += up_[k].s.cwiseProduct(up_[k].z).sum();
+      if (p.elements[k].lower) part_a_[k] += lo_[k].s.cwiseProduct(lo_[k].z).sum();
+    }
+    int cone_degree = 0;
+    for (const auto& e : p.elements) cone_degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
+    const double floor = kWarmCentre * ordered_sum(part_a_) / std::max(cone_degree, 1);
+    auto centre = [floor](auto& c) {
+      constexpr int K = std::decay_t<decltype(c.s)>::RowsAtCompileTime;
+      Eigen::Matrix<double, K, 1> es, ez;
+      if (!small::sym_eigenvalues<K>(c.s, es) || !small::sym_eigenvalues<K>(c.z, ez) || !(es[0] > 0)) return;
+      if (es[0] * ez[0] < floor) c.z.diagonal().array() += floor / es[0];
+    };
+#pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
+    for (long k = 0; k < long(ne); ++k) {
+      if (p.elements[k].upper) centre(up_[k]);
+      if (p.elements[k].lower) centre(lo_[k]);
     }
   }
   for (auto& sd : sides_) {

@@ -169,7 +169,16 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
                             : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
                                   "% of the elements at a limit";
       }
-      sr = project(p, *l.solver, l.settings, x);
+      // The last step's correction added to these targets predicts the answer (a hanging or
+      // draping sheet's changes little from step to step): the first round takes its frames from
+      // there and starts there, with the last step's duals, and the targets' frames are tried next
+      // where the guess's admit nothing. Measured (2,048 triangles, global, 40 steps, ipm
+      // iterations): [0.999, 1.001] 729 -> 464, the second round then needed in 4 steps instead of
+      // 39; 500 times the density 425 -> 403.
+      Points guess;
+      if (l.solver->uses_frames() && mem.correction.rows() == p.num_points()) guess = p.target + mem.correction;
+      const Points* first = guess.rows() > 0 ? &guess : nullptr;
+      sr = project(p, *l.solver, l.settings, x, nullptr, first, first ? &p.target : nullptr);
     } else {
       LocalSettings ls;
       ls.auto_global = def.mode == StrainMode::Auto;
@@ -184,6 +193,9 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     if (oc.went_global && !go_global && oc.zones > 0) mem.global_hold = kGlobalHold;  // local work was wasted
     // the next step's whole-mesh projection starts from these (a local step's zones leave none)
     mem.duals = go_global || oc.went_global ? l.solver->save_duals() : std::vector<double>{};
+    mem.correction = (go_global || oc.went_global) && sr.status == SolveStatus::Optimal && x.allFinite()
+                         ? Points(x - p.target)
+                         : Points{};
     const int at_limit = count_at_limit(p, x);
     mem.at_limit_share = p.elements.empty() ? 0.0 : double(at_limit) / double(p.elements.size());
     r.at_limit += at_limit;

@@ -28,6 +28,7 @@ struct StrainMemory {
   double at_limit_share = 0;  // share of its elements at a limit after the last projection
   int global_hold = 0;        // auto: steps left that go global at once
   std::vector<double> duals;  // the last global projection's duals (ProjectionSolver::save_duals); empty: none
+  Points correction;          // that projection's answer less its targets, per point; empty: none
 };
 
 struct State {

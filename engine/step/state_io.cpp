@@ -9,7 +9,7 @@ namespace taut {
 namespace {
 
 // Bumped whenever State's fields change: an old checkpoint is refused, not misread.
-constexpr char kMagic[8] = {'T', 'A', 'U', 'T', 'S', 'T', '0', '2'};
+constexpr char kMagic[8] = {'T', 'A', 'U', 'T', 'S', 'T', '0', '3'};
 
 class Writer {
  public:
@@ -147,6 +147,7 @@ std::string save_state(const State& s) {
     w.pod(m.at_limit_share);
     w.pod(int64_t(m.global_hold));
     w.vec(m.duals);
+    w.points(m.correction);
   }
   return std::move(w.out_);
 }
@@ -184,6 +185,7 @@ State load_state(const std::string& bytes, const Model& model) {
     m.at_limit_share = r.pod<double>();
     m.global_hold = int(r.pod<int64_t>());
     m.duals = r.vec<double>();
+    m.correction = r.points("a strain stage's correction", -1);
   }
   if (!r.done()) throw StateFormatError("trailing bytes (corrupt, or another version)");
   return s;

@@ -148,7 +148,8 @@ TEST_CASE("projection: a step that starts turned over is set right against the l
 
 TEST_CASE("step: a State saved mid-run and restored into a new stepper continues the run bit for bit", "[step]") {
   // Everything a step reads from earlier steps is in State (the last configuration within the
-  // limits, scripted poses, auto mode's counts and the duals a global projection starts from): a
+  // limits, scripted poses, auto mode's counts and the duals and correction a global projection
+  // starts from): a
   // fresh Stepper given a copy continues exactly as the uninterrupted run. At [0.99, 1.01] the
   // soft cloth breaks its limits in integration in the steps compared, and in global mode each
   // projection is warm-started from the last step's duals.
@@ -164,7 +165,8 @@ TEST_CASE("step: a State saved mid-run and restored into a new stepper continues
     through = s;
     for (int k = 0; k < 5; ++k) {
       const StepReport r = stepper.step(model, through);
-      warm = warm || (r.limiting.mode_used == "global" && !through.strain_memory.at(0).duals.empty());
+      warm = warm || (r.limiting.mode_used == "global" && !through.strain_memory.at(0).duals.empty() &&
+                      through.strain_memory.at(0).correction.rows() > 0);
     }
   }
   CHECK(warm);  // the warm start was exercised
@@ -183,6 +185,40 @@ TEST_CASE("step: a State saved mid-run and restored into a new stepper continues
   CHECK((a.x - b.x).cwiseAbs().maxCoeff() == 0.0);
   CHECK((a.v - b.v).cwiseAbs().maxCoeff() == 0.0);
   CHECK(a.last_valid.step == b.last_valid.step);
+}
+
+TEST_CASE("strain stage: a global projection starts from the last step's correction and needs fewer iterations",
+          "[step]") {
+  // The correction (answer less targets) of a hanging sheet changes little from step to step, so
+  // the targets plus the last one are nearly this step's answer: the first round takes its frames
+  // and its start from there. The same run with the correction dropped before every step (the
+  // targets' frames and start, the last step's duals as before) must reach the same limits with
+  // more iterations; both are deterministic counts.
+  SimDef def = hanging_cloth_def(0.999, 1.001, 5.0);
+  def.materials[0].limiting.mode = StrainMode::Global;
+  const Model model = build_model(def);
+  auto run = [&](bool keep) {
+    State s = initial_state(model);
+    Stepper stepper(model);
+    int iterations = 0, rounds = 0, guessed = 0;
+    for (int k = 0; k < 20; ++k) {
+      if (!keep && !s.strain_memory.empty()) s.strain_memory.at(0).correction = Points{};
+      guessed += !s.strain_memory.empty() && s.strain_memory.at(0).correction.rows() > 0 ? 1 : 0;
+      const StepReport r = stepper.step(model, s);
+      REQUIRE(r.limiting.status == SolveStatus::Optimal);
+      REQUIRE(r.strain.flipped == 0);
+      REQUIRE(*r.strain.max_violation < 1e-6);  // (the solver's tolerance is 1e-8 on the residuals)
+      iterations += r.limiting.iterations;
+      rounds += r.limiting.rounds;
+    }
+    return std::array<int, 3>{iterations, rounds, guessed};
+  };
+  const auto with = run(true), without = run(false);
+  INFO("iterations " << with[0] << " against " << without[0] << ", rounds " << with[1] << " against " << without[1]);
+  CHECK(with[2] > 10);  // the guess was used in most steps
+  CHECK(without[2] == 0);
+  CHECK(with[0] < without[0]);
+  CHECK(with[1] <= without[1]);
 }
 
 TEST_CASE("step: a State's bytes are refused when truncated, altered in length or of another model", "[step]") {

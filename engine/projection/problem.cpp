@@ -111,18 +111,31 @@ double update_frame_row(LinearRow& r, const Points& x) {
   return update_frame_row(r, F, polar_factor(F));
 }
 
-ProblemCheck check_problem(const ProjectionProblem& p, const Points& x) {
+namespace {
+// Fewer elements are checked on one thread (a parallel region costs more).
+constexpr long kParallelChecks = 1024;
+}  // namespace
+
+ProblemCheck check_problem(const ProjectionProblem& p, const Points& x, bool objective) {
   ProblemCheck c;
-  for (const auto& e : p.elements) {
-    const ElementCheck ec = check_element(e, x);
-    c.max_violation = std::max(c.max_violation, ec.violation);
-    c.flipped += ec.flipped ? 1 : 0;
+  double max_violation = c.max_violation;
+  int flipped = 0;
+  const long ne = long(p.elements.size());
+  // (ipm's trace checks every iterate: 2 ms an iteration on 18,432 triangles on one thread; a
+  // maximum and a count do not depend on the order)
+#pragma omp parallel for schedule(static) if (ne > kParallelChecks) reduction(max : max_violation) reduction(+ : flipped)
+  for (long k = 0; k < ne; ++k) {
+    const ElementCheck ec = check_element(p.elements[size_t(k)], x);
+    max_violation = std::max(max_violation, ec.violation);
+    flipped += ec.flipped ? 1 : 0;
   }
+  c.max_violation = max_violation;
+  c.flipped = flipped;
   for (const auto& r : p.rows) {
     const double v = row_truth(r, x);
     c.max_row_violation = std::max({c.max_row_violation, r.lo - v, v - r.hi});
   }
-  c.objective = projection_objective(p, x);
+  if (objective) c.objective = projection_objective(p, x);
   return c;
 }
 
@@ -175,11 +188,18 @@ namespace {
 // band (s_max - s_min, or s_min alone without an upper limit). A solve meets its active
 // constraints to about its tolerance, far inside this; a constraint slack by more is inactive.
 constexpr double kBindingBand = 1e-2;
+// Frames of fewer elements are updated on one thread (a parallel region costs more).
+constexpr long kParallelFrames = 256;
 }  // namespace
 
 double update_frames(ProjectionProblem& p, const Points& x, double* binding) {
   double change = 0, bound_change = 0;
-  for (auto& e : p.elements) {
+  const long ne = long(p.elements.size());
+  // (a polar decomposition per element: 20 ms a call on 18,432 triangles on one thread; the
+  // maxima do not depend on the order)
+#pragma omp parallel for schedule(static) if (ne > kParallelFrames) reduction(max : change, bound_change)
+  for (long k = 0; k < ne; ++k) {
+    ProjElement& e = p.elements[size_t(k)];
     if (e.fixed_frame) continue;
     const Mat3 F = element_F(e, x);
     const Mat3 R = polar_rotation(F);

@@ -119,7 +119,8 @@ struct ProblemCheck {
   double max_row_violation = 0;  // over linear rows
   double objective = 0;          // sum m_i |x_i - x*_i|^2
 };
-ProblemCheck check_problem(const ProjectionProblem& p, const Points& x);
+// (objective false: ProblemCheck::objective is left 0, for a caller that has it at hand)
+ProblemCheck check_problem(const ProjectionProblem& p, const Points& x, bool objective = true);
 // sum_k coef_k . x_point_k, the value a row bounds (what solvers see)
 double row_value(const LinearRow& r, const Points& x);
 // What the row promises at x: row_value, or for a frame row its exact measure (FrameRow).

@@ -25,6 +25,9 @@ namespace {
 // to 1,000 measured the same.
 bool parallel_loop(std::size_t elements) { return elements > 256; }
 
+// Normal matrices of at least this many unknowns are ordered by nested dissection (see the analysis).
+constexpr long kNestedDissectionUnknowns = 20000;
+
 // Allocator for the per-element arrays (tens of MB at 10k elements). On a VM a first-touch page
 // fault costs microseconds, and 4 KiB pages made allocating them 0.2 s of a 1.3 s solve at 9,600
 // triangles; 2 MiB pages (transparent huge pages on request) take that to a few ms.
@@ -277,13 +280,20 @@ class IpmSolver final : public ProjectionSolver {
       Eigen::Matrix<double, 12, 1> db = Eigen::Matrix<double, 12, 1>::Zero();
       for (int a = 0; a < 4; ++a)
         if (b.v[a] >= 0 && free_[b.v[a]] >= 0) db.segment<3>(3 * a) = d.segment<3>(3 * free_[b.v[a]]);
-      const Eigen::Matrix<double, 12, 1> kd = b.K * db;
+      Eigen::Matrix<double, 12, 1> kd;
+      if (b.v[3] < 0) {  // a triangle's block: its last three rows and columns are 0
+        kd.head<9>().noalias() = b.K.topLeftCorner<9, 9>() * db.head<9>();
+        kd.tail<3>().setZero();
+      } else {
+        kd.noalias() = b.K * db;
+      }
       for (int a = 0; a < 4; ++a)
         if (b.v[a] >= 0 && free_[b.v[a]] >= 0) out.segment<3>(3 * free_[b.v[a]]) += kd.segment<3>(3 * a);
     }
   }
   void residuals(const Points& x);
   void certificate_forces(std::vector<double>& out) const;
+  void assemble_base();
   bool assemble_and_factor();
   void solve_direction(const Eigen::VectorXd& rhs, Eigen::VectorXd& dx);
   // (M + A^T H A) dx element by element, as the dual direction sees the operator
@@ -324,7 +334,9 @@ class IpmSolver final : public ProjectionSolver {
   BigVector<Cone<6>> up_;
   BigVector<Cone<3>> lo_;
   std::vector<RowSide> sides_;
-  Eigen::VectorXd rx_;  // per free unknown
+  Eigen::VectorXd rx_;        // per free unknown
+  Eigen::VectorXd mdx_;       // the objective's gradient at the iterate, M (x - x*) + K (x - x*), per free unknown
+  std::vector<double> base_;  // the normal matrix's constant part (masses and metric), in N_'s slots
   // per element: condensed system pieces
   BigVector<MatS> Nc_, Nps_;
   BigVector<Eigen::LLT<MatS>> Ppv_;
@@ -502,10 +514,11 @@ void IpmSolver::certificate_forces(std::vector<double>& out) const {
 // Primal residuals of every cone and the dual residual rx = M (x - x*) - A^T z.
 void IpmSolver::residuals(const Points& x) {
   const ProjectionProblem& p = *prob_;
-  rx_.setZero(3 * nfree_);
+  mdx_.setZero(3 * nfree_);
   for (int i = 0; i < p.num_points(); ++i)
-    if (free_[i] >= 0) rx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
-  if (!p.metric.empty()) add_metric(displacement(x), rx_);
+    if (free_[i] >= 0) mdx_.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
+  if (!p.metric.empty()) add_metric(displacement(x), mdx_);
+  rx_ = mdx_;
   const long ne = long(p.elements.size());
 #pragma omp parallel for schedule(static) if (parallel_loop(std::size_t(ne)))
   for (long k = 0; k < ne; ++k) {
@@ -527,6 +540,27 @@ void IpmSolver::residuals(const Points& x) {
 
 // Assembly of the normal matrix element by element into the analysed pattern, then its
 // factorisation with the shifted retries; one function so that a retry reuses the assembly.
+// The normal matrix's part that no iteration changes: the shared points' masses and the metric.
+void IpmSolver::assemble_base() {
+  const ProjectionProblem& p = *prob_;
+  base_.assign(size_t(N_.nonZeros()), 0.0);
+  double* val = base_.data();
+  for (int i = 0; i < p.num_points(); ++i)
+    if (shared_[i] >= 0)
+      for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
+  for (size_t k = 0; k < p.metric.size(); ++k) {
+    const auto& b = p.metric[k];
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        const int* s = &metric_slot_[k][size_t((i * 4 + j) * 3)];
+        if (s[0] < 0) continue;
+        const int I = shared_[b.v[i]], J = shared_[b.v[j]];
+        for (int c = 0; c < 3; ++c)
+          for (int rr = (I == J ? c : 0); rr < 3; ++rr) val[s[c] + rr - (I == J ? c : 0)] += b.K(3 * i + rr, 3 * j + c);
+      }
+  }
+}
+
 bool IpmSolver::assemble_and_factor() {
   const ProjectionProblem& p = *prob_;
   const long ne = long(p.elements.size());
@@ -590,7 +624,7 @@ bool IpmSolver::assemble_and_factor() {
   }
   if (!ok) return false;
   double* val = N_.valuePtr();
-  std::fill(val, val + N_.nonZeros(), 0.0);
+  std::copy(base_.begin(), base_.end(), val);
   for (size_t k = 0; k < p.elements.size(); ++k) {
     const ElemLocal& L = local_[k];
     const auto& e = p.elements[k];
@@ -618,25 +652,19 @@ bool IpmSolver::assemble_and_factor() {
           for (int rr = (I == J ? c : 0); rr < 3; ++rr) val[s[c] + rr - (I == J ? c : 0)] += B(rr, c);
       }
   }
-  for (int i = 0; i < p.num_points(); ++i)
-    if (shared_[i] >= 0)
-      for (int c = 0; c < 3; ++c) val[diag_slot_[3 * shared_[i] + c]] += p.mass[i];
-  for (size_t k = 0; k < p.metric.size(); ++k) {
-    const auto& b = p.metric[k];
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
-        const int* s = &metric_slot_[k][size_t((i * 4 + j) * 3)];
-        if (s[0] < 0) continue;
-        const int I = shared_[b.v[i]], J = shared_[b.v[j]];
-        for (int c = 0; c < 3; ++c)
-          for (int rr = (I == J ? c : 0); rr < 3; ++rr) val[s[c] + rr - (I == J ? c : 0)] += b.K(3 * i + rr, 3 * j + c);
-      }
-  }
   if (nshared_ == 0) {  // every free point is private to its element
     analysed_ = true;
     return true;
   }
   if (!analysed_) {
+    // Nested dissection (METIS) for large normal matrices, CHOLMOD's default below (AMD, and
+    // METIS only where AMD's factor is very dense): on an 18,432-triangle sheet (28,221 unknowns) METIS leaves 1.52M
+    // nonzeros in L against AMD's 1.67M (flops 2.25e8 against 2.82e8, 95 against 100 ms per ipm iteration); on 8,192
+    // triangles (12,669 unknowns) 628k against 616k, and on collision zones of stacked layers it was slower.
+    auto& cm = llt_.cholmod();
+    const bool nd = N_.rows() >= kNestedDissectionUnknowns;
+    cm.nmethods = nd ? 1 : 0;
+    cm.method[0].ordering = nd ? CHOLMOD_METIS : CHOLMOD_GIVEN;  // (CHOLMOD's default list starts with GIVEN)
     with_serial_library([&] { llt_.analyzePattern(N_); });
     analysed_ = true;
   }
@@ -901,6 +929,7 @@ SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, dou
   {
     const auto ts = Clock::now();
     rebuilt = setup(p);
+    assemble_base();  // (the masses and the metric may change where the structure does not)
     ph_.setup += seconds_since(ts);
   }
   // Warm start (a later Kovalsky round): the previous solve's duals, which the solver still holds,
@@ -1099,25 +1128,24 @@ SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, dou
     }
     const double pres = std::sqrt(pres2);
     pres_hist.push_back(pres);
-    // dual residual relative to the two terms that must cancel
-    Eigen::VectorXd mdx(3 * nfree_);
-    for (int i = 0; i < p.num_points(); ++i)
-      if (free_[i] >= 0) mdx.segment<3>(3 * free_[i]) = p.mass[i] * (x.row(i) - p.target.row(i)).transpose();
-    if (!p.metric.empty()) add_metric(displacement(x), mdx);
+    // dual residual relative to the two terms that must cancel (residuals() left the objective's
+    // gradient in mdx_)
+    const Eigen::VectorXd& mdx = mdx_;
     const double dscale = std::max({mdx.norm(), (mdx - rx_).norm(), kTiny});
     const double dres = rx_.norm() / dscale;
 
-    const double fobj = 0.5 * projection_objective(p, x);
+    // (half of d^T (M + K) d with the gradient at hand: the metric's blocks are not read again)
+    const double fobj = 0.5 * displacement(x).dot(mdx);
     const double rgap = gap / std::max(fobj, f_floor);
     {
       tA = Clock::now();
-      const ProblemCheck c = check_problem(p, x);
+      const ProblemCheck c = check_problem(p, x, false);
       ph_.check += seconds_since(tA);
-      TracePoint tp{seconds_since(t0), c.max_violation, c.flipped, c.objective, pres, dres, rgap, 0};
+      TracePoint tp{seconds_since(t0), c.max_violation, c.flipped, 2.0 * fobj, pres, dres, rgap, 0};
       rep.trace.push_back(tp);
       if (settings_.verbose)
         std::fprintf(stderr, "ipm %3d  pres %.2e  dres %.2e  gap %.2e  viol %.2e  flipped %d  obj %.9g\n", it, pres,
-                     dres, rgap, c.max_violation, c.flipped, c.objective);
+                     dres, rgap, c.max_violation, c.flipped, 2.0 * fobj);
     }
     rep.iterations = it;
     if (pres <= tol && dres <= tol && rgap <= tol) {

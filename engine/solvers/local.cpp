@@ -69,8 +69,13 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
   };
   // auto: the whole problem instead, from the targets; what the local passes spent stays counted
   const double global_work = double(ne) * std::max(1, ls.global_iterations);
+  auto project_whole = [&](Points& xo) {
+    if (ls.whole_duals && !ls.whole_duals->empty()) solver.restore_duals(*ls.whole_duals);
+    const Points* guess = ls.whole_guess && ls.whole_guess->rows() == p.num_points() ? ls.whole_guess : nullptr;
+    return project(p, solver, s, xo, nullptr, guess, guess ? &p.target : nullptr);
+  };
   auto go_global = [&](std::string why) -> SolveReport {
-    SolveReport g = project(p, solver, s, x);
+    SolveReport g = project_whole(x);
     oc.global_iterations = g.iterations;
     g.iterations += out.iterations;
     g.rescued += out.rescued;
@@ -245,7 +250,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         // Zones grown this far around a push that spreads over a taut sheet still end at a border
         // where the limits break; the whole problem is what they were growing towards.
         Points xw;
-        SolveReport w = project(p, solver, s, xw);
+        SolveReport w = project_whole(xw);
         out.iterations += w.iterations;
         out.rescued += w.rescued;
         out.numerics += w.numerics;

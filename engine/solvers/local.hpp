@@ -36,6 +36,12 @@ struct LocalSettings {
   // (project(), from the targets) and keep its answer where it is optimal; otherwise the local
   // answer stays, with status iteration_limit, as without this.
   bool whole_when_exhausted = false;
+  // Where the call projects the whole problem (auto_global, whole_when_exhausted), it starts from
+  // these when given: the duals of an earlier solve of the whole problem (restore_duals) and a
+  // guess of the answer whose frames the first round takes (project()'s first_frames; the
+  // targets' frames are tried next where the guess's admit nothing).
+  const std::vector<double>* whole_duals = nullptr;
+  const Points* whole_guess = nullptr;
   // Deferred rounds: while passes still grow zones, each zone is solved in one frame round (its
   // answer meets the limits: the rounds only lower the objective), and once no element is left
   // outside its limits the zones solved, merged where they share points, get their Kovalsky

@@ -157,6 +157,15 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     StrainMemory& mem = state.strain_memory[size_t(l.mesh)];
     l.solver->restore_duals(mem.duals);
     const bool held_global = def.mode == StrainMode::Auto && mem.global_hold > 0;
+    // The last step's correction added to these targets predicts the answer (a hanging or
+    // draping sheet's changes little from step to step): a whole-mesh projection's first round
+    // takes its frames from there and starts there, with the last step's duals, and the targets'
+    // frames are tried next where the guess's admit nothing. Measured (2,048 triangles, global, 40
+    // steps, ipm iterations): [0.999, 1.001] 729 -> 464, the second round then needed in 4 steps
+    // instead of 39; 500 times the density 425 -> 403.
+    Points guess;
+    if (l.solver->uses_frames() && mem.correction.rows() == p.num_points()) guess = p.target + mem.correction;
+    const Points* first = guess.rows() > 0 ? &guess : nullptr;
     const bool go_global = def.mode == StrainMode::Global || held_global ||
                            (def.mode == StrainMode::Auto && mem.at_limit_share > kGlobalAtLimitShare);
     if (mem.global_hold > 0) --mem.global_hold;
@@ -169,15 +178,6 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
                             : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
                                   "% of the elements at a limit";
       }
-      // The last step's correction added to these targets predicts the answer (a hanging or
-      // draping sheet's changes little from step to step): the first round takes its frames from
-      // there and starts there, with the last step's duals, and the targets' frames are tried next
-      // where the guess's admit nothing. Measured (2,048 triangles, global, 40 steps, ipm
-      // iterations): [0.999, 1.001] 729 -> 464, the second round then needed in 4 steps instead of
-      // 39; 500 times the density 425 -> 403.
-      Points guess;
-      if (l.solver->uses_frames() && mem.correction.rows() == p.num_points()) guess = p.target + mem.correction;
-      const Points* first = guess.rows() > 0 ? &guess : nullptr;
       sr = project(p, *l.solver, l.settings, x, nullptr, first, first ? &p.target : nullptr);
     } else {
       LocalSettings ls;
@@ -185,6 +185,9 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
       ls.ring_factor = kRingFactor;
       ls.ring_factor_from = kRingFactorFrom;
       if (mem.global_iterations > 0) ls.global_iterations = mem.global_iterations;
+      // (auto going global after local passes: the zones' solves replaced the duals ipm held)
+      ls.whole_duals = &mem.duals;
+      ls.whole_guess = first;
       sr = project_local(p, *l.solver, l.settings, ls, x, nullptr, nullptr, &oc);
     }
     // (a projection that had nothing to do says nothing about the cost of the next one)

@@ -161,8 +161,8 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     // draping sheet's changes little from step to step): a whole-mesh projection's first round
     // takes its frames from there and starts there, with the last step's duals, and the targets'
     // frames are tried next where the guess's admit nothing. Measured (2,048 triangles, global, 40
-    // steps, ipm iterations): [0.999, 1.001] 729 -> 464, the second round then needed in 4 steps
-    // instead of 39; 500 times the density 425 -> 403.
+    // steps, ipm iterations, with ipm's warm-dual lift): [0.999, 1.001] 830 -> 464, the second
+    // round then needed in 4 steps instead of 39; 500 times the density 446 -> 403.
     Points guess;
     if (l.solver->uses_frames() && mem.correction.rows() == p.num_points()) guess = p.target + mem.correction;
     const Points* first = guess.rows() > 0 ? &guess : nullptr;

@@ -538,8 +538,6 @@ void IpmSolver::residuals(const Points& x) {
   }
 }
 
-// Assembly of the normal matrix element by element into the analysed pattern, then its
-// factorisation with the shifted retries; one function so that a retry reuses the assembly.
 // The normal matrix's part that no iteration changes: the shared points' masses and the metric.
 void IpmSolver::assemble_base() {
   const ProjectionProblem& p = *prob_;
@@ -561,6 +559,8 @@ void IpmSolver::assemble_base() {
   }
 }
 
+// Assembly of the normal matrix element by element into the analysed pattern, then its
+// factorisation with the shifted retries; one function so that a retry reuses the assembly.
 bool IpmSolver::assemble_and_factor() {
   const ProjectionProblem& p = *prob_;
   const long ne = long(p.elements.size());
@@ -658,9 +658,10 @@ bool IpmSolver::assemble_and_factor() {
   }
   if (!analysed_) {
     // Nested dissection (METIS) for large normal matrices, CHOLMOD's default below (AMD, and
-    // METIS only where AMD's factor is very dense): on an 18,432-triangle sheet (28,221 unknowns) METIS leaves 1.52M
-    // nonzeros in L against AMD's 1.67M (flops 2.25e8 against 2.82e8, 95 against 100 ms per ipm iteration); on 8,192
-    // triangles (12,669 unknowns) 628k against 616k, and on collision zones of stacked layers it was slower.
+    // METIS only where AMD's factor is very dense): on an 18,432-triangle sheet (28,221 unknowns)
+    // METIS leaves 1.52M nonzeros in L against AMD's 1.67M (flops 2.25e8 against 2.82e8, 95 against
+    // 100 ms per ipm iteration); on 8,192 triangles (12,669 unknowns) 628k against 616k, and on
+    // collision zones of stacked layers it was slower.
     auto& cm = llt_.cholmod();
     const bool nd = N_.rows() >= kNestedDissectionUnknowns;
     cm.nmethods = nd ? 1 : 0;
@@ -961,9 +962,9 @@ SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, dou
     restore_pending_ = false;
   }
   const bool warm_start = warm && duals_ok;
-  int degree = 0;
-  for (const auto& e : p.elements) degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
-  degree += int(sides_.size());
+  int cone_degree = 0;
+  for (const auto& e : p.elements) cone_degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
+  const int degree = cone_degree + int(sides_.size());
 
   double diam = (p.target.colwise().maxCoeff() - p.target.colwise().minCoeff()).norm();
   if (!(diam > 0)) diam = 1.0;
@@ -1027,8 +1028,6 @@ SolveReport IpmSolver::run(const ProjectionProblem& p, Points& x, bool warm, dou
       if (p.elements[k].upper) part_a_[k] += up_[k].s.cwiseProduct(up_[k].z).sum();
       if (p.elements[k].lower) part_a_[k] += lo_[k].s.cwiseProduct(lo_[k].z).sum();
     }
-    int cone_degree = 0;
-    for (const auto& e : p.elements) cone_degree += (e.upper ? 6 : 0) + (e.lower ? 3 : 0);
     const double floor = kWarmCentre * ordered_sum(part_a_) / std::max(cone_degree, 1);
     auto centre = [floor](auto& c) {
       constexpr int K = std::decay_t<decltype(c.s)>::RowsAtCompileTime;

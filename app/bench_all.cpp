@@ -207,18 +207,42 @@ std::string csv(const Table& t) {
 // A guard rule broken: which figure, where, what it was and what the rule allows.
 struct Broken {
   std::string rule, where, detail;
+  std::string why = {};  // a known exception's reason
+};
+
+// A known exception: one full-size case whose figure breaks a rule for a reason measured and
+// written down (guard.json "known"). It still breaks the rule, and summary.md lists it so; it
+// fails the guard only where it is worse than the value recorded with it.
+struct Known {
+  std::string rule, subject, why;
+  double max = 0;
 };
 
 struct Guard {
   std::map<std::string, double> max;  // rule id -> largest value allowed
+  std::vector<Known> known;
   bool has(const std::string& id) const { return max.count(id) > 0; }
-  std::vector<Broken> broken;
-  // `floor`: a coarser limit the figure cannot be measured below (a reference's own accuracy)
-  void check(const std::string& id, const std::string& where, double value, double floor = 0) {
+  std::vector<Broken> broken, excepted;
+  // `where` names the result (file and case); `subject` the case alone ("fig2 ipm"), which known
+  // exceptions name; `full` says whether the result is full-size (known exceptions are of
+  // full-size cases: a quick result is held to the rule alone). `floor`: a coarser limit the
+  // figure cannot be measured below (a reference's own accuracy).
+  void check(const std::string& id, const std::string& where, double value, double floor = 0,
+             const std::string& subject = "", bool full = false) {
     if (!has(id)) return;
     const double limit = std::max(max.at(id), floor);
-    if (!(value <= limit))  // NaN breaks it too
-      broken.push_back({id, where, num(value) + " > " + num(limit)});
+    if (value <= limit) return;  // (NaN breaks it)
+    const std::string detail = num(value) + " > " + num(limit);
+    for (const Known& k : known)
+      if (full && k.rule == id && k.subject == subject) {
+        if (value <= k.max) {
+          excepted.push_back({id, where, detail + " (a known exception, recorded at most " + num(k.max) + ")", k.why});
+          return;
+        }
+        broken.push_back({id, where, detail + ", and above the " + num(k.max) + " recorded as a known exception"});
+        return;
+      }
+    broken.push_back({id, where, detail});
   }
   void require(const std::string& id, const std::string& where, bool ok, const std::string& what) {
     if (has(id) && !ok) broken.push_back({id, where, what});
@@ -252,6 +276,21 @@ Guard read_guard(const std::string& path) {
       throw std::runtime_error(where + ".why: expected the reason for the rule");
     if (!r.contains("max") || !r["max"].is_number()) throw std::runtime_error(where + ".max: expected a number");
     g.max[r["id"].get<std::string>()] = r["max"].get<double>();
+  }
+  if (j.contains("known")) {
+    if (!j["known"].is_array()) throw std::runtime_error(path + ": known: expected an array");
+    for (size_t k = 0; k < j["known"].size(); ++k) {
+      const auto& r = j["known"][k];
+      const std::string where = path + ": known[" + std::to_string(k) + "]";
+      if (!r.contains("rule") || !r["rule"].is_string() || !g.has(r["rule"].get<std::string>()))
+        throw std::runtime_error(where + ".rule: expected the id of one of this file's rules");
+      if (!r.contains("case") || !r["case"].is_string() || r["case"].get<std::string>().empty())
+        throw std::runtime_error(where + ".case: expected the case it excepts, e.g. \"fig2 ipm\"");
+      if (!r.contains("why") || !r["why"].is_string() || r["why"].get<std::string>().empty())
+        throw std::runtime_error(where + ".why: expected the reason, with what was measured");
+      if (!r.contains("max") || !r["max"].is_number()) throw std::runtime_error(where + ".max: expected a number");
+      g.known.push_back({r["rule"], r["case"], r["why"], r["max"].get<double>()});
+    }
   }
   return g;
 }
@@ -327,6 +366,7 @@ int bench_collect(const BenchCollectOptions& opt) {
     const std::string machine = machine_of(j);
     machines[machine].push_back(f.string());
     const std::string where = f.string();
+    const bool full = !j.value("quick", false);  // (known exceptions are of full-size cases)
     try {
       if (bench == "strain") {
         for (const auto& c : j.at("cases")) {
@@ -352,7 +392,7 @@ int bench_collect(const BenchCollectOptions& opt) {
             if ((label == "ipm" || label == "sdpa") && !r.value("rel_gap", nlohmann::json()).is_null()) {
               // the gap can be measured no finer than the reference's own certified accuracy
               const double floor = r.contains("rel_gap_floor") ? dbl(r["rel_gap_floor"]) : 0.0;
-              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor);
+              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor, name + " " + label, full);
             }
             if (const auto& own = r.value("own_problem", nlohmann::json()); own.is_object()) {
               guard.require("strain_own_problem_gap", at, own.at("status") == "optimal",
@@ -403,7 +443,7 @@ int bench_collect(const BenchCollectOptions& opt) {
           guard.require("collision_completed", at, r.at("completed").get<bool>(),
                         "did not complete: " + text(r, "error"));
           guard.check("collision_remaining", at, dbl(r.at("remaining_max")));
-          guard.check("collision_violation", at, dbl(r.at("max_strain_violation")));
+          guard.check("collision_violation", at, dbl(r.at("max_strain_violation")), 0, scene + " sdp", full);
           guard.check("collision_flipped", at, dbl(r.at("max_flipped")));
         }
       } else if (bench == "stability") {
@@ -498,12 +538,23 @@ int bench_collect(const BenchCollectOptions& opt) {
     }
     if (!opt.guard.empty()) {
       md += "## Guard (" + opt.guard + ")\n\n";
-      if (guard.broken.empty()) md += "Every correctness figure is within its rule.\n";
+      if (guard.broken.empty() && guard.excepted.empty()) md += "Every correctness figure is within its rule.\n";
+      if (guard.broken.empty() && !guard.excepted.empty())
+        md += "Every correctness figure is within its rule or its known exception.\n";
       for (const Broken& b : guard.broken) md += "- **" + b.rule + "** broken at " + b.where + ": " + b.detail + "\n";
+      if (!guard.excepted.empty()) {
+        md += "\nKnown exceptions (each breaks its rule, for the reason given, by no more than recorded):\n\n";
+        for (const Broken& b : guard.excepted)
+          md += "- **" + b.rule + "** broken at " + b.where + ": " + b.detail + ". " + b.why + "\n";
+      }
       md += "\n";
-      summary["guard"] = {{"file", opt.guard}, {"broken", nlohmann::json::array()}};
+      summary["guard"] = {
+          {"file", opt.guard}, {"broken", nlohmann::json::array()}, {"known_exceptions", nlohmann::json::array()}};
       for (const Broken& b : guard.broken)
         summary["guard"]["broken"].push_back({{"rule", b.rule}, {"where", b.where}, {"detail", b.detail}});
+      for (const Broken& b : guard.excepted)
+        summary["guard"]["known_exceptions"].push_back(
+            {{"rule", b.rule}, {"where", b.where}, {"detail", b.detail}, {"why", b.why}});
     }
     if (!stability_cells.empty()) {
       // the cells of every stability file in one grid
@@ -519,6 +570,9 @@ int bench_collect(const BenchCollectOptions& opt) {
     std::fprintf(stderr, "%s: %s\n", me, e.what());
     return 1;
   }
+  for (const Broken& b : guard.excepted)
+    std::fprintf(stderr, "%s: guard rule %s broken at %s: %s; why: summary.md\n", me, b.rule.c_str(), b.where.c_str(),
+                 b.detail.c_str());
   for (const Broken& b : guard.broken)
     std::fprintf(stderr, "%s: guard rule %s broken at %s: %s\n", me, b.rule.c_str(), b.where.c_str(), b.detail.c_str());
   std::printf("%s\n", (fs::path(opt.out) / "summary.md").c_str());

@@ -69,6 +69,36 @@ check "... also in summary.md" contains "$tmp/bad_out/summary.md" "strain_violat
 "$taut" bench collect "$tmp/bad" --out "$tmp/bad_out2" >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "without a guard, collect only merges (exit 0)" status_is $rc 0
 
+# A known exception (guard.json "known"): a full-size case may break its rule by up to the value
+# recorded with its reason; worse than that, or in a quick result, it is broken.
+mkdir -p "$tmp/known/full" "$tmp/known/worse" "$tmp/known/quick"
+/usr/bin/python3 - "$guard" "$tmp/known/guard.json" "$tmp/all/cells/strain_fig6/bench.json" "$tmp/known" <<'PY'
+import json, sys
+g = json.load(open(sys.argv[1]))
+g["known"] = [{"rule": "strain_reference_gap", "case": "fig6 ipm", "max": 1e-5, "why": "a test's reason"}]
+json.dump(g, open(sys.argv[2], "w"))
+for sub, gap, quick in (("full", 5e-6, False), ("worse", 2e-5, False), ("quick", 5e-6, True)):
+    s = json.load(open(sys.argv[3]))
+    s["quick"] = quick
+    for r in s["cases"][0]["results"]:
+        if r["label"] == "ipm":
+            r["rel_gap"], r["rel_gap_floor"] = gap, 0
+    json.dump(s, open(sys.argv[4] + "/" + sub + "/bench.json", "w"))
+PY
+"$taut" bench collect "$tmp/known/full" --out "$tmp/known/out1" --guard "$tmp/known/guard.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a known exception within its recorded value exits 0" status_is $rc 0
+check "... listed in summary.md with its reason" contains "$tmp/known/out1/summary.md" "fig6 ipm: 5e-06 > 1e-06 (a known exception, recorded at most 1e-05). a test's reason"
+check "... and on stderr" contains "$tmp/err" "guard rule strain_reference_gap broken at .*fig6 ipm: 5e-06 > 1e-06 (a known exception"
+"$taut" bench collect "$tmp/known/worse" --out "$tmp/known/out2" --guard "$tmp/known/guard.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a known exception worse than recorded exits 1" status_is $rc 1
+check "... saying so" contains "$tmp/err" "fig6 ipm: 2e-05 > 1e-06, and above the 1e-05 recorded as a known exception"
+"$taut" bench collect "$tmp/known/quick" --out "$tmp/known/out3" --guard "$tmp/known/guard.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a quick result is held to the rule alone (exit 1)" status_is $rc 1
+printf '{"rules": [{"id": "strain_violation", "max": 1e-6, "why": "w"}], "known": [{"rule": "strain_flipped", "case": "c", "max": 1, "why": "w"}]}' >"$tmp/badknown.json"
+"$taut" bench collect "$tmp/all/cells" --out "$tmp/x" --guard "$tmp/badknown.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a known exception of a rule the file lacks exits 2" status_is $rc 2
+check "... naming the key" contains "$tmp/err" "known\[0\].rule: expected the id of one of this file's rules"
+
 # bad input
 printf '{"rules": [{"id": "strain_violation", "max": 1e-6}]}' >"$tmp/noreason.json"
 "$taut" bench collect "$tmp/all/cells" --out "$tmp/x" --guard "$tmp/noreason.json" >"$tmp/out" 2>"$tmp/err"; rc=$?

@@ -116,6 +116,7 @@ nlohmann::json step_json(const StepReport& r) {
                        {"whole_projections", r.collisions.whole_projections},
                        {"whole_kept", r.collisions.whole_kept},
                        {"whole_first", r.collisions.whole_first},
+                       {"whole_held", r.collisions.whole_held},
                        {"failsafe", r.collisions.failsafe},
                        {"failsafe_zones", r.collisions.failsafe_zones},
                        {"solver_iterations", r.collisions.solver_iterations},

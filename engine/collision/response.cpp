@@ -68,6 +68,7 @@ void accumulate(CollisionReport& c, const CollisionReport& r) {
   c.whole_projections += r.whole_projections;
   c.whole_kept += r.whole_kept;
   c.whole_first += r.whole_first;
+  c.whole_held += r.whole_held;
   c.failsafe = c.failsafe || r.failsafe;
   c.failsafe_zones = std::max(c.failsafe_zones, r.failsafe_zones);
   c.solver_iterations += r.solver_iterations;

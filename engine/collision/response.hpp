@@ -38,6 +38,7 @@ struct CollisionReport {
   int whole_projections = 0;          // sdp: whole-problem projections after zones ran out (local.hpp)
   int whole_kept = 0;                 // ... of which the optimal answer was kept
   int whole_first = 0;                // sdp: whole-problem projections instead of zones covering most of it
+  int whole_held = 0;                 // sdp: ... made at once, after an earlier call of the step ran out of passes
   bool failsafe = false;              // rigid impact zones were used
   int failsafe_zones = 0;             // rigid zones at the end of the fail-safe
   int solver_iterations = 0;          // projection solver iterations, over all zones and iterations
@@ -76,6 +77,10 @@ class ContactResponse {
   virtual ~ContactResponse() = default;
   // At the start of each step's collision stage: forget what the last step's iterations learnt.
   virtual void start_step() {}
+  // At the start of each whole step, before its substeps and their retries (start_step comes at
+  // each of those): forget what the last whole step learnt. Checkpoints fall between whole steps,
+  // so what a response keeps from one substep to the next needs no saving.
+  virtual void start_whole_step() {}
   // Projects `target` (the positions before the response) onto the constraints of `contacts` (all
   // that this step found so far) and returns true with the result in x; false when no projection
   // met every contact row (r.message says why; x is then as the last accepted projection left it).
@@ -111,6 +116,7 @@ class CollisionHandler {
               CollisionReport& r);
   // The contacts of the last handle() (its response's constraints), for the velocity update.
   const std::vector<Contact>& contacts() const { return contacts_; }
+  void start_whole_step() { response_->start_whole_step(); }
 
  private:
   CollisionDef def_;

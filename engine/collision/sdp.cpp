@@ -94,6 +94,7 @@ class SdpResponse : public ContactResponse {
     level_ = first_level_;
     zones_level_ = -1;  // no zones carried over from the last step (project clears them)
   }
+  void start_whole_step() override { whole_at_once_ = false; }
   bool project(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
                Points& x, CollisionReport& r) override;
 
@@ -105,6 +106,13 @@ class SdpResponse : public ContactResponse {
   // the zones of this step's last projection, and the level they were solved at
   std::vector<char> zones_;
   int zones_level_ = -1;
+  // Once a call of this whole step ran out of zone passes and kept the whole problem's answer, the
+  // step's later calls (its later detection iterations, substeps and retries) project the whole
+  // problem first: their zones would grow the same way. On issue 17's 48 x 48 sheet struck at
+  // 30 m/s, every first detection iteration of a substep grew its zones through four passes
+  // (about 130, 500, 1,700 and 3,800 of 4,608 elements, 0.39 s) before the whole projection (0.31
+  // s) it ended with. ball_three_layers' zones never run out of passes, so it does not change.
+  bool whole_at_once_ = false;
 };
 
 bool SdpResponse::project(const Model& model, const Points& x0, const Points& target,
@@ -154,7 +162,10 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     zones_level_ = level_;
     int zones = 0;
     LocalOutcome oc;
+    zp_.local.whole_at_once = whole_at_once_ && level_ == 0;
     sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_, &oc);
+    if (oc.whole_kept && level_ == 0) whole_at_once_ = true;
+    r.whole_held += oc.whole_at_once ? 1 : 0;
     r.zones += zones;
     r.whole_projections += oc.whole_finish ? 1 : 0;
     r.whole_first += oc.went_global ? 1 : 0;

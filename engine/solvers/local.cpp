@@ -223,6 +223,23 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         if (!z.fixed[i]) x.row(zp.global[size_t(i)]) = xz.row(i);
     }
   };
+  if (ls.whole_at_once) {
+    Points xw;
+    SolveReport w = project_whole(xw);
+    oc.global_iterations = w.iterations;
+    if (w.status == SolveStatus::Optimal) {
+      x = xw;
+      w.wall_s = elapsed();
+      oc.whole_at_once = true;
+      publish();
+      return w;
+    }
+    // what it spent stays counted; the zones start from the targets as always
+    out.iterations += w.iterations;
+    out.rescued += w.rescued;
+    out.numerics += w.numerics;
+    out.phases += w.phases;
+  }
   out.status = SolveStatus::IterationLimit;
   int rings = std::max(1, ls.rings);
   std::vector<char> forced_row(p.rows.size(), 0);  // rows of a zone that was infeasible with them held
@@ -246,7 +263,8 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     }
     if (pass >= ls.max_passes) {
       out.message = "elements still outside their limits after " + std::to_string(ls.max_passes) + " passes";
-      if (ls.whole_when_exhausted) {
+      // (not where whole_at_once tried the same projection, from the same start, already)
+      if (ls.whole_when_exhausted && !ls.whole_at_once) {
         // Zones grown this far around a push that spreads over a taut sheet still end at a border
         // where the limits break; the whole problem is what they were growing towards.
         Points xw;

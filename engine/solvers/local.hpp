@@ -36,6 +36,10 @@ struct LocalSettings {
   // (project(), from the targets) and keep its answer where it is optimal; otherwise the local
   // answer stays, with status iteration_limit, as without this.
   bool whole_when_exhausted = false;
+  // Project the whole problem first (project(), from the targets) and keep its answer where it is
+  // optimal; otherwise go on with the zones as without this (sdp, after an earlier call of the same
+  // step ran out of passes: its zones grew towards the whole problem and ended there).
+  bool whole_at_once = false;
   // Where the call projects the whole problem (auto_global, whole_when_exhausted), it starts from
   // these when given: the duals of an earlier solve of the whole problem (restore_duals) and a
   // guess of the answer whose frames the first round takes (project()'s first_frames; the
@@ -53,14 +57,15 @@ struct LocalSettings {
 
 // What a call of project_local did, beyond its SolveReport.
 struct LocalOutcome {
-  int zones = 0;              // zones solved over all passes
-  long zone_elements = 0;     // their elements, summed
-  long work = 0;              // their elements times their solver iterations, summed
-  bool went_global = false;   // auto: the whole problem was projected instead
-  bool whole_finish = false;  // whole_when_exhausted: the whole problem's projection was tried
-  bool whole_kept = false;    // ... and its optimal answer kept
-  int global_iterations = 0;  // that projection's own iterations (the next estimate)
-  std::string why_global;     // which rule sent it there
+  int zones = 0;               // zones solved over all passes
+  long zone_elements = 0;      // their elements, summed
+  long work = 0;               // their elements times their solver iterations, summed
+  bool went_global = false;    // auto: the whole problem was projected instead
+  bool whole_finish = false;   // whole_when_exhausted: the whole problem's projection was tried
+  bool whole_kept = false;     // ... and its optimal answer kept
+  bool whole_at_once = false;  // whole_at_once: the whole problem's projection was optimal and kept
+  int global_iterations = 0;   // that projection's own iterations (the next estimate)
+  std::string why_global;      // which rule sent it there
 };
 
 // Writes every point's position into x. The report's `rounds` counts passes, and `zones` the zones

@@ -71,6 +71,7 @@ class CollideStage {
   static bool needed(const Model& model) { return bool(model.collisions); }
   CollideStage(const Model& model, StrainStage* strain);
   void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
+  void start_whole_step() { handler_.start_whole_step(); }
 
  private:
   CollisionHandler handler_;

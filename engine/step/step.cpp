@@ -171,6 +171,7 @@ StepReport Stepper::piece(const Model& model, const State& start, int j, int n, 
 }
 
 StepReport Stepper::step(const Model& model, State& state) {
+  if (collide_) collide_->start_whole_step();
   if (!model.substeps.enabled || model.substeps.max < 2) return attempt(model, state);
   const Stopwatch clock;
   const SubstepPlan plan = plan_substeps(model, state);

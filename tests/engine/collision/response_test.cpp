@@ -241,6 +241,61 @@ TEST_CASE("sdp: contacts whose first zones cover most of the mesh are projected 
   check_strain_held(model, x0, x);
 }
 
+TEST_CASE("sdp: once a step's zones ran out of passes, its later calls project the whole problem at once",
+          "[collision]") {
+  // A strip 2 m long held at both ends, limits [0.99, 1.01], its middle pushed 10 cm sideways by a
+  // ball: within the zones' 2 + 4 + 8 + 16 rings of 1.25 cm the push cannot spread (it would
+  // stretch their border by about 3.6%), so the passes run out and the whole problem's projection,
+  // which spreads it over the strip, is kept. The next call of the same whole step (a later
+  // substep) projects the whole problem at once; after start_whole_step the zones come first again.
+  SheetSpec spec;
+  spec.cells = {160, 4};
+  spec.size = {2.0, 0.05};
+  spec.plane = Plane::XY;
+  spec.limits = std::array<double, 2>{0.99, 1.01};
+  SimDef def = sheet_def(spec);
+  def.materials[0].limiting.mode = StrainMode::Local;
+  CollisionDef c;
+  c.thickness = 2e-3;
+  def.collisions = c;
+  PinDef ends;
+  ends.name = "ends";
+  for (int j = 0; j <= 4; ++j)
+    for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
+  def.pins.push_back(ends);
+  def.obstacles.push_back(ball_obstacle(0.05));
+  const Model model = build_model(def);
+  const Points x0 = model.X;
+  std::vector<Pose> p0(1), p1(1);
+  p0[0].t = Vec3(0, 0, -0.06);
+  p1[0].t = Vec3(0, 0, 0.04);
+  CollisionHandler handler(model);
+  auto call = [&] {
+    Points x = x0;
+    CollisionReport r;
+    handler.handle(model, x0, x, p0, p1, r);
+    INFO(r.message << " / " << r.error);
+    REQUIRE(r.error.empty());
+    CHECK(r.remaining == 0);
+    CHECK(!r.failsafe);
+    check_strain_held(model, x0, x);
+    return r;
+  };
+  handler.start_whole_step();
+  const CollisionReport first = call();
+  CHECK(first.whole_kept > 0);  // the zones ran out of passes
+  CHECK(first.whole_held == 0);
+  const CollisionReport second = call();  // the same whole step
+  CHECK(second.whole_held > 0);
+  CHECK(second.whole_projections == 0);
+  CHECK(second.solver_iterations < first.solver_iterations);
+  handler.start_whole_step();
+  const CollisionReport third = call();  // a new whole step: zones first, as the first call
+  CHECK(third.whole_held == 0);
+  CHECK(third.whole_kept == first.whole_kept);
+  CHECK(third.solver_iterations == first.solver_iterations);
+}
+
 TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {
   // A sheet held along its border, limits [0.99, 1.01], with a ball coming up through it from 1 cm
   // below to 9 cm above its plane: covering the ball stretches the sheet by more than 1%, so no

@@ -257,6 +257,32 @@ TEST_CASE("projection: local passes that run out finish with the whole problem w
   CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
 }
 
+TEST_CASE("projection: local mode projects the whole problem at once where asked", "[projection]") {
+  // With whole_at_once (sdp, once a call of the step ran out of passes) the call starts with the
+  // whole problem's projection and keeps its optimal answer: no zone is solved, and the answer is
+  // the whole problem's own.
+  Model model = limited_sheet(24, 24, 0.95, 1.05);
+  const Points cand = stretched_corner(model);
+  SolverSettings s;
+  auto ipm = make_ipm_solver(s);
+  LocalSettings at_once;
+  at_once.whole_at_once = true;
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xw;
+  int zones = -1;
+  LocalOutcome ow;
+  const SolveReport rw = project_local(p, *ipm, s, at_once, xw, &zones, nullptr, &ow);
+  INFO(rw.message);
+  REQUIRE(rw.status == SolveStatus::Optimal);
+  CHECK(ow.whole_at_once);
+  CHECK(zones == 0);
+  CHECK(rw.iterations == ow.global_iterations);
+  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
+  Points xg;
+  REQUIRE(project(pg, *ipm, s, xg).status == SolveStatus::Optimal);
+  CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
+}
+
 TEST_CASE("projection: local mode defers frame rounds until its zones stop growing", "[projection]") {
   // A corner of a 24 x 24 sheet stretched 30%: zones grow over several passes. With deferred
   // rounds (the default) each pass solves its zones in one frame round and the zones solved get

@@ -307,6 +307,22 @@ int bench_strain(const BenchOptions& opt) {
       std::optional<ProjectionProblem> kept;  // the defaults' last convex problem (own_problem below)
     };
     std::vector<Done> done;
+    // One untimed solve by the case's ipm run first. A process's first solve of a size touches its
+    // memory for the first time: glibc serves large blocks by mmap until a free raises its
+    // threshold, so that solve pays the page faults (2,048 triangles: 0.122 s to violation and gap
+    // 1e-6 as the first solve of the process, 0.069 s after another case; SDPA 7 s either way).
+    // Every contender is then timed on memory the process holds, as a simulation's steps after
+    // its first are; bench.json keeps the warm-up's time (`warm_up_s`).
+    double warm_up_s = 0;
+    for (const SolverRun& r : c.runs)
+      if (r.label == "ipm") {
+        ProjectionProblem p = base;
+        auto solver = make_solver(r.solver, r.settings);
+        Points x;
+        warm_up_s = project(p, *solver, r.settings, x).wall_s;
+        std::fprintf(stderr, "  warm-up        (ipm, not counted)  %8.3f s\n", warm_up_s);
+        break;
+      }
     for (const SolverRun& r : c.runs) {
       ProjectionProblem p = base;
       auto solver = make_solver(r.solver, r.settings);
@@ -421,7 +437,8 @@ int bench_strain(const BenchOptions& opt) {
                          {"points", base.num_points()},
                          {"limits", {c.limits[0], c.limits[1]}},
                          {"references", jrefs},
-                         {"reference_agreement", agreement}};
+                         {"reference_agreement", agreement},
+                         {"warm_up_s", warm_up_s}};
     jc["results"] = nlohmann::json::array();
     for (const auto& d : done) {
       const Reference* ref = ref_for(d.run.solver);

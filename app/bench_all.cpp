@@ -227,8 +227,8 @@ struct Guard {
   // exceptions name; `full` says whether the result is full-size (known exceptions are of
   // full-size cases: a quick result is held to the rule alone). `floor`: a coarser limit the
   // figure cannot be measured below (a reference's own accuracy).
-  void check(const std::string& id, const std::string& where, double value, double floor = 0,
-             const std::string& subject = "", bool full = false) {
+  void check(const std::string& id, const std::string& where, double value, double floor, const std::string& subject,
+             bool full) {
     if (!has(id)) return;
     const double limit = std::max(max.at(id), floor);
     if (value <= limit) return;  // (NaN breaks it)
@@ -282,8 +282,15 @@ Guard read_guard(const std::string& path) {
     for (size_t k = 0; k < j["known"].size(); ++k) {
       const auto& r = j["known"][k];
       const std::string where = path + ": known[" + std::to_string(k) + "]";
-      if (!r.contains("rule") || !r["rule"].is_string() || !g.has(r["rule"].get<std::string>()))
-        throw std::runtime_error(where + ".rule: expected the id of one of this file's rules");
+      // (pass/fail rules have no value to record)
+      static const std::set<std::string> valued = {
+          "strain_violation",  "strain_flipped",     "strain_reference_gap", "strain_own_problem_gap",
+          "dynamic_violation", "dynamic_flipped",    "collision_remaining",  "collision_violation",
+          "collision_flipped", "ccd_false_negatives"};
+      if (!r.contains("rule") || !r["rule"].is_string() || !g.has(r["rule"].get<std::string>()) ||
+          !valued.count(r["rule"].get<std::string>()))
+        throw std::runtime_error(where + ".rule: expected the id of one of this file's rules with a value (" +
+                                 "not a pass/fail rule such as cells_exit or stability_pass)");
       if (!r.contains("case") || !r["case"].is_string() || r["case"].get<std::string>().empty())
         throw std::runtime_error(where + ".case: expected the case it excepts, e.g. \"fig2 ipm\"");
       if (!r.contains("why") || !r["why"].is_string() || r["why"].get<std::string>().empty())
@@ -387,19 +394,21 @@ int bench_collect(const BenchCollectOptions& opt) {
             const std::string at = where + ": " + name + " " + label;
             guard.require("strain_optimal", at, r.at("status") == "optimal",
                           "status " + r.at("status").get<std::string>());
-            guard.check("strain_violation", at, dbl(r.at("max_violation")));
-            guard.check("strain_flipped", at, dbl(r.at("flipped")));
+            const std::string subject = name + " " + label;
+            guard.check("strain_violation", at, dbl(r.at("max_violation")), 0, subject, full);
+            guard.check("strain_flipped", at, dbl(r.at("flipped")), 0, subject, full);
             if ((label == "ipm" || label == "sdpa") && !r.value("rel_gap", nlohmann::json()).is_null()) {
               // the gap can be measured no finer than the reference's own certified accuracy
               const double floor = r.contains("rel_gap_floor") ? dbl(r["rel_gap_floor"]) : 0.0;
-              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor, name + " " + label, full);
+              guard.check("strain_reference_gap", at, dbl(r["rel_gap"]), floor, subject, full);
             }
             if (const auto& own = r.value("own_problem", nlohmann::json()); own.is_object()) {
               guard.require("strain_own_problem_gap", at, own.at("status") == "optimal",
                             "its own last problem, solved again by " + own.at("reference").get<std::string>() +
                                 ", ended " + own.at("status").get<std::string>());
               if (own.at("rel_gap").is_number())
-                guard.check("strain_own_problem_gap", at, dbl(own["rel_gap"]), dbl(own.at("certified_gap")));
+                guard.check("strain_own_problem_gap", at, dbl(own["rel_gap"]), dbl(own.at("certified_gap")), subject,
+                            full);
             }
           }
         }
@@ -409,10 +418,10 @@ int bench_collect(const BenchCollectOptions& opt) {
                                     num(r.at("strain_s_median")), num(r.at("iterations_median")),
                                     num(r.at("max_violation")), num(r.at("flipped"), "%.0f"), text(r, "stopped")});
             dynamic.row_machines.push_back(machine);
-            const std::string at =
-                where + ": " + c.at("case").get<std::string>() + " " + r.at("mode").get<std::string>();
-            guard.check("dynamic_violation", at, dbl(r.at("max_violation")));
-            guard.check("dynamic_flipped", at, dbl(r.at("flipped")));
+            const std::string subject = c.at("case").get<std::string>() + " " + r.at("mode").get<std::string>();
+            const std::string at = where + ": " + subject;
+            guard.check("dynamic_violation", at, dbl(r.at("max_violation")), 0, subject, full);
+            guard.check("dynamic_flipped", at, dbl(r.at("flipped")), 0, subject, full);
           }
         if (j.contains("scaling")) {
           const auto& s = j["scaling"];
@@ -442,9 +451,10 @@ int bench_collect(const BenchCollectOptions& opt) {
           const std::string at = where + ": " + scene + " sdp";
           guard.require("collision_completed", at, r.at("completed").get<bool>(),
                         "did not complete: " + text(r, "error"));
-          guard.check("collision_remaining", at, dbl(r.at("remaining_max")));
-          guard.check("collision_violation", at, dbl(r.at("max_strain_violation")), 0, scene + " sdp", full);
-          guard.check("collision_flipped", at, dbl(r.at("max_flipped")));
+          const std::string subject = scene + " sdp";
+          guard.check("collision_remaining", at, dbl(r.at("remaining_max")), 0, subject, full);
+          guard.check("collision_violation", at, dbl(r.at("max_strain_violation")), 0, subject, full);
+          guard.check("collision_flipped", at, dbl(r.at("max_flipped")), 0, subject, full);
         }
       } else if (bench == "stability") {
         for (const auto& c : j.at("cells")) {
@@ -471,7 +481,7 @@ int bench_collect(const BenchCollectOptions& opt) {
                             num(t.at("false_negatives"), "%.0f"), num(t.at("false_positives"), "%.0f"),
                             num(t.at("ns_per_query"), "%.0f"), num(t.at("median_ns_per_query"), "%.0f")});
         ccd.row_machines.push_back(machine);
-        guard.check("ccd_false_negatives", where, dbl(t.at("false_negatives")));
+        guard.check("ccd_false_negatives", where, dbl(t.at("false_negatives")), 0, "ccd", full);
       } else {
         std::fprintf(stderr, "%s: %s: unknown bench '%s' (left out)\n", me, f.c_str(), bench.c_str());
         machines[machine].pop_back();

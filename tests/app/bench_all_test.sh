@@ -98,6 +98,9 @@ printf '{"rules": [{"id": "strain_violation", "max": 1e-6, "why": "w"}], "known"
 "$taut" bench collect "$tmp/all/cells" --out "$tmp/x" --guard "$tmp/badknown.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
 check "a known exception of a rule the file lacks exits 2" status_is $rc 2
 check "... naming the key" contains "$tmp/err" "known\[0\].rule: expected the id of one of this file's rules"
+printf '{"rules": [{"id": "cells_exit", "max": 0, "why": "w"}], "known": [{"rule": "cells_exit", "case": "c", "max": 1, "why": "w"}]}' >"$tmp/passfail.json"
+"$taut" bench collect "$tmp/all/cells" --out "$tmp/x" --guard "$tmp/passfail.json" >"$tmp/out" 2>"$tmp/err"; rc=$?
+check "a known exception of a pass/fail rule exits 2" status_is $rc 2
 
 # bad input
 printf '{"rules": [{"id": "strain_violation", "max": 1e-6}]}' >"$tmp/noreason.json"

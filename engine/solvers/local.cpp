@@ -154,13 +154,16 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     return zp;
   };
   // what a zone's solve spent, in the report and the outcome
+  auto add_spent = [&](const SolveReport& r) {
+    out.iterations += r.iterations;
+    out.rescued += r.rescued;
+    out.numerics += r.numerics;
+    out.phases += r.phases;
+  };
   auto count_zone = [&](size_t elements, const SolveReport& zr) {
     oc.zone_elements += long(elements);
     oc.work += long(elements) * zr.iterations;
-    out.iterations += zr.iterations;
-    out.rescued += zr.rescued;
-    out.numerics += zr.numerics;
-    out.phases += zr.phases;
+    add_spent(zr);
   };
   // x at a zone's points, in the zone's order
   auto positions_at = [&](const std::vector<int>& global) {
@@ -234,11 +237,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
       publish();
       return w;
     }
-    // what it spent stays counted; the zones start from the targets as always
-    out.iterations += w.iterations;
-    out.rescued += w.rescued;
-    out.numerics += w.numerics;
-    out.phases += w.phases;
+    add_spent(w);  // what it spent stays counted; the zones start from the targets as always
   }
   out.status = SolveStatus::IterationLimit;
   int rings = std::max(1, ls.rings);
@@ -269,10 +268,7 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
         // where the limits break; the whole problem is what they were growing towards.
         Points xw;
         SolveReport w = project_whole(xw);
-        out.iterations += w.iterations;
-        out.rescued += w.rescued;
-        out.numerics += w.numerics;
-        out.phases += w.phases;
+        add_spent(w);
         oc.whole_finish = true;
         oc.global_iterations = w.iterations;
         if (w.status == SolveStatus::Optimal) {

@@ -191,3 +191,53 @@ TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]"
     }
   }
 }
+
+TEST_CASE("substeps: once the zones ran out, later substeps leave the strain projection to the contacts'",
+          "[step][substeps]") {
+  // A strip 2 m long held at both ends, limits [0.99, 1.01], struck in its middle by a ball at
+  // 10 m/s (response_test.cpp's strip, moving): the first substep in contact grows its zones
+  // until their passes run out and keeps the whole problem's projection; from then on the step's
+  // substeps project the whole problem with the contacts at once, and the strain stage leaves its
+  // own projection (of the same limits, projected again by the response) to that one; the step
+  // holds, by the verdict's independent measure. In the second step the ball has pushed the
+  // middle 0.2 m out, which would stretch the strip by about 2% (its limits allow 1%): the
+  // contacts' projection breaks the limits, so it does not stand, and the strain stage runs after
+  // all in those substeps (with_contacts_redone).
+  SheetSpec spec;
+  spec.cells = {160, 4};
+  spec.size = {2.0, 0.05};
+  spec.plane = Plane::XY;
+  spec.limits = std::array<double, 2>{0.99, 1.01};
+  SimDef d = sheet_def(spec);
+  d.materials[0].limiting.mode = StrainMode::Local;
+  CollisionDef c;
+  c.thickness = 2e-3;
+  d.collisions = c;
+  d.gravity = Vec3::Zero();
+  PinDef ends;
+  ends.name = "ends";
+  for (int j = 0; j <= 4; ++j)
+    for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
+  d.pins.push_back(ends);
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.kind = ShapeKind::Sphere;
+  ball.shape.radius = 0.05;
+  ball.position = Vec3(0, 0, -0.06);
+  ball.velocity = Vec3(0, 0, 10);
+  d.obstacles.push_back(ball);
+  d.dt = 0.01;
+  const Model m = build_model(d);
+  State s = initial_state(m);
+  Stepper stepper(m);
+  const StepReport first = stepper.step(m, s);
+  INFO(first.verdict.broken() << "; substeps " << first.substeps);
+  CHECK(first.verdict.held());
+  CHECK(first.collisions.whole_kept > 0);  // the zones ran out of passes
+  CHECK(first.limiting.with_contacts > 0);
+  CHECK(first.limiting.with_contacts_redone == 0);
+  CHECK(first.limiting.with_contacts < first.substeps);  // not before the zones ran out
+  const StepReport second = stepper.step(m, s);
+  CHECK_FALSE(second.verdict.strain);
+  CHECK(second.limiting.with_contacts_redone > 0);
+}

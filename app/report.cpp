@@ -85,8 +85,6 @@ nlohmann::json step_json(const StepReport& r) {
                             {"metric", r.limiting.metric},
                             {"why_global", r.limiting.why_global},
                             {"zone_elements", r.limiting.zone_elements},
-                            {"with_contacts", r.limiting.with_contacts},
-                            {"with_contacts_redone", r.limiting.with_contacts_redone},
                             {"at_limit", r.limiting.at_limit},
                             {"status", limiting_status(r)},
                             {"solver_status", to_string(r.limiting.status)},

@@ -81,10 +81,6 @@ class ContactResponse {
   // each of those): forget what the last whole step learnt. Checkpoints fall between whole steps,
   // so what a response keeps from one substep to the next needs no saving.
   virtual void start_whole_step() {}
-  // Whether this response's next projections will be of the whole problem, every strain-limited
-  // element's full limits with the contacts (sdp once its zones ran out in this whole step): the
-  // strain stage's own projection would then only be projected again (stage_collide.cpp).
-  virtual bool projects_whole_strain() const { return false; }
   // Projects `target` (the positions before the response) onto the constraints of `contacts` (all
   // that this step found so far) and returns true with the result in x; false when no projection
   // met every contact row (r.message says why; x is then as the last accepted projection left it).
@@ -121,7 +117,6 @@ class CollisionHandler {
   // The contacts of the last handle() (its response's constraints), for the velocity update.
   const std::vector<Contact>& contacts() const { return contacts_; }
   void start_whole_step() { response_->start_whole_step(); }
-  bool projects_whole_strain() const { return response_->projects_whole_strain(); }
 
  private:
   CollisionDef def_;

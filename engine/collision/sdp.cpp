@@ -95,9 +95,6 @@ class SdpResponse : public ContactResponse {
     zones_level_ = -1;  // no zones carried over from the last step (project clears them)
   }
   void start_whole_step() override { whole_at_once_ = false; }
-  bool projects_whole_strain() const override {
-    return whole_at_once_ && first_level_ == 0 && zp_.local.whole_when_exhausted;
-  }
   bool project(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
                Points& x, CollisionReport& r) override;
 

@@ -24,11 +24,7 @@ struct LimitReport {
   std::string mode_used;   // local or global (auto decides per step; local+global over meshes or substeps)
   std::string why_global;  // auto: the rule that chose global
   long zone_elements = 0;  // local: elements over every zone solved
-  // substeps whose strain projection was the collision response's (sdp projecting the whole
-  // problem, limits and contacts together: stage_collide.cpp), and substeps where that was tried
-  // but did not stand (no contact found, or the limits broken): the strain stage ran after all
-  int with_contacts = 0, with_contacts_redone = 0;
-  int at_limit = 0;  // elements at a limit after the projection (within 1% of the limits' width)
+  int at_limit = 0;        // elements at a limit after the projection (within 1% of the limits' width)
   SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
   int iterations = 0, rounds = 0, zones = 0;
   int rescued = 0;           // solves SDPA answered after ipm failed numerically

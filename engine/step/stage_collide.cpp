@@ -20,60 +20,15 @@ StepVerdict strain_verdict(const Model& model, const StepContext& ctx) {
   return check_strain(model, tris, tets);
 }
 
-// What a collision pass that did not stand spent, added to the one that replaced it.
-void add_spent(CollisionReport& c, const CollisionReport& tried) {
-  c.detection_passes += tried.detection_passes;
-  c.zones += tried.zones;
-  c.whole_projections += tried.whole_projections;
-  c.whole_kept += tried.whole_kept;
-  c.whole_first += tried.whole_first;
-  c.whole_held += tried.whole_held;
-  c.solver_iterations += tried.solver_iterations;
-  c.rescued += tried.rescued;
-  c.numerics += tried.numerics;
-  c.ccd_s += tried.ccd_s;
-  c.detection_s += tried.detection_s;
-  c.check_s += tried.check_s;
-  c.resting_s += tried.resting_s;
-  c.response_s += tried.response_s;
-  c.trace_s += tried.trace_s;
-}
-
 }  // namespace
 
 CollideStage::CollideStage(const Model& model, StrainStage* strain)
-    : handler_(model),
-      limiter_(strain),
-      strain_(find_response(model.collisions->response)->alternates_with_strain ? strain : nullptr) {}
+    : handler_(model), strain_(find_response(model.collisions->response)->alternates_with_strain ? strain : nullptr) {}
 
 void CollideStage::run(const Model& model, State& state, StepContext& ctx, StepReport& r) {
   before_ = ctx.candidate;
   CollisionReport& c = r.collisions;
-  if (ctx.strain_with_contacts) {
-    // the strain stage left its projection to the response's: it stands where the response
-    // projected (some contact was found) and the end state meets the limits by the verdict's
-    // own measure; otherwise the step goes on as if it had not been tried
-    const Points integrated = ctx.candidate;
-    handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, c);
-    ctx.strain_with_contacts = false;
-    bool stands = c.error.empty() && c.iterations > 0;
-    if (stands) {
-      const StepVerdict v = strain_verdict(model, ctx);
-      stands = v.strain && v.inversion;
-    }
-    if (!stands) {
-      const CollisionReport tried = c;
-      ctx.candidate = integrated;
-      r.limiting = LimitReport{};
-      limiter_->run(model, state, ctx, r);
-      r.limiting.with_contacts_redone = 1;
-      before_ = ctx.candidate;
-      handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, c);
-      add_spent(c, tried);
-    }
-  } else {
-    handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, c);
-  }
+  handler_.handle(model, ctx.x0, ctx.candidate, state.obstacles, state.obstacle_target, c);
   if (!c.error.empty()) throw StepError(state.step, "collide", c.error);
   std::vector<Contact> contacts = handler_.contacts();
   // iiz+sl: the strain stage, then detection and the response again, while the collision-free

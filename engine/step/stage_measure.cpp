@@ -9,7 +9,8 @@ void measure_stage(const Model& model, State& state, StepContext& ctx, StepRepor
     state.last_valid = {state.x, state.step};
   r.verdict = check_step(model, state, r);
   r.energy = mechanical_energy(model, state);
-  if (model.strict && !r.verdict.held()) throw StepError(r.step, r.verdict.stage(), r.verdict.broken() + " (strict)");
+  if (model.strict && !r.verdict.held())
+    throw StepError(r.step, r.verdict.stage(), r.verdict.broken() + " (strict)");
 }
 
 }  // namespace taut

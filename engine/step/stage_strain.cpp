@@ -125,19 +125,8 @@ StrainStage::StrainStage(const Model& model) {
     l.solver = make_solver(mat.limiting.solver, l.settings);
     l.must_meet = find_strain_solver(mat.limiting.solver)->promises.meets_limits;
     l.metric = mat.limiting.incremental_metric && find_strain_solver(mat.limiting.solver)->takes_metric;
-    l.def_mode = mat.limiting.mode;
     limiters_.push_back(std::move(l));
   }
-}
-
-void StrainStage::leave_to_contacts(LimitReport& r) const {
-  r.active = true;
-  if (!limiters_.empty()) {
-    r.solver = limiters_.front().solver->name();
-    r.mode = strain_mode_name(limiters_.front().def_mode);
-  }
-  r.metric = "mass";  // the contacts' projection is in the mass metric (Eq. 1)
-  r.with_contacts = 1;
 }
 
 void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepReport& report) {

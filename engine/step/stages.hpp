@@ -30,8 +30,6 @@ struct StepContext {
   Points candidate;                        // the end-of-step positions so far, refined stage by stage
   Points ref_normals;                      // triangle normals at the start, against which "flipped" is measured
   std::vector<VelocityCap> velocity_caps;  // set by the collide stage, applied by finish
-  // set by the strain stage: it left its projection to the collide stage's (CollideStage::takes_strain)
-  bool strain_with_contacts = false;
 };
 
 // Backward Euler (dynamics/backward_euler.hpp) from the state into ctx.candidate; moves the
@@ -51,9 +49,6 @@ class StrainStage {
   static bool needed(const Model& model);
   explicit StrainStage(const Model& model);
   void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
-  // What the report says of a step whose strain projection the collide stage makes: the solver,
-  // the mode, and that it was left to the contacts' projection.
-  void leave_to_contacts(LimitReport& r) const;
 
  private:
   struct Limiter {
@@ -62,7 +57,6 @@ class StrainStage {
     SolverSettings settings;
     bool must_meet;  // the solver promises the limits (registry.hpp)
     bool metric;     // projects in M + dt^2 K (the material asks and the solver takes a metric)
-    StrainMode def_mode;
     // what the mesh carries from step to step (auto's counts, the duals) is in State::strain_memory
   };
   std::vector<Limiter> limiters_;
@@ -72,24 +66,17 @@ class StrainStage {
 // reported as the sub-stage "ccd". With a response that alternates with the strain stage (iiz+sl,
 // registry.hpp), a collision-free result that breaks the limits is strain-limited by `strain` and
 // detected and responded to again, until both hold or collisions.alternations.
-// Where the response will project the whole problem, limits and contacts together (takes_strain),
-// the strain stage leaves its projection to this stage: the paper's one projection (its section
-// 5) instead of two. It stands where the response projected and the end state meets the limits;
-// otherwise the step's candidate goes back to the integrator's, the strain stage runs and the
-// collision stage again, as without it.
 class CollideStage {
  public:
   static bool needed(const Model& model) { return bool(model.collisions); }
   CollideStage(const Model& model, StrainStage* strain);
   void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
   void start_whole_step() { handler_.start_whole_step(); }
-  bool takes_strain() const { return limiter_ && handler_.projects_whole_strain(); }
 
  private:
   CollisionHandler handler_;
-  StrainStage* limiter_;  // the step's strain stage (null: no mesh is strain-limited)
-  StrainStage* strain_;   // null: no alternation (not asked for, or no mesh is strain-limited)
-  Points before_;         // the candidate before the response (kept only for its buffer)
+  StrainStage* strain_;  // null: no alternation (not asked for, or no mesh is strain-limited)
+  Points before_;        // the candidate before the response (kept only for its buffer)
 };
 
 // Takes the candidate as the new state: velocities from the positions, obstacles at their targets.

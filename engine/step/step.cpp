@@ -18,14 +18,7 @@ Stepper::Stepper(const Model& model) : integrate_(model) {
   if (CollideStage::needed(model)) collide_.emplace(model, strain_ ? &*strain_ : nullptr);
   // the stages, in the order they run
   stages_.push_back({"integrate", [this](auto&... a) { integrate_.run(a...); }});
-  if (strain_)
-    stages_.push_back({"strain", [this](const Model& m, State& s, StepContext& ctx, StepReport& r) {
-                         ctx.strain_with_contacts = collide_ && collide_->takes_strain();
-                         if (ctx.strain_with_contacts)
-                           strain_->leave_to_contacts(r.limiting);
-                         else
-                           strain_->run(m, s, ctx, r);
-                       }});
+  if (strain_) stages_.push_back({"strain", [this](auto&... a) { strain_->run(a...); }});
   if (collide_)
     stages_.push_back({"collide", [this](auto&... a) { collide_->run(a...); }, "ccd",
                        [](const StepReport& r) { return r.collisions.ccd_s; }});
@@ -107,14 +100,6 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   l.rounds += r.limiting.rounds;
   l.zones += r.limiting.zones;
   l.zone_elements += r.limiting.zone_elements;
-  l.with_contacts += r.limiting.with_contacts;
-  l.with_contacts_redone += r.limiting.with_contacts_redone;
-  if (!l.active && r.limiting.active) {
-    l.active = true;
-    l.solver = r.limiting.solver;
-    l.mode = r.limiting.mode;
-    l.metric = r.limiting.metric;
-  }
   l.at_limit = r.limiting.at_limit;
   if (l.mode_used.empty() || l.mode_used == r.limiting.mode_used)
     l.mode_used = r.limiting.mode_used;

@@ -12,8 +12,8 @@
 namespace taut {
 
 struct SubstepPlan {
-  int n = 1;        // substeps the step starts with (1: the full step), before the cap
-  std::string why;  // which obstacle asked for them and why (empty when n == 1)
+  int n = 1;            // substeps the step starts with (1: the full step), before the cap
+  std::string why;      // which obstacle asked for them and why (empty when n == 1)
 };
 
 // The plan for the step from `state` (its obstacles' poses at the start, and at the end where the

@@ -106,12 +106,14 @@ class SdpResponse : public ContactResponse {
   // the zones of this step's last projection, and the level they were solved at
   std::vector<char> zones_;
   int zones_level_ = -1;
-  // Once a call of this whole step ran out of zone passes and kept the whole problem's answer, the
+  // Once a call of this whole step ran out of zone passes and kept the whole problem's answer, or
+  // grew its zones over more than half of the elements (global_share) and ended optimal, the
   // step's later calls (its later detection iterations, substeps and retries) project the whole
   // problem first: their zones would grow the same way. On issue 17's 48 x 48 sheet struck at
   // 30 m/s, every first detection iteration of a substep grew its zones through four passes
   // (about 130, 500, 1,700 and 3,800 of 4,608 elements, 0.39 s) before the whole projection (0.31
-  // s) it ended with. ball_three_layers' zones never run out of passes, so it does not change.
+  // s) it ended with, and in the substeps before, through 116, 692, 2,744 and all 4,608 (0.59 s,
+  // the last pass a whole projection in all but name). ball_three_layers' zones never cover half.
   bool whole_at_once_ = false;
 };
 
@@ -164,7 +166,9 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     LocalOutcome oc;
     zp_.local.whole_at_once = whole_at_once_ && level_ == 0;
     sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_, &oc);
-    if (oc.whole_kept && level_ == 0) whole_at_once_ = true;
+    const bool grew_whole =
+        sr.status == SolveStatus::Optimal && double(oc.covered) > zp_.local.global_share * double(p.elements.size());
+    if ((oc.whole_kept || grew_whole) && level_ == 0) whole_at_once_ = true;
     r.whole_held += oc.whole_at_once ? 1 : 0;
     r.zones += zones;
     r.whole_projections += oc.whole_finish ? 1 : 0;

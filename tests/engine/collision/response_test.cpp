@@ -296,6 +296,58 @@ TEST_CASE("sdp: once a step's zones ran out of passes, its later calls project t
   CHECK(third.solver_iterations == first.solver_iterations);
 }
 
+TEST_CASE("sdp: once a step's zones grew over half of the elements, its later calls project the whole problem at once",
+          "[collision]") {
+  // The strip of the test above in 40 cells of 5 cm, limits [0.97, 1.03]: the push spreads over
+  // the strip within the zones' passes (their rings of 5 cm reach its ends by the third), so they
+  // end optimal without running out, having covered more than half of the elements. The next
+  // call of the same whole step projects the whole problem at once, to the same answer.
+  SheetSpec spec;
+  spec.cells = {40, 2};
+  spec.size = {2.0, 0.05};
+  spec.plane = Plane::XY;
+  spec.limits = std::array<double, 2>{0.97, 1.03};
+  SimDef def = sheet_def(spec);
+  def.materials[0].limiting.mode = StrainMode::Local;
+  CollisionDef c;
+  c.thickness = 2e-3;
+  def.collisions = c;
+  PinDef ends;
+  ends.name = "ends";
+  for (int j = 0; j <= 2; ++j)
+    for (const int i : {0, 40}) ends.vertices.push_back(j * 41 + i);
+  def.pins.push_back(ends);
+  def.obstacles.push_back(ball_obstacle(0.05));
+  const Model model = build_model(def);
+  const Points x0 = model.X;
+  std::vector<Pose> p0(1), p1(1);
+  p0[0].t = Vec3(0, 0, -0.06);
+  p1[0].t = Vec3(0, 0, 0.04);
+  CollisionHandler handler(model);
+  auto call = [&](Points& x) {
+    x = x0;
+    CollisionReport r;
+    handler.handle(model, x0, x, p0, p1, r);
+    INFO(r.message << " / " << r.error);
+    REQUIRE(r.error.empty());
+    CHECK(r.remaining == 0);
+    check_strain_held(model, x0, x);
+    return r;
+  };
+  handler.start_whole_step();
+  Points xa, xb;
+  const CollisionReport first = call(xa);
+  CHECK(first.whole_kept == 0);   // the zones did not run out
+  CHECK(first.whole_first == 0);  // nor did the first pass's cover half
+  CHECK(first.zones > 1);
+  CHECK(first.whole_held == 0);
+  const CollisionReport second = call(xb);
+  CHECK(second.whole_held > 0);
+  CHECK(second.zones == 0);
+  // the same convex problem's optimum, to the solver's tolerance (1e-8 relative, on 1e-1 m moves)
+  CHECK((xa - xb).cwiseAbs().maxCoeff() < 1e-5);
+}
+
 TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {
   // A sheet held along its border, limits [0.99, 1.01], with a ball coming up through it from 1 cm
   // below to 9 cm above its plane: covering the ball stretches the sheet by more than 1%, so no

@@ -296,17 +296,17 @@ TEST_CASE("sdp: once a step's zones ran out of passes, its later calls project t
   CHECK(third.solver_iterations == first.solver_iterations);
 }
 
-TEST_CASE("sdp: once a step's zones grew over half of the elements, its later calls project the whole problem at once",
+TEST_CASE("sdp: once a step's zones grew over nearly all elements, its later calls project the whole problem at once",
           "[collision]") {
-  // The strip of the test above in 40 cells of 5 cm, limits [0.97, 1.03]: the push spreads over
-  // the strip within the zones' passes (their rings of 5 cm reach its ends by the third), so they
-  // end optimal without running out, having covered more than half of the elements. The next
-  // call of the same whole step projects the whole problem at once, to the same answer.
+  // The strip of the test above in 10 cells of 20 cm: the push spreads over the whole strip within
+  // the zones' passes (their rings reach its ends by the second), so they end optimal without
+  // running out, having covered every element (over kHoldCover, 90%). The next call of the same
+  // whole step projects the whole problem at once, to the same answer.
   SheetSpec spec;
-  spec.cells = {40, 2};
+  spec.cells = {10, 2};
   spec.size = {2.0, 0.05};
   spec.plane = Plane::XY;
-  spec.limits = std::array<double, 2>{0.97, 1.03};
+  spec.limits = std::array<double, 2>{0.99, 1.01};
   SimDef def = sheet_def(spec);
   def.materials[0].limiting.mode = StrainMode::Local;
   CollisionDef c;
@@ -315,7 +315,7 @@ TEST_CASE("sdp: once a step's zones grew over half of the elements, its later ca
   PinDef ends;
   ends.name = "ends";
   for (int j = 0; j <= 2; ++j)
-    for (const int i : {0, 40}) ends.vertices.push_back(j * 41 + i);
+    for (const int i : {0, 10}) ends.vertices.push_back(j * 11 + i);
   def.pins.push_back(ends);
   def.obstacles.push_back(ball_obstacle(0.05));
   const Model model = build_model(def);

@@ -31,12 +31,6 @@ static_assert(kLevels[kFirstLevelWithoutStrain].strain == StrainSet::None &&
               kLevels[kFirstLevelWithoutStrain - 1].strain != StrainSet::None);
 // the no-inversion level's lower limit, as a fraction of the element's own
 constexpr double kNoFlipFraction = 0.1;
-// A call whose zones grew over more than this share of the elements (and ended optimal) holds the
-// rest of the whole step to whole projections, as one whose zones ran out of passes does. At
-// half, the stability matrix's balls through three layers took 84.0 and 57.2 s instead of 61.9
-// and 53.1 (100 and 30 m/s), their later calls projecting all three layers where zones stayed
-// smaller; at 0.9 they took 61.5 and 51.7 s, and the 48 x 48 sheet at 30 m/s kept its gain.
-constexpr double kHoldCover = 0.9;
 
 // In words: what the certified-infeasible projection of the limits and the contacts involved.
 std::string why_infeasible(const Model& model, const std::vector<Contact>& contacts, const SolveReport& sr) {
@@ -112,14 +106,12 @@ class SdpResponse : public ContactResponse {
   // the zones of this step's last projection, and the level they were solved at
   std::vector<char> zones_;
   int zones_level_ = -1;
-  // Once a call of this whole step ran out of zone passes and kept the whole problem's answer, or
-  // grew its zones over nearly every element (kHoldCover) and ended optimal, the
+  // Once a call of this whole step ran out of zone passes and kept the whole problem's answer, the
   // step's later calls (its later detection iterations, substeps and retries) project the whole
   // problem first: their zones would grow the same way. On issue 17's 48 x 48 sheet struck at
   // 30 m/s, every first detection iteration of a substep grew its zones through four passes
   // (about 130, 500, 1,700 and 3,800 of 4,608 elements, 0.39 s) before the whole projection (0.31
-  // s) it ended with, and in the substeps before, through 116, 692, 2,744 and all 4,608 (0.59 s,
-  // the last pass a whole projection in all but name). ball_three_layers' zones never cover so much.
+  // s) it ended with. ball_three_layers' zones never run out of passes, so it does not change.
   bool whole_at_once_ = false;
 };
 
@@ -172,9 +164,7 @@ bool SdpResponse::project(const Model& model, const Points& x0, const Points& ta
     LocalOutcome oc;
     zp_.local.whole_at_once = whole_at_once_ && level_ == 0;
     sr = project_local(p, *zp_.solver, zp_.settings, zp_.local, xs, &zones, &zones_, &oc);
-    const bool grew_whole =
-        sr.status == SolveStatus::Optimal && double(oc.covered) > kHoldCover * double(p.elements.size());
-    if ((oc.whole_kept || grew_whole) && level_ == 0) whole_at_once_ = true;
+    if (oc.whole_kept && level_ == 0) whole_at_once_ = true;
     r.whole_held += oc.whole_at_once ? 1 : 0;
     r.zones += zones;
     r.whole_projections += oc.whole_finish ? 1 : 0;

@@ -329,11 +329,12 @@ SolveReport project_local(ProjectionProblem& p, ProjectionSolver& solver, const 
     }
     for (int k = 0; k < ne; ++k)
       if (in_zone[k] && has_seed[uf.find(p.elements[k].v[0])]) zones[uf.find(p.elements[k].v[0])].push_back(k);
-    long covered = 0;
-    for (const auto& [root, elems] : zones) covered += long(elems.size());
-    oc.covered = std::max(oc.covered, covered);
-    if (ls.auto_global && pass == 0 && double(covered) > ls.global_share * double(ne))
-      return go_global("zones cover " + std::to_string(covered) + " of " + std::to_string(ne) + " elements");
+    if (ls.auto_global) {
+      long covered = 0;
+      for (const auto& [root, elems] : zones) covered += long(elems.size());
+      if (pass == 0 && double(covered) > ls.global_share * double(ne))
+        return go_global("zones cover " + std::to_string(covered) + " of " + std::to_string(ne) + " elements");
+    }
     zones_total += int(zones.size());
     for (auto& [root, elems] : zones) {
       std::vector<int> moving_rows;

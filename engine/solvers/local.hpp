@@ -65,7 +65,6 @@ struct LocalOutcome {
   bool whole_kept = false;     // ... and its optimal answer kept
   bool whole_at_once = false;  // whole_at_once: the whole problem's projection was optimal and kept
   int global_iterations = 0;   // that projection's own iterations (the next estimate)
-  long covered = 0;            // the most elements one pass's zones covered
   std::string why_global;      // which rule sent it there
 };
 

@@ -38,28 +38,6 @@ ObstacleDef ball_obstacle(double radius) {
   return ball;
 }
 
-// A strip 2 m long and 5 cm wide of `cells` x `rows` cells in the XY plane, held at both ends,
-// limits [0.99, 1.01], local mode, thickness 2 mm, with a ball of radius 5 cm
-Model strip_model(int cells, int rows) {
-  SheetSpec spec;
-  spec.cells = {cells, rows};
-  spec.size = {2.0, 0.05};
-  spec.plane = Plane::XY;
-  spec.limits = std::array<double, 2>{0.99, 1.01};
-  SimDef def = sheet_def(spec);
-  def.materials[0].limiting.mode = StrainMode::Local;
-  CollisionDef c;
-  c.thickness = 2e-3;
-  def.collisions = c;
-  PinDef ends;
-  ends.name = "ends";
-  for (int j = 0; j <= rows; ++j)
-    for (const int i : {0, cells}) ends.vertices.push_back(j * (cells + 1) + i);
-  def.pins.push_back(ends);
-  def.obstacles.push_back(ball_obstacle(0.05));
-  return build_model(def);
-}
-
 struct RunResult {
   int steps_with_contacts = 0;
   int max_remaining = 0;
@@ -94,30 +72,6 @@ void check_strain_held(const Model& model, const Points& x0, const Points& x) {
   CHECK(stats.flipped == 0);
   CHECK(*stats.max_violation <= 1e-6);
 }
-
-// The strip's middle pushed 10 cm sideways by the ball, through one handler: the calls of one
-// whole step until start_whole_step. Each call checks that it left no contact and met the limits.
-struct StripPush {
-  Model model;
-  Points x0;
-  std::vector<Pose> p0{1}, p1{1};
-  CollisionHandler handler;
-  StripPush(int cells, int rows) : model(strip_model(cells, rows)), x0(model.X), handler(model) {
-    p0[0].t = Vec3(0, 0, -0.06);
-    p1[0].t = Vec3(0, 0, 0.04);
-  }
-  CollisionReport call(Points& x) {
-    x = x0;
-    CollisionReport r;
-    handler.handle(model, x0, x, p0, p1, r);
-    INFO(r.message << " / " << r.error);
-    REQUIRE(r.error.empty());
-    CHECK(r.remaining == 0);
-    CHECK(!r.failsafe);
-    check_strain_held(model, x0, x);
-    return r;
-  }
-};
 
 }  // namespace
 
@@ -294,10 +248,39 @@ TEST_CASE("sdp: once a step's zones ran out of passes, its later calls project t
   // stretch their border by about 3.6%), so the passes run out and the whole problem's projection,
   // which spreads it over the strip, is kept. The next call of the same whole step (a later
   // substep) projects the whole problem at once; after start_whole_step the zones come first again.
-  StripPush push(160, 4);
-  Points x;
-  auto call = [&] { return push.call(x); };
-  CollisionHandler& handler = push.handler;
+  SheetSpec spec;
+  spec.cells = {160, 4};
+  spec.size = {2.0, 0.05};
+  spec.plane = Plane::XY;
+  spec.limits = std::array<double, 2>{0.99, 1.01};
+  SimDef def = sheet_def(spec);
+  def.materials[0].limiting.mode = StrainMode::Local;
+  CollisionDef c;
+  c.thickness = 2e-3;
+  def.collisions = c;
+  PinDef ends;
+  ends.name = "ends";
+  for (int j = 0; j <= 4; ++j)
+    for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
+  def.pins.push_back(ends);
+  def.obstacles.push_back(ball_obstacle(0.05));
+  const Model model = build_model(def);
+  const Points x0 = model.X;
+  std::vector<Pose> p0(1), p1(1);
+  p0[0].t = Vec3(0, 0, -0.06);
+  p1[0].t = Vec3(0, 0, 0.04);
+  CollisionHandler handler(model);
+  auto call = [&] {
+    Points x = x0;
+    CollisionReport r;
+    handler.handle(model, x0, x, p0, p1, r);
+    INFO(r.message << " / " << r.error);
+    REQUIRE(r.error.empty());
+    CHECK(r.remaining == 0);
+    CHECK(!r.failsafe);
+    check_strain_held(model, x0, x);
+    return r;
+  };
   handler.start_whole_step();
   const CollisionReport first = call();
   CHECK(first.whole_kept > 0);  // the zones ran out of passes
@@ -311,28 +294,6 @@ TEST_CASE("sdp: once a step's zones ran out of passes, its later calls project t
   CHECK(third.whole_held == 0);
   CHECK(third.whole_kept == first.whole_kept);
   CHECK(third.solver_iterations == first.solver_iterations);
-}
-
-TEST_CASE("sdp: once a step's zones grew over nearly all elements, its later calls project the whole problem at once",
-          "[collision]") {
-  // The strip of the test above in 10 cells of 20 cm: the push spreads over the whole strip within
-  // the zones' passes (their rings reach its ends by the second), so they end optimal without
-  // running out, having covered every element (over kHoldCover, 90%). The next call of the same
-  // whole step projects the whole problem at once, to the same answer.
-  StripPush push(10, 2);
-  auto call = [&](Points& x) { return push.call(x); };
-  push.handler.start_whole_step();
-  Points xa, xb;
-  const CollisionReport first = call(xa);
-  CHECK(first.whole_kept == 0);   // the zones did not run out
-  CHECK(first.whole_first == 0);  // nor did the first pass's cover half
-  CHECK(first.zones > 1);
-  CHECK(first.whole_held == 0);
-  const CollisionReport second = call(xb);
-  CHECK(second.whole_held > 0);
-  CHECK(second.zones == 0);
-  // the same convex problem's optimum, to the solver's tolerance (1e-8 relative, on 1e-1 m moves)
-  CHECK((xa - xb).cwiseAbs().maxCoeff() < 1e-5);
 }
 
 TEST_CASE("sdp: where the strain limits cannot hold, the projection still turns no triangle over", "[collision]") {

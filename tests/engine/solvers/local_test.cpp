@@ -10,6 +10,18 @@
 
 using namespace taut;
 
+namespace {
+
+// The whole problem's own projection of the candidate (global mode), which must end optimal.
+Points whole_projection(const Model& model, const Points& cand, ProjectionSolver& solver, const SolverSettings& s) {
+  ProjectionProblem p = strain_problem(model, 0, model.X, cand, 0.01);
+  Points x;
+  REQUIRE(project(p, solver, s, x).status == SolveStatus::Optimal);
+  return x;
+}
+
+}  // namespace
+
 TEST_CASE("projection: local mode ends within the limits and matches global on one zone", "[projection]") {
   // a sheet with one corner region stretched: local SL zones grow from the violating elements
   Model model = limited_sheet(12, 12, 0.95, 1.05);
@@ -251,10 +263,7 @@ TEST_CASE("projection: local passes that run out finish with the whole problem w
   CHECK(c.max_violation <= 10 * s.tolerance);  // as local mode's own detection (detect_factor)
   CHECK(c.flipped == 0);
   // the answer is the whole problem's own projection
-  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
-  Points xg;
-  REQUIRE(project(pg, *ipm, s, xg).status == SolveStatus::Optimal);
-  CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((xw - whole_projection(model, cand, *ipm, s)).cwiseAbs().maxCoeff() == 0.0);
 }
 
 TEST_CASE("projection: local mode projects the whole problem at once where asked", "[projection]") {
@@ -277,10 +286,7 @@ TEST_CASE("projection: local mode projects the whole problem at once where asked
   CHECK(ow.whole_at_once);
   CHECK(zones == 0);
   CHECK(rw.iterations == ow.global_iterations);
-  ProjectionProblem pg = strain_problem(model, 0, model.X, cand, 0.01);
-  Points xg;
-  REQUIRE(project(pg, *ipm, s, xg).status == SolveStatus::Optimal);
-  CHECK((xw - xg).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((xw - whole_projection(model, cand, *ipm, s)).cwiseAbs().maxCoeff() == 0.0);
 }
 
 TEST_CASE("projection: local mode defers frame rounds until its zones stop growing", "[projection]") {

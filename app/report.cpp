@@ -94,6 +94,7 @@ nlohmann::json step_json(const StepReport& r) {
                             {"relaxed_frames", r.limiting.numerics.relaxed_frames},
                             {"iterations", r.limiting.iterations},
                             {"rounds", r.limiting.rounds},
+                            {"single_round", r.limiting.single_round},
                             {"zones", r.limiting.zones},
                             {"max_violation", number_or_null(r.limiting.max_violation)},
                             {"flipped", r.limiting.flipped},

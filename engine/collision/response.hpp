@@ -86,6 +86,10 @@ class ContactResponse {
   // met every contact row (r.message says why; x is then as the last accepted projection left it).
   virtual bool project(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
                        Points& x, CollisionReport& r) = 0;
+  // Whether this whole step's calls project the whole problem, every strain limit with the
+  // contacts, before anything else (sdp's hold, sdp.cpp): their answers then replace the strain
+  // stage's wherever contacts are found.
+  virtual bool projects_whole() const { return false; }
 };
 
 // Coulomb friction between cloth vertices and what they touch (Bridson et al. 2002's rule,
@@ -117,6 +121,7 @@ class CollisionHandler {
   // The contacts of the last handle() (its response's constraints), for the velocity update.
   const std::vector<Contact>& contacts() const { return contacts_; }
   void start_whole_step() { response_->start_whole_step(); }
+  bool projects_whole() const { return response_->projects_whole(); }
 
  private:
   CollisionDef def_;

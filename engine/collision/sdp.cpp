@@ -97,6 +97,7 @@ class SdpResponse : public ContactResponse {
   void start_whole_step() override { whole_at_once_ = false; }
   bool project(const Model& model, const Points& x0, const Points& target, const std::vector<Contact>& contacts,
                Points& x, CollisionReport& r) override;
+  bool projects_whole() const override { return whole_at_once_; }
 
  private:
   double thickness_;

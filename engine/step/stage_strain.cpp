@@ -178,7 +178,18 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
                             : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
                                   "% of the elements at a limit";
       }
-      sr = project(p, *l.solver, l.settings, x, nullptr, first, first ? &p.target : nullptr);
+      // Where the collide stage projects the whole problem from this answer, every strain limit
+      // with the contacts (sdp's hold in a fast obstacle's substeps), that projection's answer is
+      // the step's, and this one is only its target and its frames: one frame round, which meets
+      // every limit as the later rounds do, is enough. Later rounds only lower this objective
+      // (by at least round_tolerance); they took a third of the strain stage's iterations in
+      // issue 17's substeps (docs/collisions.md, "The strain stage under a whole projection").
+      SolverSettings settings = l.settings;
+      if (ctx.collisions_project_whole && settings.max_rounds > 1) {
+        settings.max_rounds = 1;
+        ++r.single_round;
+      }
+      sr = project(p, *l.solver, settings, x, nullptr, first, first ? &p.target : nullptr);
     } else {
       LocalSettings ls;
       ls.auto_global = def.mode == StrainMode::Auto;

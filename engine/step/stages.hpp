@@ -30,6 +30,9 @@ struct StepContext {
   Points candidate;                        // the end-of-step positions so far, refined stage by stage
   Points ref_normals;                      // triangle normals at the start, against which "flipped" is measured
   std::vector<VelocityCap> velocity_caps;  // set by the collide stage, applied by finish
+  // The collide stage will project the whole problem, every strain limit with the step's contacts,
+  // from the strain stage's answer (ContactResponse::projects_whole): set before the stages run.
+  bool collisions_project_whole = false;
 };
 
 // Backward Euler (dynamics/backward_euler.hpp) from the state into ctx.candidate; moves the
@@ -72,6 +75,7 @@ class CollideStage {
   CollideStage(const Model& model, StrainStage* strain);
   void run(const Model& model, State& state, StepContext& ctx, StepReport& r);
   void start_whole_step() { handler_.start_whole_step(); }
+  bool projects_whole() const { return handler_.projects_whole(); }
 
  private:
   CollisionHandler handler_;

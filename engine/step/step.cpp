@@ -37,6 +37,7 @@ StepReport Stepper::attempt(const Model& model, State& state) {
   StepReport r;
   r.step = state.step;
   const auto start = clock::now();
+  ctx_.collisions_project_whole = collide_ && collide_->projects_whole();
   for (const auto& stage : stages_) {
     check_stop();
     const auto t0 = clock::now();
@@ -98,6 +99,7 @@ void add_substep(StepReport& total, const StepReport& r, bool first) {
   }
   l.iterations += r.limiting.iterations;
   l.rounds += r.limiting.rounds;
+  l.single_round += r.limiting.single_round;
   l.zones += r.limiting.zones;
   l.zone_elements += r.limiting.zone_elements;
   l.at_limit = r.limiting.at_limit;

@@ -191,3 +191,49 @@ TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]"
     }
   }
 }
+
+TEST_CASE("substeps: under sdp's whole-problem projections the strain stage solves one frame round",
+          "[step][substeps]") {
+  // A strip 2 m long pinned at both ends, limits [0.99, 1.01], global strain limiting, a ball of
+  // radius 5 cm moving 10 cm across its middle in the step (5 planned substeps over edges of
+  // 1.25 cm). In the first substep the collision zones cannot spread the push (response_test.cpp)
+  // and run out of passes, so the whole problem's projection is kept and the later substeps'
+  // calls project it first (collisions.whole_held). Their strain stage then stops after one frame
+  // round (strain_limiting.single_round): its answer is only that projection's target. The step
+  // still holds every guarantee.
+  SheetSpec spec;
+  spec.cells = {160, 4};
+  spec.size = {2.0, 0.05};
+  spec.limits = std::array<double, 2>{0.99, 1.01};
+  SimDef d = sheet_def(spec);
+  d.materials[0].limiting.mode = StrainMode::Global;
+  d.gravity = Vec3::Zero();
+  PinDef ends;
+  ends.name = "ends";
+  for (int j = 0; j <= 4; ++j)
+    for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
+  d.pins.push_back(ends);
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.kind = ShapeKind::Sphere;
+  ball.shape.radius = 0.05;
+  ball.position = Vec3(0, 0, -0.06);
+  ball.velocity = Vec3(0, 0, 10);
+  d.obstacles.push_back(ball);
+  CollisionDef c;
+  c.thickness = 2e-3;
+  d.collisions = c;
+  d.dt = 0.01;
+  const Model m = build_model(d);
+  State s = initial_state(m);
+  Stepper stepper(m);
+  const StepReport r = stepper.step(m, s);
+  INFO(r.verdict.broken());
+  CHECK(r.verdict.held());
+  CHECK(r.collisions.whole_kept > 0);
+  CHECK(r.collisions.whole_held > 0);
+  // one per substep after the hold began, none before it
+  CHECK(r.limiting.single_round > 0);
+  CHECK(r.limiting.single_round < r.substeps);
+  CHECK(r.limiting.mode_used == "global");
+}

@@ -10,6 +10,22 @@ using namespace taut;
 
 namespace {
 
+// A ball obstacle of `radius` starting at `position` and moving at `velocity`, and sdp collisions
+// with a 2 mm thickness, added to d (dt 0.01 s).
+void add_moving_ball(SimDef& d, double radius, const Vec3& position, const Vec3& velocity) {
+  ObstacleDef ball;
+  ball.name = "ball";
+  ball.shape.kind = ShapeKind::Sphere;
+  ball.shape.radius = radius;
+  ball.position = position;
+  ball.velocity = velocity;
+  d.obstacles.push_back(ball);
+  CollisionDef c;
+  c.thickness = 2e-3;
+  d.collisions = c;
+  d.dt = 0.01;
+}
+
 // A 1 x 1 m sheet of n x n cells in the XY plane around the origin, limits [0.95, 1.05], hanging
 // by its top corners, and a ball of radius 0.1 m starting 0.15 m behind its middle at `speed`
 // m/s along +z (through the sheet).
@@ -19,17 +35,7 @@ SimDef ball_through_sheet(int n, double speed) {
   spec.limits = std::array<double, 2>{0.95, 1.05};
   SimDef d = sheet_def(spec);
   d.pins.push_back(far_corners_pin(spec));
-  ObstacleDef ball;
-  ball.name = "ball";
-  ball.shape.kind = ShapeKind::Sphere;
-  ball.shape.radius = 0.1;
-  ball.position = Vec3(0, 0, -0.15);
-  ball.velocity = Vec3(0, 0, speed);
-  d.obstacles.push_back(ball);
-  CollisionDef c;
-  c.thickness = 2e-3;
-  d.collisions = c;
-  d.dt = 0.01;
+  add_moving_ball(d, 0.1, Vec3(0, 0, -0.15), Vec3(0, 0, speed));
   return d;
 }
 
@@ -213,17 +219,7 @@ TEST_CASE("substeps: under sdp's whole-problem projections the strain stage solv
   for (int j = 0; j <= 4; ++j)
     for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
   d.pins.push_back(ends);
-  ObstacleDef ball;
-  ball.name = "ball";
-  ball.shape.kind = ShapeKind::Sphere;
-  ball.shape.radius = 0.05;
-  ball.position = Vec3(0, 0, -0.06);
-  ball.velocity = Vec3(0, 0, 10);
-  d.obstacles.push_back(ball);
-  CollisionDef c;
-  c.thickness = 2e-3;
-  d.collisions = c;
-  d.dt = 0.01;
+  add_moving_ball(d, 0.05, Vec3(0, 0, -0.06), Vec3(0, 0, 10));
   const Model m = build_model(d);
   State s = initial_state(m);
   Stepper stepper(m);

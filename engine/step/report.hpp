@@ -27,8 +27,8 @@ struct LimitReport {
   int at_limit = 0;        // elements at a limit after the projection (within 1% of the limits' width)
   SolveStatus status = SolveStatus::Optimal;  // the worst over meshes
   int iterations = 0, rounds = 0, zones = 0;
-  // global projections held to one frame round because the collide stage re-projects every limit
-  // (StepContext::collisions_project_whole)
+  // whole-mesh projections in one frame round, whatever the mode, because the collide stage
+  // re-projects every limit from their answer (StepContext::collisions_project_whole)
   int single_round = 0;
   int rescued = 0;           // solves SDPA answered after ipm failed numerically
   SolveNumerics numerics;    // trouble the solves got past (solver.hpp)

@@ -166,26 +166,29 @@ void StrainStage::run(const Model& model, State& state, StepContext& ctx, StepRe
     Points guess;
     if (l.solver->uses_frames() && mem.correction.rows() == p.num_points()) guess = p.target + mem.correction;
     const Points* first = guess.rows() > 0 ? &guess : nullptr;
-    const bool go_global = def.mode == StrainMode::Global || held_global ||
+    // Where the collide stage projects the whole problem from this answer, every strain limit
+    // with the contacts (sdp's hold in a fast obstacle's substeps), that projection's answer is
+    // the step's, and this one is only its target and its frames: a whole-mesh projection in one
+    // frame round, whatever the mode, which meets every limit as local zones and later rounds do.
+    // Later rounds only lower this objective (by at least round_tolerance); they took a third of
+    // the strain stage's iterations in issue 17's substeps, and local zones there took four
+    // times a global round's (docs/collisions.md, "The strain stage under a whole projection").
+    const bool under_whole = ctx.collisions_project_whole && l.must_meet;
+    const bool go_global = def.mode == StrainMode::Global || held_global || under_whole ||
                            (def.mode == StrainMode::Auto && mem.at_limit_share > kGlobalAtLimitShare);
     if (mem.global_hold > 0) --mem.global_hold;
     if (go_global) {
-      if (def.mode == StrainMode::Auto) {
+      if (def.mode != StrainMode::Global) {
         oc.went_global = true;
-        oc.why_global = held_global
+        oc.why_global = under_whole ? "the collide stage projects the whole problem from this answer"
+                        : held_global
                             ? "local zones outgrew a global projection's cost within the last " +
                                   std::to_string(kGlobalHold + 1) + " steps"
                             : "the last step left " + std::to_string(int(std::lround(100 * mem.at_limit_share))) +
                                   "% of the elements at a limit";
       }
-      // Where the collide stage projects the whole problem from this answer, every strain limit
-      // with the contacts (sdp's hold in a fast obstacle's substeps), that projection's answer is
-      // the step's, and this one is only its target and its frames: one frame round, which meets
-      // every limit as the later rounds do, is enough. Later rounds only lower this objective
-      // (by at least round_tolerance); they took a third of the strain stage's iterations in
-      // issue 17's substeps (docs/collisions.md, "The strain stage under a whole projection").
       SolverSettings settings = l.settings;
-      if (ctx.collisions_project_whole && settings.max_rounds > 1) {
+      if (under_whole && settings.max_rounds > 1) {
         settings.max_rounds = 1;
         ++r.single_round;
       }

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include "bench/fixtures.hpp"
+#include "engine/registry.hpp"
 #include "engine/step/step.hpp"
 #include "engine/step/substeps.hpp"
 
@@ -198,21 +199,20 @@ TEST_CASE("substeps: a spent budget_s starts no finer retry", "[step][substeps]"
   }
 }
 
-TEST_CASE("substeps: under sdp's whole-problem projections the strain stage solves one frame round",
+TEST_CASE("substeps: under sdp's whole-problem projections the strain stage solves the whole mesh in one frame round",
           "[step][substeps]") {
-  // A strip 2 m long pinned at both ends, limits [0.99, 1.01], global strain limiting, a ball of
+  // A strip 2 m long pinned at both ends, limits [0.99, 1.01], global or local strain limiting, a ball of
   // radius 5 cm moving 10 cm across its middle in the step (5 planned substeps over edges of
   // 1.25 cm). In the first substep the collision zones cannot spread the push (response_test.cpp)
   // and run out of passes, so the whole problem's projection is kept and the later substeps'
-  // calls project it first (collisions.whole_held). Their strain stage then stops after one frame
-  // round (strain_limiting.single_round): its answer is only that projection's target. The step
-  // still holds every guarantee.
+  // calls project it first (collisions.whole_held). Their strain stage then projects the whole
+  // mesh in one frame round, in either mode (strain_limiting.single_round): its answer is only
+  // that projection's target. The step still holds every guarantee.
   SheetSpec spec;
   spec.cells = {160, 4};
   spec.size = {2.0, 0.05};
   spec.limits = std::array<double, 2>{0.99, 1.01};
   SimDef d = sheet_def(spec);
-  d.materials[0].limiting.mode = StrainMode::Global;
   d.gravity = Vec3::Zero();
   PinDef ends;
   ends.name = "ends";
@@ -220,16 +220,20 @@ TEST_CASE("substeps: under sdp's whole-problem projections the strain stage solv
     for (const int i : {0, 160}) ends.vertices.push_back(j * 161 + i);
   d.pins.push_back(ends);
   add_moving_ball(d, 0.05, Vec3(0, 0, -0.06), Vec3(0, 0, 10));
-  const Model m = build_model(d);
-  State s = initial_state(m);
-  Stepper stepper(m);
-  const StepReport r = stepper.step(m, s);
-  INFO(r.verdict.broken());
-  CHECK(r.verdict.held());
-  CHECK(r.collisions.whole_kept > 0);
-  CHECK(r.collisions.whole_held > 0);
-  // one per substep after the hold began, none before it
-  CHECK(r.limiting.single_round > 0);
-  CHECK(r.limiting.single_round < r.substeps);
-  CHECK(r.limiting.mode_used == "global");
+  for (const StrainMode mode : {StrainMode::Global, StrainMode::Local}) {
+    d.materials[0].limiting.mode = mode;
+    const Model m = build_model(d);
+    State s = initial_state(m);
+    Stepper stepper(m);
+    const StepReport r = stepper.step(m, s);
+    INFO(strain_mode_name(mode) << ": " << r.verdict.broken());
+    CHECK(r.verdict.held());
+    CHECK(r.collisions.whole_kept > 0);
+    CHECK(r.collisions.whole_held > 0);
+    // one per substep after the hold began, none before it
+    CHECK(r.limiting.single_round > 0);
+    CHECK(r.limiting.single_round < r.substeps);
+    // local mode's held substeps project the whole mesh too (their answer is only a target)
+    CHECK(r.limiting.mode_used == (mode == StrainMode::Global ? "global" : "local+global"));
+  }
 }
